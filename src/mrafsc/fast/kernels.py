@@ -491,7 +491,7 @@ def rk4_substeps(t, h, sub, x, u, bare, loaded, loaded_from, loaded_until, DP, b
     """``sub`` RK4 steps of h with u held, from t (simulation.rk4_step); x is updated in place.
 
     The right-hand side is :meth:`mrafsc.plants.Arm.derivatives`: drive torque minus friction
-    (:func:`drive_torque_into`), then the compiled ABA on the loaded chain when
+    (:func:`drive_torque_into`), then the compiled forward dynamics (``forward_dynamics_ws``) on the loaded chain when
     ``loaded_from <= t_stage < loaded_until``, else on the bare one. ``buf`` is a (9, 2n)
     scratch array. The stage times are t + i h, + 0.5 h, + 0.5 h, + h and the stage states
     x, x + (0.5 h) k1, x + (0.5 h) k2, x + h k3, as in the readable loop; the four stages share
@@ -529,7 +529,7 @@ def rk4_substeps(t, h, sub, x, u, bare, loaded, loaded_from, loaded_until, DP, b
                 R, p, axis, mass, com, inertia, arm, g = loaded
             else:
                 R, p, axis, mass, com, inertia, arm, g = bare
-            _dyn.aba_ws(R, p, axis, mass, com, inertia, arm, g, qb, qdb, tau, qdd, work)
+            _dyn.forward_dynamics_ws(R, p, axis, mass, com, inertia, arm, g, qb, qdb, tau, qdd, work)
             for r in range(n):
                 buf[stage, r] = xs[n + r]
                 buf[stage, n + r] = qdd[r]
