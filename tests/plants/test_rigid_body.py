@@ -123,3 +123,85 @@ def test_point_mass_validation(body):
         body.with_payload((1.0, (0.0, 0.0, 0.0), "wrist_center"))
     pm = PointMass(2, [0, 0, 1], "wrist_center")
     assert pm.mass == 2.0 and pm.offset.dtype == np.float64 and not pm.offset.flags.writeable
+
+
+# ------------------------------------------------------------------ per-process URDF caches
+def _model_arrays(model: pin.Model) -> list[np.ndarray]:
+    """Everything of a pinocchio Model the dynamics read, as arrays."""
+    out = [np.asarray(model.armature), np.asarray(model.gravity.vector), np.asarray(model.lowerPositionLimit),
+           np.asarray(model.upperPositionLimit)]
+    for inertia in model.inertias:
+        out.append(np.asarray(inertia.toDynamicParameters()))
+    for placement in model.jointPlacements:
+        out.append(np.asarray(placement.homogeneous))
+    for frame in model.frames:
+        out.append(np.asarray(frame.placement.homogeneous))
+    return out
+
+
+def _build(path=PUMA560_URDF, **kw) -> URDFRigidBody:
+    kw.setdefault("armature", puma560_drives().armature)
+    return URDFRigidBody(path, PUMA560_JOINTS, locked_pose={"joint4": 0.1, "joint5": 0.0, "joint6": -0.2},
+                         ee_frame="wrist_center", **kw)
+
+
+def test_cached_build_is_bit_identical_to_a_cold_one_and_independent():
+    from mrafsc.plants import clear_caches
+
+    clear_caches()
+    cold = _build()
+    warm = _build()
+    assert warm.model is not cold.model and warm._data is not cold._data
+    for a, b in zip(_model_arrays(cold.model), _model_arrays(warm.model), strict=True):
+        np.testing.assert_array_equal(a, b)
+    q, qd, tau = np.array([0.3, -0.4, 0.5]), np.array([1.0, -2.0, 0.5]), np.array([3.0, -1.0, 2.0])
+    np.testing.assert_array_equal(np.asarray(cold._aba(q, qd, tau)), np.asarray(warm._aba(q, qd, tau)))
+    np.testing.assert_array_equal(cold.effort_limit, warm.effort_limit)
+    np.testing.assert_array_equal(cold.locked_q, warm.locked_q)
+    # changing one object's model (a payload added in place, another armature) leaves the next build alone
+    cold._add_point_mass(PointMass(5.0, (0.0, 0.0, 0.1), "wrist_center"))
+    other = _build(armature=np.zeros(3))
+    again = _build()
+    for a, b in zip(_model_arrays(warm.model), _model_arrays(again.model), strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert np.all(np.asarray(other.model.armature) == 0.0)
+    assert again.payloads == () and not np.array_equal(cold.mass_matrix(q), again.mass_matrix(q))
+
+
+def test_a_urdf_edited_in_place_is_read_again(tmp_path):
+    from mrafsc.plants import urdf_effort_limits
+
+    path = tmp_path / "arm.urdf"
+    text = PUMA560_URDF.read_text()
+    path.write_text(text)
+    first = _build(path)
+    eff = urdf_effort_limits(path, PUMA560_JOINTS)
+    # heavier link 2 and another effort limit of joint 1, written to the same file
+    link2 = text.index('<link name="link2"')
+    mass_at = text.index('<mass value="', link2) + len('<mass value="')
+    end = text.index('"', mass_at)
+    edited = text[:mass_at] + repr(float(text[mass_at:end]) + 1.0) + text[end:]
+    j1 = edited.index('<joint name="joint1"')
+    eff_at = edited.index('effort="', j1) + len('effort="')
+    end = edited.index('"', eff_at)
+    edited = edited[:eff_at] + "123.5" + edited[end:]
+    path.write_text(edited)
+    second = _build(path)
+    q = np.array([0.3, -0.4, 0.5])
+    assert not np.array_equal(first.mass_matrix(q), second.mass_matrix(q))
+    assert urdf_effort_limits(path, PUMA560_JOINTS)[0] == 123.5 != eff[0]
+    assert second.effort_limit[0] == 123.5
+
+
+def test_cached_builds_still_validate_their_other_arguments():
+    _build()
+    with pytest.raises(ValueError, match="unknown frame 'nope'"):
+        URDFRigidBody(PUMA560_URDF, PUMA560_JOINTS, ee_frame="nope")
+    with pytest.raises(TypeError, match="sequence of joint names"):
+        URDFRigidBody(PUMA560_URDF, "joint1", ee_frame="wrist_center")
+    with pytest.raises(ValueError, match="unknown joint"):
+        URDFRigidBody(PUMA560_URDF, ("joint1", "joint9"), ee_frame="wrist_center")
+    with pytest.raises(ValueError, match="'armature'"):
+        _build(armature=[-1.0, 0.0, 0.0])
+    with pytest.raises(TypeError, match=r"locked_pose\['joint4'\]"):
+        URDFRigidBody(PUMA560_URDF, PUMA560_JOINTS, locked_pose={"joint4": True}, ee_frame="wrist_center")

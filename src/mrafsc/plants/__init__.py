@@ -28,6 +28,16 @@ from .rigid_body import PointMass, URDFRigidBody, urdf_effort_limits
 from .robots import RobotDataNotFoundError, example_robot_data_path, resolve_urdf_path
 from .sensors import Encoder
 
+
+def clear_caches() -> None:
+    """Forget what this process remembers between plant constructions: parsed URDF files,
+    reduced Pinocchio models, PUMA 560 drives (a sweep builds the same arm thousands of times).
+    Results do not depend on it; tests use it to compare cold and warm construction."""
+    from . import puma560, rigid_body
+
+    rigid_body.clear_urdf_caches()
+    puma560._DRIVES_CACHE.clear()
+
 __all__ = [
     "Arm",
     "BACKLASH_CLOSING_TIME",
@@ -48,6 +58,7 @@ __all__ = [
     "TwoLinkArm",
     "URDFRigidBody",
     "build_urdf_rigid_body",
+    "clear_caches",
     "default_drives",
     "example_robot_data_path",
     "friction_step_ratio",

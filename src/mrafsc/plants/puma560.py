@@ -79,6 +79,28 @@ def puma560_drives(
     coulomb_sign : {"joint", "motor"}
         See :class:`~mrafsc.plants.actuators.Drives`.
     """
+    key = (friction, coulomb_velocity, backlash, voltage_limit, coulomb_sign)
+    if all(type(v) in (bool, int, float, str, type(None)) for v in key):
+        key = tuple((type(v).__name__, repr(v)) for v in key)
+        drives = _DRIVES_CACHE.get(key)
+        if drives is None:
+            if len(_DRIVES_CACHE) >= 64:
+                _DRIVES_CACHE.clear()
+            drives = _DRIVES_CACHE[key] = _puma560_drives(
+                friction, coulomb_velocity, backlash, voltage_limit, coulomb_sign
+            )
+        return drives
+    return _puma560_drives(friction, coulomb_velocity, backlash, voltage_limit, coulomb_sign)
+
+
+# Drives are immutable (a frozen dataclass of read-only arrays), so the drives of one set of scalar
+# arguments are built once per process and shared (a sweep builds thousands of PUMA 560s).
+_DRIVES_CACHE: dict[tuple[Any, ...], Drives] = {}
+
+
+def _puma560_drives(
+    friction: bool, coulomb_velocity: Any, backlash: Any, voltage_limit: Any, coulomb_sign: str
+) -> Drives:
     k = len(PUMA560_JOINTS)
     tab = {key: np.array(val[:k]) for key, val in PUMA560_MOTORS.items()}
     return Drives(

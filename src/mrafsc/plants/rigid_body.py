@@ -14,6 +14,7 @@ torques N m, inertias kg m^2, positions m.
 from __future__ import annotations
 
 import math
+import os
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -75,6 +76,57 @@ def _check_path(path: Any, owner: str) -> Path:
     return p
 
 
+# Per-process caches of what a URDF file yields (issue 5: a sweep builds the same arm thousands of
+# times with only its payload and friction changed). Keyed by the file (device, inode) and its
+# version (mtime_ns, size), so a file edited in place is parsed again; bounded; the cached objects are never
+# handed out: callers get copies (a pinocchio.Model copy, new arrays).
+_CACHE_SIZE = 32
+_EFFORT_CACHE: dict[tuple[Any, ...], dict[str, float]] = {}
+_REDUCED_CACHE: dict[tuple[Any, ...], tuple[Any, ...]] = {}
+
+
+def clear_urdf_caches() -> None:
+    """Forget every parsed URDF and reduced model of this process (tests; files edited in place
+    are noticed anyway)."""
+    _EFFORT_CACHE.clear()
+    _REDUCED_CACHE.clear()
+
+
+def _file_key(p: Path) -> tuple[int, ...]:
+    st = os.stat(p)  # the file itself (device, inode), whichever path names it, and its version
+    return (st.st_dev, st.st_ino, st.st_mtime_ns, st.st_size)
+
+
+def _remember(cache: dict[tuple[Any, ...], Any], key: tuple[Any, ...], value: Any) -> None:
+    if len(cache) >= _CACHE_SIZE:
+        cache.pop(next(iter(cache)))
+    cache[key] = value
+
+
+def _effort_table(p: Path) -> dict[str, float]:
+    """``{joint name: <limit effort> or NaN}`` of the URDF file ``p`` (parsed once per version of it)."""
+    key = _file_key(p)
+    found = _EFFORT_CACHE.get(key)
+    if found is not None:
+        return found
+    try:
+        root = ET.parse(p).getroot()
+    except ET.ParseError as exc:
+        raise ValueError(
+            f"The 'path' parameter of urdf_effort_limits must be valid XML. Got {exc}."
+        ) from None
+    found = {}
+    for j in root.iter("joint"):
+        name = j.get("name")
+        if name is None or j.get("type") is None:  # transmission <joint> elements have no type
+            continue
+        lim = j.find("limit")
+        eff = lim.get("effort") if lim is not None else None
+        found[name] = float(eff) if eff is not None else math.nan
+    _remember(_EFFORT_CACHE, key, found)
+    return found
+
+
 def urdf_effort_limits(path: str | Path, joints: Sequence[str]) -> FloatArray:
     """Joint torque (force) limits ``<limit effort=...>`` read from a URDF file.
 
@@ -97,20 +149,7 @@ def urdf_effort_limits(path: str | Path, joints: Sequence[str]) -> FloatArray:
         If the file is missing or unreadable, or a joint is not in it.
     """
     p = _check_path(path, "urdf_effort_limits")
-    try:
-        root = ET.parse(p).getroot()
-    except ET.ParseError as exc:
-        raise ValueError(
-            f"The 'path' parameter of urdf_effort_limits must be valid XML. Got {exc}."
-        ) from None
-    found: dict[str, float] = {}
-    for j in root.iter("joint"):
-        name = j.get("name")
-        if name is None or j.get("type") is None:  # transmission <joint> elements have no type
-            continue
-        lim = j.find("limit")
-        eff = lim.get("effort") if lim is not None else None
-        found[name] = float(eff) if eff is not None else math.nan
+    found = _effort_table(p)
     out = np.empty(len(joints))
     for i, name in enumerate(joints):
         if name not in found:
@@ -120,6 +159,107 @@ def urdf_effort_limits(path: str | Path, joints: Sequence[str]) -> FloatArray:
         out[i] = found[name]
     return out
 
+
+def _build_reduced(p: Path, joints: Any, locked_pose: Any) -> tuple[Any, tuple[str, ...], FloatArray]:
+    """Parse the URDF, check the joints and the locked pose, build the reduced model:
+    ``(model, joint names, locked configuration of the full model)``."""
+    try:
+        full = pin.buildModelFromUrdf(str(p))
+    except Exception as exc:  # pinocchio raises ValueError/RuntimeError on bad URDF
+        raise ValueError(
+            f"The 'path' parameter of {_OWNER} must be a readable URDF file. Got {str(p)!r} ({exc})."
+        ) from None
+
+    if isinstance(joints, str) or not isinstance(joints, Sequence):
+        raise TypeError(
+            f"The 'joints' parameter of {_OWNER} must be a sequence of joint names. "
+            f"Got {fmt_value(joints)} instead."
+        )
+    names = tuple(joints)
+    if len(names) == 0:
+        raise ValueError(f"The 'joints' parameter of {_OWNER} must not be empty.")
+    known = list(full.names)[1:]
+    ids: list[int] = []
+    for name in names:
+        if not isinstance(name, str):
+            raise TypeError(
+                f"The 'joints' parameter of {_OWNER} must contain str. Got {fmt_value(name)}."
+            )
+        if name not in known:
+            raise ValueError(
+                f"The 'joints' parameter of {_OWNER} names an unknown joint {name!r}. "
+                f"Joints in the URDF: {', '.join(known)}."
+            )
+        jid = full.getJointId(name)
+        jm = full.joints[jid]
+        if jm.nq != 1 or jm.nv != 1:
+            raise ValueError(
+                f"The 'joints' parameter of {_OWNER} must name revolute or prismatic joints. "
+                f"Got {name!r} of type {jm.shortname()} instead."
+            )
+        ids.append(jid)
+    if len(set(ids)) != len(ids):
+        raise ValueError(f"The 'joints' parameter of {_OWNER} must not repeat a joint. Got {names!r}.")
+    if ids != sorted(ids):
+        order = [n for n in known if n in names]
+        raise ValueError(
+            f"The 'joints' parameter of {_OWNER} must be in kinematic-tree order {tuple(order)!r}. "
+            f"Got {names!r} instead."
+        )
+
+    q_ref = pin.neutral(full)
+    pose = {} if locked_pose is None else locked_pose
+    if not isinstance(pose, Mapping):
+        raise TypeError(
+            f"The 'locked_pose' parameter of {_OWNER} must be a mapping of joint name to angle. "
+            f"Got {fmt_value(pose)} instead."
+        )
+    for name, value in pose.items():
+        if name not in known:
+            raise ValueError(f"The 'locked_pose' parameter of {_OWNER} names an unknown joint {name!r}.")
+        if name in names:
+            raise ValueError(
+                f"The 'locked_pose' parameter of {_OWNER} names the controlled joint {name!r}; "
+                "only the other joints can be locked."
+            )
+        angle = check_scalar(value, f"locked_pose[{name!r}]", owner=_OWNER)
+        jm = full.joints[full.getJointId(name)]
+        if jm.nq == 1:
+            q_ref[jm.idx_q] = angle
+        elif jm.nq == 2 and jm.nv == 1:  # continuous joint: (cos, sin)
+            q_ref[jm.idx_q] = math.cos(angle)
+            q_ref[jm.idx_q + 1] = math.sin(angle)
+        else:
+            raise ValueError(
+                f"The 'locked_pose' parameter of {_OWNER} can only set 1-DOF joints. "
+                f"Got {name!r} of type {jm.shortname()}."
+            )
+    lock = [j for j in range(1, full.njoints) if j not in ids]
+    model = pin.buildReducedModel(full, lock, q_ref) if lock else pin.Model(full)
+    if tuple(model.names[1:]) != names:  # pragma: no cover - guarded by the order check above
+        raise RuntimeError(f"reduced model joints {tuple(model.names[1:])} differ from {names}")
+    return model, names, q_ref
+
+
+def _reduced_model(p: Path, joints: Any, locked_pose: Any) -> tuple[Any, tuple[str, ...], FloatArray]:
+    """:func:`_build_reduced`, remembered per (file version, joints, locked pose): returns a *copy*
+    of the cached reduced model (the caller may change it) and the read-only locked configuration."""
+    key = None
+    if isinstance(joints, (list, tuple)) and all(type(j) is str for j in joints):
+        pose: Any = {} if locked_pose is None else locked_pose
+        if isinstance(pose, Mapping) and all(type(v) in (int, float) for v in pose.values()):
+            items = tuple((k, type(v).__name__, repr(v)) for k, v in pose.items())
+            key = (*_file_key(p), tuple(joints), items)
+    hit = _REDUCED_CACHE.get(key) if key is not None else None
+    if hit is None:
+        model, names, q_ref = _build_reduced(p, joints, locked_pose)
+        q_ref = np.array(q_ref, dtype=float)
+        q_ref.setflags(write=False)
+        hit = (model, names, q_ref)
+        if key is not None:
+            _remember(_REDUCED_CACHE, key, hit)
+    model, names, q_ref = hit
+    return pin.Model(model), names, q_ref
 
 class URDFRigidBody:
     """Rigid-body dynamics of selected joints of a URDF arm (Pinocchio, reduced model).
@@ -186,82 +326,8 @@ class URDFRigidBody:
         gravity: Any = (0.0, 0.0, -9.81),
     ) -> None:
         p = _check_path(path, _OWNER)
-        try:
-            full = pin.buildModelFromUrdf(str(p))
-        except Exception as exc:  # pinocchio raises ValueError/RuntimeError on bad URDF
-            raise ValueError(
-                f"The 'path' parameter of {_OWNER} must be a readable URDF file. Got {str(p)!r} ({exc})."
-            ) from None
-
-        if isinstance(joints, str) or not isinstance(joints, Sequence):
-            raise TypeError(
-                f"The 'joints' parameter of {_OWNER} must be a sequence of joint names. "
-                f"Got {fmt_value(joints)} instead."
-            )
-        names = tuple(joints)
-        if len(names) == 0:
-            raise ValueError(f"The 'joints' parameter of {_OWNER} must not be empty.")
-        known = list(full.names)[1:]
-        ids: list[int] = []
-        for name in names:
-            if not isinstance(name, str):
-                raise TypeError(
-                    f"The 'joints' parameter of {_OWNER} must contain str. Got {fmt_value(name)}."
-                )
-            if name not in known:
-                raise ValueError(
-                    f"The 'joints' parameter of {_OWNER} names an unknown joint {name!r}. "
-                    f"Joints in the URDF: {', '.join(known)}."
-                )
-            jid = full.getJointId(name)
-            jm = full.joints[jid]
-            if jm.nq != 1 or jm.nv != 1:
-                raise ValueError(
-                    f"The 'joints' parameter of {_OWNER} must name revolute or prismatic joints. "
-                    f"Got {name!r} of type {jm.shortname()} instead."
-                )
-            ids.append(jid)
-        if len(set(ids)) != len(ids):
-            raise ValueError(f"The 'joints' parameter of {_OWNER} must not repeat a joint. Got {names!r}.")
-        if ids != sorted(ids):
-            order = [n for n in known if n in names]
-            raise ValueError(
-                f"The 'joints' parameter of {_OWNER} must be in kinematic-tree order {tuple(order)!r}. "
-                f"Got {names!r} instead."
-            )
-
-        q_ref = pin.neutral(full)
-        pose = {} if locked_pose is None else locked_pose
-        if not isinstance(pose, Mapping):
-            raise TypeError(
-                f"The 'locked_pose' parameter of {_OWNER} must be a mapping of joint name to angle. "
-                f"Got {fmt_value(pose)} instead."
-            )
-        for name, value in pose.items():
-            if name not in known:
-                raise ValueError(f"The 'locked_pose' parameter of {_OWNER} names an unknown joint {name!r}.")
-            if name in names:
-                raise ValueError(
-                    f"The 'locked_pose' parameter of {_OWNER} names the controlled joint {name!r}; "
-                    "only the other joints can be locked."
-                )
-            angle = check_scalar(value, f"locked_pose[{name!r}]", owner=_OWNER)
-            jm = full.joints[full.getJointId(name)]
-            if jm.nq == 1:
-                q_ref[jm.idx_q] = angle
-            elif jm.nq == 2 and jm.nv == 1:  # continuous joint: (cos, sin)
-                q_ref[jm.idx_q] = math.cos(angle)
-                q_ref[jm.idx_q + 1] = math.sin(angle)
-            else:
-                raise ValueError(
-                    f"The 'locked_pose' parameter of {_OWNER} can only set 1-DOF joints. "
-                    f"Got {name!r} of type {jm.shortname()}."
-                )
-        lock = [j for j in range(1, full.njoints) if j not in ids]
-        model = pin.buildReducedModel(full, lock, q_ref) if lock else pin.Model(full)
+        model, names, q_ref = _reduced_model(p, joints, locked_pose)
         n = len(names)
-        if tuple(model.names[1:]) != names:  # pragma: no cover - guarded by the order check above
-            raise RuntimeError(f"reduced model joints {tuple(model.names[1:])} differ from {names}")
 
         if not isinstance(ee_frame, str):
             raise TypeError(f"The 'ee_frame' parameter of {_OWNER} must be a str. Got {fmt_value(ee_frame)}.")
@@ -286,7 +352,7 @@ class URDFRigidBody:
         self.q_lower = as_vector(model.lowerPositionLimit, "q_lower", n, allow_nonfinite=True)
         self.q_upper = as_vector(model.upperPositionLimit, "q_upper", n, allow_nonfinite=True)
         self.effort_limit = as_vector(urdf_effort_limits(p, names), "effort_limit", n, allow_nonfinite=True)
-        self.locked_q = as_vector(q_ref, "locked_q", full.nq, allow_nonfinite=True)
+        self.locked_q = as_vector(q_ref, "locked_q", q_ref.shape[0], allow_nonfinite=True)
         self.payloads: tuple[PointMass, ...] = ()
         self.model = model
         self._data = model.createData()
