@@ -211,6 +211,78 @@ def test_cli_bad_spec_exits_2(tmp_path, capsys):
     assert "plant.payload_mas" in err and "plant.payload_mass" in err and err.count("\n") == 1
 
 
+
+# --------------------------------------------------------------------------------------------
+# Per-run overhead cuts (issue 5) change no result
+# --------------------------------------------------------------------------------------------
+_METRIC_COLUMNS = ("rms_error_deg", "max_error_deg", "ee_rms_error_mm", "ee_max_error_mm", "chattering_tv",
+                   "saturation_fraction", "theta_max_abs", "final_theta_norm", "joint_limit_violation")
+
+
+def _wide_quick(engine: str) -> sw.SweepSpec:
+    """The quick sweep with every kind of per-run change of the example sweep (Phi, speed too)."""
+    def mod(d):
+        d["parameters"]["controller.Phi"] = {"choice": [0.1, 0.3, 0.6]}
+        d["parameters"]["trajectory_speed"] = {"uniform": [0.8, 1.1]}
+    return spec_from(mod, engine=engine)
+
+
+def _cold_rows(spec: sw.SweepSpec, engine: str) -> dict[str, np.ndarray]:
+    """Each run the slow way: every per-process cache emptied first, the scenario built from its
+    dictionary, run through the public entry point (run_fast / Scenario.run), all its metrics."""
+    from mrafsc.config import scenario_from_dict
+    from mrafsc.fast.closed_loop import run_fast
+    from mrafsc.plants import clear_caches
+
+    rows: dict[str, list] = {k: [] for k in _METRIC_COLUMNS}
+    for i in range(spec.n_runs):
+        clear_caches()
+        data = sw.apply_parameters(spec.base_data, spec.run_parameters(i), spec.n_joints)
+        sc = scenario_from_dict(data, name=f"run{i}", base_dir=sw.Path(spec.base_dir))
+        with np.errstate(all="ignore"):
+            res = run_fast(sc, fallback=False) if engine == "fast" else sc.run()
+        if engine == "fast":
+            assert res.meta["engine"] == "numba"
+        m = res.metrics()
+        for k in _METRIC_COLUMNS:
+            rows[k].append(m[k])
+    return {k: np.asarray(v) for k, v in rows.items()}
+
+
+@pytest.mark.parametrize("engine", ["python", "fast"])
+def test_chunks_equal_runs_built_cold_bit_for_bit_in_any_order(engine):
+    if engine == "fast" and sw._fast_module()[0] is None:
+        pytest.skip("the compiled loop is not importable")
+    spec = _wide_quick(engine)
+    task = sw._task(spec, 0)
+    task = {**task, "indices": list(range(spec.n_runs)),
+            "params": {k: col.tolist() for k, col in spec.table.items()}}
+    warm = sw.run_chunk(task)  # one chunk: every run after the first reuses the caches
+    assert warm["engine"].tolist() == [engine] * spec.n_runs
+    cold = _cold_rows(spec, engine)
+    for k in _METRIC_COLUMNS:
+        assert np.array_equal(warm[k], cold[k]), k
+    # the runs are independent: the same chunk backwards gives the same rows backwards
+    rev = {**task, "indices": task["indices"][::-1], "params": {k: v[::-1] for k, v in task["params"].items()}}
+    back = sw.run_chunk(rev)
+    for k in (*_METRIC_COLUMNS, "index", "plant_steps", "diverged"):
+        assert np.array_equal(back[k][::-1], warm[k]), k
+
+
+def test_chunk_metrics_are_those_of_the_full_dictionary():
+    from mrafsc.config import scenario_from_dict
+
+    spec = python_quick()
+    res = scenario_from_dict(sw.apply_parameters(spec.base_data, spec.run_parameters(0), 3)).run()
+    full = res.metrics()
+    some = res.metrics(keys=sw._CHUNK_METRICS)
+    assert list(some) == list(sw._CHUNK_METRICS)
+    for k, v in some.items():
+        assert np.array_equal(np.asarray(v), np.asarray(full[k]), equal_nan=True), k
+    assert list(res.metrics(keys=["wall_time_s", "rms_error_deg"])) == ["wall_time_s", "rms_error_deg"]
+    with pytest.raises(ValueError, match="Unknown metric 'rms_err'"):
+        res.metrics(keys=["rms_err"])
+
 # --------------------------------------------------------------------------------------------
 # Divergence, engines, folders
 # --------------------------------------------------------------------------------------------
@@ -252,9 +324,11 @@ class FakeFast:
         return ok, "" if ok else "friction_scale 1.5 (test)"
 
     @classmethod
-    def run_fast(cls, scenario):
+    def simulate_fast(cls, scenario):  # the sweep calls it once supports_fast said yes
         cls.calls += 1
         return scenario.run()
+
+    run_fast = simulate_fast
 
 
 def test_engine_column_shows_fast_and_python_fallback(tmp_path, monkeypatch, reference):

@@ -35,6 +35,23 @@ from .plants.base import Plant
 
 __all__ = ["SimulationConfig", "SimulationResult", "simulate", "rk4_step", "Fault"]
 
+_METRIC_KEYS = (
+    "rms_error_deg",
+    "max_error_deg",
+    "rms_model_error_deg",
+    "max_model_error_deg",
+    "ee_rms_error_mm",
+    "ee_max_error_mm",
+    "chattering_tv",
+    "chattering_hf_fraction",
+    "saturation_fraction",
+    "theta_max_abs",
+    "final_theta_norm",
+    "joint_limit_violation",
+    "n_faults",
+    "wall_time_s",
+)
+
 
 @dataclass(frozen=True, kw_only=True)
 class SimulationConfig:
@@ -217,7 +234,7 @@ class SimulationResult:
         """Whether the true joint angles ever left [q_lower, q_upper]."""
         return bool(np.any(self.q < self.q_lower[None, :] - 1e-12) or np.any(self.q > self.q_upper[None, :] + 1e-12))
 
-    def metrics(self) -> dict[str, Any]:
+    def metrics(self, keys: Sequence[str] | None = None) -> dict[str, Any]:
         """The run's metrics (JSON-able), over the samples after the transient.
 
         Keys: ``rms_error_deg``, ``max_error_deg`` (tracking error q_d - q, per joint),
@@ -229,30 +246,58 @@ class SimulationResult:
         ``theta_max_abs``, ``final_theta_norm``, ``joint_limit_violation``, ``n_faults``,
         ``wall_time_s``. With ``record_every > 1`` the total variation and saturation are those
         of the decimated record (a lower bound on the full-rate total variation).
+
+        ``keys`` (optional) selects some of them, in that order, and computes only those (a
+        sweep needs ten of the fourteen); each value is the one the full dictionary holds.
         """
-        mk = self.mask
-        tv = _m.total_variation_rate(self.volts, self.t, mk).tolist()
-        sat = _m.saturation_fraction(self.volts, self.voltage_limit, mk)
-        if int(self.meta.get("record_every", 1)) > 1:
-            hf = [float("nan")] * self.n_joints  # the decimated record's Nyquist frequency may be below 20 Hz
+        if keys is None:
+            keys = _METRIC_KEYS
         else:
-            hf = _m.high_frequency_fraction(self.volts, self.dt, mk).tolist()
-        return {
-            "rms_error_deg": self.rms_error().tolist(),
-            "max_error_deg": self.max_error().tolist(),
-            "rms_model_error_deg": np.degrees(_m.rms(self.e, mk)).tolist(),
-            "max_model_error_deg": np.degrees(_m.max_abs(self.e, mk)).tolist(),
-            "ee_rms_error_mm": (1e3 * _m.rms(self.ee_error, mk)).tolist(),
-            "ee_max_error_mm": (1e3 * _m.max_abs(self.ee_error, mk)).tolist(),
-            "chattering_tv": tv,
-            "chattering_hf_fraction": hf,
-            "saturation_fraction": sat,
-            "theta_max_abs": float(np.max(self.theta_max_abs)),
-            "final_theta_norm": float(self.theta_norm[-1]),
-            "joint_limit_violation": self.joint_limit_violation(),
-            "n_faults": int(self.n_faults),
-            "wall_time_s": float(self.wall_time_s),
-        }
+            keys = tuple(keys)
+            bad = [k for k in keys if k not in _METRIC_KEYS]
+            if bad:
+                raise ValueError(f"Unknown metric {bad[0]!r}; metrics are {', '.join(_METRIC_KEYS)}.")
+        mk = self.mask
+        if "ee_rms_error_mm" in keys or "ee_max_error_mm" in keys:
+            ee_err = self.ee_error
+        if "rms_error_deg" in keys or "max_error_deg" in keys:
+            err = self.tracking_error
+        out: dict[str, Any] = {}
+        for k in keys:
+            if k == "rms_error_deg":
+                v: Any = np.degrees(_m.rms(err, mk)).tolist()
+            elif k == "max_error_deg":
+                v = np.degrees(_m.max_abs(err, mk)).tolist()
+            elif k == "rms_model_error_deg":
+                v = np.degrees(_m.rms(self.e, mk)).tolist()
+            elif k == "max_model_error_deg":
+                v = np.degrees(_m.max_abs(self.e, mk)).tolist()
+            elif k == "ee_rms_error_mm":
+                v = (1e3 * _m.rms(ee_err, mk)).tolist()
+            elif k == "ee_max_error_mm":
+                v = (1e3 * _m.max_abs(ee_err, mk)).tolist()
+            elif k == "chattering_tv":
+                v = _m.total_variation_rate(self.volts, self.t, mk).tolist()
+            elif k == "chattering_hf_fraction":
+                if int(self.meta.get("record_every", 1)) > 1:
+                    # the decimated record's Nyquist frequency may be below 20 Hz
+                    v = [float("nan")] * self.n_joints
+                else:
+                    v = _m.high_frequency_fraction(self.volts, self.dt, mk).tolist()
+            elif k == "saturation_fraction":
+                v = _m.saturation_fraction(self.volts, self.voltage_limit, mk)
+            elif k == "theta_max_abs":
+                v = float(np.max(self.theta_max_abs))
+            elif k == "final_theta_norm":
+                v = float(self.theta_norm[-1])
+            elif k == "joint_limit_violation":
+                v = self.joint_limit_violation()
+            elif k == "n_faults":
+                v = int(self.n_faults)
+            else:  # "wall_time_s"
+                v = float(self.wall_time_s)
+            out[k] = v
+        return out
 
     def arrays(self) -> dict[str, np.ndarray]:
         """All recorded arrays by name."""

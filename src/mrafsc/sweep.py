@@ -603,8 +603,8 @@ def _fast_module() -> tuple[Any, str]:
             import importlib
 
             mod = importlib.import_module("mrafsc.fast.closed_loop")
-            if not (hasattr(mod, "run_fast") and hasattr(mod, "supports_fast")):
-                raise ImportError("mrafsc.fast.closed_loop has no run_fast/supports_fast")
+            if not all(hasattr(mod, f) for f in ("run_fast", "simulate_fast", "supports_fast")):
+                raise ImportError("mrafsc.fast.closed_loop has no run_fast/simulate_fast/supports_fast")
             _FAST["mod"], _FAST["reason"] = mod, ""
         except ImportError as exc:
             _FAST["mod"], _FAST["reason"] = None, f"fast path not importable ({exc})"
@@ -626,6 +626,9 @@ def _choose_engine(scenario: Any, mode: str) -> tuple[str, str, Any]:
 
 
 _SCALAR_METRICS = ("saturation_fraction", "theta_max_abs", "final_theta_norm")
+# The metrics a chunk stores (SimulationResult.metrics computes only these).
+_CHUNK_METRICS = ("rms_error_deg", "max_error_deg", "ee_rms_error_mm", "ee_max_error_mm", "chattering_tv",
+                  *_SCALAR_METRICS, "joint_limit_violation", "wall_time_s")
 
 
 def _empty_columns(k: int, n: int, keys: Sequence[str]) -> dict[str, np.ndarray]:
@@ -670,8 +673,9 @@ def run_chunk(task: Mapping[str, Any]) -> dict[str, np.ndarray]:
         try:
             with warnings.catch_warnings(), np.errstate(all="ignore"):
                 warnings.simplefilter("ignore", RuntimeWarning)
-                result = mod.run_fast(scenario) if engine == "fast" else scenario.run()
-            m = result.metrics()
+                # _choose_engine has run supports_fast: run_fast would run it again
+                result = mod.simulate_fast(scenario) if engine == "fast" else scenario.run()
+            m = result.metrics(keys=_CHUNK_METRICS)
             finite = all(np.all(np.isfinite(np.asarray(m[k], dtype=float)))
                          for k in ("rms_error_deg", "max_error_deg", "ee_rms_error_mm"))
             if not finite:
