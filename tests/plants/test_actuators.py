@@ -156,3 +156,30 @@ def test_bad_drive_parameters():
         d.drive_torque([1.0, 2.0, 3.0])
     with pytest.raises(ValueError, match="'qd'.*finite"):
         d.friction([np.nan, 0.0])
+
+
+@pytest.mark.parametrize("k", [0.0, 0.5, 1.0, 1.37, 7.0])
+def test_scaled_friction_is_replace_without_revalidation(k):
+    from mrafsc.plants import puma560_drives
+
+    for d in (puma560_drives(), puma560_drives(backlash=1e-3, coulomb_sign="motor")):
+        fast = d.scaled_friction(k)
+        slow = d.replace(viscous=d.viscous * k, coulomb_pos=d.coulomb_pos * k, coulomb_neg=d.coulomb_neg * k)
+        assert fast is not d
+        for name in ("gear_ratio", "motor_inertia", "torque_limit", "voltage_limit", "viscous", "coulomb_pos",
+                     "coulomb_neg", "coulomb_velocity", "backlash", "_gain", "_visc", "_c1", "_c2", "_inv_v",
+                     "_kernel_params"):
+            a, b = getattr(fast, name), getattr(slow, name)
+            assert a.dtype == b.dtype and np.array_equal(a, b) and np.array_equal(np.signbit(a), np.signbit(b))
+        assert (fast._bl_w2 is None) == (slow._bl_w2 is None)
+        assert not fast.viscous.flags.writeable and not fast._kernel_params.flags.writeable
+        assert (fast.enabled_friction, fast.coulomb_sign) == (slow.enabled_friction, slow.coulomb_sign)
+        np.testing.assert_array_equal(d.viscous, puma560_drives().viscous)  # the original is unchanged
+
+
+def test_scaled_friction_validates_k_and_overflow():
+    with pytest.raises(ValueError, match="friction_scale"):
+        puma560_drives().scaled_friction(-1.0)
+    big = Drives(gear_ratio=[1.0], motor_inertia=[0.0], torque_limit=[1.0], viscous=10.0)
+    with pytest.raises(ValueError, match="'viscous'.*finite"):  # 10 x 1e308 overflows: refused, as by replace
+        big.scaled_friction(1e308)

@@ -255,8 +255,15 @@ class Drives:
             )
         put(self, "enabled_friction", bool(self.enabled_friction))
         check_choice(self.coulomb_sign, "coulomb_sign", ("joint", "motor"), owner=_OWNER)
+        self._derive()
 
-        # Precomputed coefficients of the hot path (not part of the public API).
+    def _derive(self) -> None:
+        """Precomputed coefficients of the hot path (not part of the public API), from the
+        validated fields."""
+        put = object.__setattr__
+        G = self.gear_ratio
+        n = G.shape[0]
+        bl = self.backlash
         absG = np.abs(G)
         sigma = np.ones(n) if self.coulomb_sign == "joint" else np.sign(G)
         put(self, "_gain", self.torque_limit / self.voltage_limit)
@@ -307,6 +314,26 @@ class Drives:
     def replace(self, **changes: Any) -> Drives:
         """A copy with some fields changed (validated again)."""
         return dataclasses.replace(self, **changes)
+
+    def scaled_friction(self, k: float) -> Drives:
+        """A copy with the viscous and Coulomb coefficients multiplied by ``k`` (>= 0, finite).
+
+        The same object as ``replace(viscous=viscous * k, coulomb_pos=coulomb_pos * k,
+        coulomb_neg=coulomb_neg * k)``, without validating the unchanged fields again (scaling by
+        k >= 0 keeps the signs; a sweep scales the friction of every run).
+        """
+        k = check_scalar(k, "friction_scale", owner=_OWNER, low=0.0)
+        with np.errstate(over="ignore"):  # an overflow is refused below, by name
+            scaled = {name: getattr(self, name) * k for name in ("viscous", "coulomb_pos", "coulomb_neg")}
+        if not all(np.all(np.isfinite(v)) for v in scaled.values()):
+            return self.replace(**scaled)  # let the validation name the overflow
+        new = object.__new__(Drives)
+        new.__dict__.update(self.__dict__)
+        for name, v in scaled.items():
+            v.setflags(write=False)
+            object.__setattr__(new, name, v)
+        new._derive()
+        return new
 
     # ------------------------------------------------------------------ unchecked hot path
     def _drive(self, volts: FloatArray) -> FloatArray:

@@ -542,9 +542,7 @@ def scale_friction(drives: Drives, friction_scale: float, *, owner: str = "scale
     k = check_scalar(friction_scale, "friction_scale", owner=owner, low=0.0)
     if k == 1.0:
         return drives
-    return drives.replace(
-        viscous=drives.viscous * k, coulomb_pos=drives.coulomb_pos * k, coulomb_neg=drives.coulomb_neg * k
-    )
+    return drives.scaled_friction(k)
 
 
 def _payload_from(

@@ -241,9 +241,12 @@ def _build_reduced(p: Path, joints: Any, locked_pose: Any) -> tuple[Any, tuple[s
     return model, names, q_ref
 
 
-def _reduced_model(p: Path, joints: Any, locked_pose: Any) -> tuple[Any, tuple[str, ...], FloatArray]:
-    """:func:`_build_reduced`, remembered per (file version, joints, locked pose): returns a *copy*
-    of the cached reduced model (the caller may change it) and the read-only locked configuration."""
+def _reduced_model(p: Path, joints: Any, locked_pose: Any) -> tuple[Any, tuple[str, ...], tuple[FloatArray, ...]]:
+    """:func:`_build_reduced`, remembered per (file version, joints, locked pose).
+
+    Returns a *copy* of the cached reduced model (the caller may change it), the joint names and
+    the read-only arrays ``(locked_q, q_lower, q_upper, effort_limit)`` (shared: read-only).
+    """
     key = None
     if isinstance(joints, (list, tuple)) and all(type(j) is str for j in joints):
         pose: Any = {} if locked_pose is None else locked_pose
@@ -253,13 +256,18 @@ def _reduced_model(p: Path, joints: Any, locked_pose: Any) -> tuple[Any, tuple[s
     hit = _REDUCED_CACHE.get(key) if key is not None else None
     if hit is None:
         model, names, q_ref = _build_reduced(p, joints, locked_pose)
-        q_ref = np.array(q_ref, dtype=float)
-        q_ref.setflags(write=False)
-        hit = (model, names, q_ref)
+        n = len(names)
+        arrays = (
+            as_vector(q_ref, "locked_q", q_ref.shape[0], allow_nonfinite=True),
+            as_vector(model.lowerPositionLimit, "q_lower", n, allow_nonfinite=True),
+            as_vector(model.upperPositionLimit, "q_upper", n, allow_nonfinite=True),
+            as_vector(urdf_effort_limits(p, names), "effort_limit", n, allow_nonfinite=True),
+        )
+        hit = (model, names, arrays)
         if key is not None:
             _remember(_REDUCED_CACHE, key, hit)
-    model, names, q_ref = hit
-    return pin.Model(model), names, q_ref
+    model, names, arrays = hit
+    return pin.Model(model), names, arrays
 
 class URDFRigidBody:
     """Rigid-body dynamics of selected joints of a URDF arm (Pinocchio, reduced model).
@@ -326,7 +334,7 @@ class URDFRigidBody:
         gravity: Any = (0.0, 0.0, -9.81),
     ) -> None:
         p = _check_path(path, _OWNER)
-        model, names, q_ref = _reduced_model(p, joints, locked_pose)
+        model, names, (locked_q, q_lower, q_upper, effort) = _reduced_model(p, joints, locked_pose)
         n = len(names)
 
         if not isinstance(ee_frame, str):
@@ -347,12 +355,12 @@ class URDFRigidBody:
         self.n_joints = n
         self.ee_frame = ee_frame
         self._ee_id = model.getFrameId(ee_frame)
-        self.armature = as_vector(arm, "armature", n)
+        self.armature = arm if armature is not None else as_vector(arm, "armature", n)
         self.gravity_vector = g
-        self.q_lower = as_vector(model.lowerPositionLimit, "q_lower", n, allow_nonfinite=True)
-        self.q_upper = as_vector(model.upperPositionLimit, "q_upper", n, allow_nonfinite=True)
-        self.effort_limit = as_vector(urdf_effort_limits(p, names), "effort_limit", n, allow_nonfinite=True)
-        self.locked_q = as_vector(q_ref, "locked_q", q_ref.shape[0], allow_nonfinite=True)
+        self.q_lower = q_lower
+        self.q_upper = q_upper
+        self.effort_limit = effort
+        self.locked_q = locked_q
         self.payloads: tuple[PointMass, ...] = ()
         self.model = model
         self._data = model.createData()
@@ -392,8 +400,7 @@ class URDFRigidBody:
         new = object.__new__(URDFRigidBody)
         new.__dict__.update(self.__dict__)
         new.model = pin.Model(self.model)
-        new._data = new.model.createData()
-        new._add_point_mass(point_mass)
+        new._add_point_mass(point_mass)  # it creates new._data for the new model
         return new
 
     def __repr__(self) -> str:
