@@ -508,3 +508,115 @@ def test_wrapper_validates_inputs(ur5_reduced):
     # non-contiguous input is copied, result unchanged
     qs = np.zeros(6)[::2]
     np.testing.assert_array_equal(dyn.mass_matrix(qs), dyn.mass_matrix(q))
+
+
+# ----------------------------------------------------------- the 3-joint kernel (fd3) and dispatch
+
+
+def _random_model(kinds, seed, gravity=None):
+    """A serial chain of the given joints, random placements and inertias, random armature."""
+    rng = np.random.default_rng(seed)
+    pin.seed(seed)
+    model = pin.Model()
+    parent = 0
+    for i, joint in enumerate(kinds):
+        parent = model.addJoint(parent, joint, pin.SE3.Random(), f"j{i}")
+        model.appendBodyToJoint(parent, pin.Inertia.Random(), pin.SE3.Random())
+    model.armature = rng.uniform(0.0, 0.5, model.nv)
+    if gravity is not None:
+        model.gravity = pin.Motion(np.asarray(gravity, dtype=float), np.zeros(3))
+    return model
+
+
+def _unaligned(axis):
+    return pin.JointModelRevoluteUnaligned(*(np.asarray(axis, dtype=float) / np.linalg.norm(axis)))
+
+
+def _three_joint_models():
+    from mrafsc.plants import Puma560
+
+    models = {"puma": Puma560().rigid_body.model, "puma_payload": Puma560(payload_mass=7.5).loaded_body.model}
+    rng = np.random.default_rng(21)
+    # x, y, z and unaligned axes (including -z and an exact unit axis given as RevoluteUnaligned),
+    # identity and random placements, oblique gravity.
+    kinds = [
+        [pin.JointModelRZ(), pin.JointModelRZ(), pin.JointModelRZ()],
+        [pin.JointModelRX(), pin.JointModelRY(), pin.JointModelRZ()],
+        [_unaligned(rng.normal(size=3)), pin.JointModelRY(), _unaligned([0.0, 0.0, -1.0])],
+        [_unaligned([1.0, 0.0, 0.0]), _unaligned(rng.normal(size=3)), _unaligned(rng.normal(size=3))],
+    ]
+    for k, joints in enumerate(kinds):
+        models[f"random{k}"] = _random_model(joints, 40 + k, gravity=[0.7, -1.3, -9.5] if k % 2 else None)
+    # identity placements (the skipped product) with aligned axes
+    model = pin.Model()
+    pin.seed(47)
+    parent = 0
+    for i, joint in enumerate([pin.JointModelRZ(), pin.JointModelRY(), pin.JointModelRX()]):
+        placement = pin.SE3(np.eye(3), np.array([0.1 * i, 0.3, -0.2])) if i else pin.SE3.Identity()
+        parent = model.addJoint(parent, joint, placement, f"j{i}")
+        model.appendBodyToJoint(parent, pin.Inertia.Random(), pin.SE3.Random())
+    model.armature = np.array([0.0, 0.3, 0.01])
+    models["identity_placements"] = model
+    return models
+
+
+@pytest.fixture(scope="module", params=list(_three_joint_models()))
+def three_joint(request):
+    return _three_joint_models()[request.param]
+
+
+def test_fd3_against_pinocchio(three_joint):
+    model = three_joint
+    assert model.nq == 3
+    data = model.createData()
+    arrays = tuple(D.extract_chain(model))
+    work = np.full(D.work_shape(3), np.nan)
+    outs = {name: np.empty(3) for name in ("fd3", "fd3_ws", "forward_dynamics", "forward_dynamics_ws")}
+    for k, (q, qd, _, tau) in enumerate(_samples(3, 50)):
+        ref = pin.aba(model, data, q, qd, tau)
+        D.fd3(*arrays, q, qd, tau, outs["fd3"])
+        D.fd3_ws(*arrays, q, qd, tau, outs["fd3_ws"], work)
+        D.forward_dynamics(*arrays, q, qd, tau, outs["forward_dynamics"])
+        D.forward_dynamics_ws(*arrays, q, qd, tau, outs["forward_dynamics_ws"], work)
+        for name, out in outs.items():
+            np.testing.assert_allclose(out, ref, **TOL, err_msg=f"{name} sample {k}")
+            assert np.array_equal(out, outs["fd3"]), name
+
+
+def test_ur5_reduced_fd3(ur5_reduced):
+    model = ur5_reduced
+    data = model.createData()
+    arrays = tuple(D.extract_chain(model))
+    dyn = CompiledDynamics(model)
+    out = np.empty(3)
+    for k, (q, qd, _, tau) in enumerate(_samples(3, 51)):
+        ref = pin.aba(model, data, q, qd, tau)
+        D.fd3(*arrays, q, qd, tau, out)
+        np.testing.assert_allclose(out, ref, **TOL, err_msg=f"sample {k}")
+        np.testing.assert_array_equal(dyn.forward_dynamics(q, qd, tau), out)
+
+
+@pytest.mark.parametrize("n", range(1, 8))
+def test_forward_dynamics_dispatch_random_chains(n):
+    """forward_dynamics(_ws) = fd3 for 3 joints, aba otherwise; all match pin.aba."""
+    rng = np.random.default_rng(60 + n)
+    choices = [pin.JointModelRX, pin.JointModelRY, pin.JointModelRZ, None]
+    joints = []
+    for _ in range(n):
+        kind = choices[rng.integers(4)]
+        joints.append(kind() if kind is not None else _unaligned(rng.normal(size=3)))
+    model = _random_model(joints, 70 + n, gravity=[0.4, 0.2, -9.7])
+    data = model.createData()
+    arrays = tuple(D.extract_chain(model))
+    work = np.empty(D.work_shape(n))
+    out = np.empty(n)
+    plain = np.empty(n)
+    same = np.empty(n)
+    for k, (q, qd, _, tau) in enumerate(_samples(n, 80 + n)):
+        ref = pin.aba(model, data, q, qd, tau)
+        D.forward_dynamics_ws(*arrays, q, qd, tau, out, work)
+        np.testing.assert_allclose(out, ref, **TOL, err_msg=f"n={n} sample {k}")
+        D.forward_dynamics(*arrays, q, qd, tau, plain)
+        assert np.array_equal(plain, out)
+        (D.fd3_ws if n == 3 else D.aba_ws)(*arrays, q, qd, tau, same, work)
+        assert np.array_equal(same, out)
