@@ -9,8 +9,14 @@ all in one process, medians over ``--repeat`` repeats (``timeit.repeat``) of:
   closed-loop use; the per-call cost is printed), with a preallocated work buffer (``*_ws``) and
   without (the kernel allocates it), and the RNEA / CRBA kernels for reference.
 
-Then ``aba_ws`` against ``fd_crba_ws`` on random serial chains of 1 to 7 joints, which is how
-``FORWARD_DYNAMICS_METHOD`` was chosen.
+``fd3_ws`` (the straight-line 3-joint kernel) is timed on the 3-joint models only;
+``forward_dynamics_ws`` is what the compiled closed loop calls (``fd3`` for 3 joints, ABA otherwise).
+It is ``inline="always"``: ``rk4_substeps`` inlines it and pays only the ``fd3`` cost, but here it is
+passed to the timing loop as a first-class function, so its own compiled version runs, which pays
+numba's reference counting of the 13 arrays (about 0.2 us per call) because of its branch.
+
+Then ``aba_ws`` against ``fd_crba_ws`` (and ``fd3_ws`` at 3 joints) on random serial chains of 1 to
+7 joints, which is how ``FORWARD_DYNAMICS_METHOD`` was chosen.
 
 By default the timer is the thread's CPU clock (``time.thread_time``), which does not count time
 the thread spends descheduled: on a shared machine wall-clock medians mostly measure the other
@@ -145,7 +151,8 @@ def bench_model(bench: Bench, model: pin.Model) -> dict[str, tuple[float, float]
     py("CompiledDynamics.forward_dynamics (Python)", lambda: dyn.forward_dynamics(q, qd, tau))
     py("pin.rnea (Python)", lambda: pin.rnea(model, data, q, qd, tau))
     py("pin.crba (Python)", lambda: pin.crba(model, data, q))
-    for name in ("aba_ws", "fd_crba_ws", "rnea_ws"):
+    names = ("aba_ws", "fd_crba_ws", "fd3_ws", "forward_dynamics_ws", "rnea_ws")
+    for name in names if n == 3 else [nm for nm in names if nm != "fd3_ws"]:
         kernel = getattr(D, name)
         jit(f"{name} (njit loop)", lambda c, k=kernel: _loop_ws(k, *A, q, qd, tau, out, work, c))
     jit("crba_ws (njit loop)", lambda c: _loop_crba(D.crba_ws, *A, q, mat, work, c))
@@ -172,12 +179,15 @@ def main(argv: list[str] | None = None) -> None:
     models = ur5_models()
     results = {label: bench_model(bench, model) for label, model in models.items()}
     labels = list(results)
-    rows = list(results[labels[0]])
+    rows = list(dict.fromkeys(row for label in labels for row in results[label]))
     width = max(len(r) for r in rows)
     print(f"{'us per call: median (min)':<{width}}  " + "  ".join(f"{label:>22}" for label in labels))
     for row in rows:
         cells = [
-            f"{results[label][row][0] * 1e6:.3f} ({results[label][row][1] * 1e6:.3f})" for label in labels
+            f"{results[label][row][0] * 1e6:.3f} ({results[label][row][1] * 1e6:.3f})"
+            if row in results[label]
+            else "-"
+            for label in labels
         ]
         print(f"{row:<{width}}  " + "  ".join(f"{cell:>22}" for cell in cells))
     print()
@@ -212,7 +222,13 @@ def main(argv: list[str] | None = None) -> None:
                 D.fd_crba_ws, *A, q, qd, tau, out, w, c
             )
         )
-        print(f"{n:6d}  {t_aba * 1e6:8.3f}  {t_crba * 1e6:10.3f}  {t_aba / t_crba:11.3f}")
+        extra = ""
+        if n == 3:
+            t_fd3 = bench.njit(
+                lambda c, A=A, q=q, qd=qd, tau=tau, out=out, w=work: _loop_ws(D.fd3_ws, *A, q, qd, tau, out, w, c)
+            )
+            extra = f"  fd3_ws {t_fd3 * 1e6:.3f} (aba/fd3 {t_aba / t_fd3:.2f})"
+        print(f"{n:6d}  {t_aba * 1e6:8.3f}  {t_crba * 1e6:10.3f}  {t_aba / t_crba:11.3f}{extra}")
 
 
 if __name__ == "__main__":
