@@ -6,10 +6,12 @@ Phi, speed, noise and seed drawn per run), cut to the first ``--runs`` runs:
 stages (in this process, one thread, run after run as :func:`mrafsc.sweep.run_chunk` does)
     per run: ``apply_parameters`` (the run's scenario dictionary), ``scenario_from_dict``
     (plant, controller, trajectory, encoder), the engine check (``supports_fast``), the compiled
-    loop's kernel (``result.wall_time_s``: :func:`mrafsc.fast.kernels.closed_loop` alone), the
+    loop's kernel (:func:`mrafsc.fast.kernels.closed_loop` alone, timed by a wrapper), the
     rest of ``simulate_fast`` (plant/trajectory compilation, end-effector kinematics of the
     record, result assembly), the chunk's metrics, and ``run_chunk`` itself (everything, per
-    run, from its ``wall_time_s`` column). Medians over the runs.
+    run, from its ``wall_time_s``, ``sim_time_s`` and ``cpu_time_s`` columns). Medians over the
+    runs. ``--timer thread`` times the stages in this thread's CPU time (the machine's other
+    load then matters less).
 sweep (``--sweep``)
     :func:`mrafsc.sweep.run_sweep` on a Dask ``LocalCluster`` (``--workers``, default 2, one
     thread each), as ``mrafsc sweep --config ... --out ...`` runs it: runs/s and plant steps/s
@@ -19,6 +21,7 @@ sweep (``--sweep``)
 
     python benchmarks/bench_sweep.py                     # stages, 100 runs (about 10 s)
     python benchmarks/bench_sweep.py --sweep --runs 400  # also the LocalCluster sweep
+    python benchmarks/bench_sweep.py --timer thread      # stages in this thread's CPU time
     python benchmarks/bench_sweep.py --json out.json
 
 Not a test: timings depend on the machine and its load (printed). The numba kernels are
@@ -63,7 +66,33 @@ def _metrics(result: Any) -> dict[str, Any]:
         return result.metrics()
 
 
-def stages(spec: sw.SweepSpec, n_runs: int) -> dict[str, float]:
+class _KernelClock:
+    """Wraps ``mrafsc.fast.kernels.closed_loop`` (looked up by the compiled loop at each call) to
+    time it with this benchmark's clock, so that the kernel/overhead split can be taken in CPU
+    time too (``--timer thread``: robust when the machine is shared)."""
+
+    def __init__(self, clock: Any) -> None:
+        from mrafsc.fast import kernels
+
+        self.kernels, self.clock, self.last = kernels, clock, 0.0
+        self.inner = kernels.closed_loop
+
+    def __enter__(self) -> _KernelClock:
+        def timed(*args: Any) -> Any:
+            t0 = self.clock()
+            try:
+                return self.inner(*args)
+            finally:
+                self.last = self.clock() - t0
+
+        self.kernels.closed_loop = timed
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.kernels.closed_loop = self.inner
+
+
+def stages(spec: sw.SweepSpec, n_runs: int, clock: Any = time.perf_counter) -> dict[str, float]:
     """Median ms per run of each stage of a run (see the module docstring)."""
     mod, reason = sw._fast_module()
     if mod is None:
@@ -72,8 +101,7 @@ def stages(spec: sw.SweepSpec, n_runs: int) -> dict[str, float]:
     sw._warm_worker(spec.base_data, spec.base_dir, "fast")
     rows: dict[str, list[float]] = {k: [] for k in ("apply_parameters", "scenario_from_dict", "supports_fast",
                                                      "kernel", "simulate_fast_rest", "metrics")}
-    clock = time.perf_counter
-    with warnings.catch_warnings(), np.errstate(all="ignore"):
+    with warnings.catch_warnings(), np.errstate(all="ignore"), _KernelClock(clock) as kc:
         warnings.simplefilter("ignore")
         for i in range(n_runs):
             values = spec.run_parameters(i)
@@ -93,8 +121,8 @@ def stages(spec: sw.SweepSpec, n_runs: int) -> dict[str, float]:
             rows["apply_parameters"].append(t1 - t0)
             rows["scenario_from_dict"].append(t2 - t1)
             rows["supports_fast"].append(t3 - t2)
-            rows["kernel"].append(result.wall_time_s)
-            rows["simulate_fast_rest"].append(t4 - t3 - result.wall_time_s)
+            rows["kernel"].append(kc.last)
+            rows["simulate_fast_rest"].append(t4 - t3 - kc.last)
             rows["metrics"].append(t5 - t4)
     out = {k: 1e3 * statistics.median(v) for k, v in rows.items()}
     out["sum_of_stages"] = sum(out.values())
@@ -107,9 +135,11 @@ def stages(spec: sw.SweepSpec, n_runs: int) -> dict[str, float]:
     t0 = clock()
     cols = sw.run_chunk(task)
     el = clock() - t0
+    # the chunk's own columns: wall time of each run and of its kernel (simulate_fast's timer)
     out["run_chunk_wall"] = 1e3 * float(np.median(cols["wall_time_s"]))
-    out["run_chunk_kernel"] = 1e3 * float(np.median(cols["sim_time_s"]))
-    out["run_chunk_overhead"] = 1e3 * float(np.median(cols["wall_time_s"] - cols["sim_time_s"]))
+    out["run_chunk_kernel_wall"] = 1e3 * float(np.median(cols["sim_time_s"]))
+    out["run_chunk_overhead_wall"] = 1e3 * float(np.median(cols["wall_time_s"] - cols["sim_time_s"]))
+    out["run_chunk_cpu"] = 1e3 * float(np.median(cols["cpu_time_s"]))
     out["run_chunk_per_run_incl_columns"] = 1e3 * el / k
     out["runs"] = n_runs
     return out
@@ -142,13 +172,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--sweep", action="store_true", help="also run the sweep on a LocalCluster")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--json", type=Path, help="write the results here (atomically)")
+    ap.add_argument("--timer", choices=("wall", "thread"), default="wall",
+                    help="stages in wall time (default) or this thread's CPU time")
     a = ap.parse_args(argv)
+    clock = time.perf_counter if a.timer == "wall" else time.thread_time
     spec = example_spec(a.runs)
     load = os.getloadavg()
     print(f"example sweep, {a.runs} runs of {spec.simulated_time_s:g} s ({spec.plant_steps_per_run} plant steps "
           f"each); load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}")
-    res: dict[str, Any] = {"load_average": list(load), "stages_ms": stages(spec, a.runs)}
-    print("\nper run, in-process, median ms:")
+    res: dict[str, Any] = {"load_average": list(load), "timer": a.timer, "stages_ms": stages(spec, a.runs, clock)}
+    print(f"\nper run, in-process, median ms ({a.timer} time; run_chunk_* from the chunk's columns):")
     for k, v in res["stages_ms"].items():
         print(f"  {k:32s} {v:9.3f}" if k != "runs" else f"  {k:32s} {v:9d}")
     if a.sweep:

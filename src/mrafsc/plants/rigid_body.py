@@ -78,8 +78,8 @@ def _check_path(path: Any, owner: str) -> Path:
 
 # Per-process caches of what a URDF file yields (issue 5: a sweep builds the same arm thousands of
 # times with only its payload and friction changed). Keyed by the file (device, inode) and its
-# version (mtime_ns, size), so a file edited in place is parsed again; bounded; the cached objects are never
-# handed out: callers get copies (a pinocchio.Model copy, new arrays).
+# version (mtime_ns, size), so a file edited in place is parsed again; bounded. The cached model is
+# never handed out (callers get a copy); the cached arrays are read-only.
 _CACHE_SIZE = 32
 _EFFORT_CACHE: dict[tuple[Any, ...], dict[str, float]] = {}
 _REDUCED_CACHE: dict[tuple[Any, ...], tuple[Any, ...]] = {}
@@ -320,6 +320,10 @@ class URDFRigidBody:
     ``_gravity``) take contiguous float64 arrays of the right length and are used by
     :class:`~mrafsc.plants.Arm`; the public methods validate their inputs. One
     ``pinocchio.Data`` is kept per object: an object must not be shared between threads.
+
+    The parsed URDF and the reduced model are cached per process (per file version, joints and
+    locked pose; :func:`mrafsc.plants.clear_caches`): each object gets its own copy of the
+    cached model, so building the same arm again costs a model copy, not a URDF parse.
     """
 
     def __init__(
