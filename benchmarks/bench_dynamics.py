@@ -10,10 +10,8 @@ all in one process, medians over ``--repeat`` repeats (``timeit.repeat``) of:
   without (the kernel allocates it), and the RNEA / CRBA kernels for reference.
 
 ``fd3_ws`` (the straight-line 3-joint kernel) is timed on the 3-joint models only;
-``forward_dynamics_ws`` is what the compiled closed loop calls (``fd3`` for 3 joints, ABA otherwise).
-It is ``inline="always"``: ``rk4_substeps`` inlines it and pays only the ``fd3`` cost, but here it is
-passed to the timing loop as a first-class function, so its own compiled version runs, which pays
-numba's reference counting of the 13 arrays (about 0.2 us per call) because of its branch.
+``forward_dynamics_ws`` is what the compiled closed loop calls (``aba_ws``; see the comment at
+``FORWARD_DYNAMICS_METHOD`` for why it does not dispatch to ``fd3_ws``).
 
 Then ``aba_ws`` against ``fd_crba_ws`` (and ``fd3_ws`` at 3 joints) on random serial chains of 1 to
 7 joints, which is how ``FORWARD_DYNAMICS_METHOD`` was chosen.

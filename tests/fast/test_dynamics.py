@@ -580,7 +580,7 @@ def test_fd3_against_pinocchio(three_joint):
         D.forward_dynamics_ws(*arrays, q, qd, tau, outs["forward_dynamics_ws"], work)
         for name, out in outs.items():
             np.testing.assert_allclose(out, ref, **TOL, err_msg=f"{name} sample {k}")
-            assert np.array_equal(out, outs["fd3"]), name
+        assert np.array_equal(outs["fd3_ws"], outs["fd3"])
 
 
 def test_ur5_reduced_fd3(ur5_reduced):
@@ -593,12 +593,12 @@ def test_ur5_reduced_fd3(ur5_reduced):
         ref = pin.aba(model, data, q, qd, tau)
         D.fd3(*arrays, q, qd, tau, out)
         np.testing.assert_allclose(out, ref, **TOL, err_msg=f"sample {k}")
-        np.testing.assert_array_equal(dyn.forward_dynamics(q, qd, tau), out)
+        np.testing.assert_allclose(dyn.forward_dynamics(q, qd, tau), out, **TOL)
 
 
 @pytest.mark.parametrize("n", range(1, 8))
 def test_forward_dynamics_dispatch_random_chains(n):
-    """forward_dynamics(_ws) = fd3 for 3 joints, aba otherwise; all match pin.aba."""
+    """forward_dynamics(_ws) (and fd3_ws at 3 joints) match pin.aba on random chains."""
     rng = np.random.default_rng(60 + n)
     choices = [pin.JointModelRX, pin.JointModelRY, pin.JointModelRZ, None]
     joints = []
@@ -618,5 +618,6 @@ def test_forward_dynamics_dispatch_random_chains(n):
         np.testing.assert_allclose(out, ref, **TOL, err_msg=f"n={n} sample {k}")
         D.forward_dynamics(*arrays, q, qd, tau, plain)
         assert np.array_equal(plain, out)
-        (D.fd3_ws if n == 3 else D.aba_ws)(*arrays, q, qd, tau, same, work)
-        assert np.array_equal(same, out)
+        if n == 3:
+            D.fd3_ws(*arrays, q, qd, tau, same, work)
+            np.testing.assert_allclose(same, ref, **TOL, err_msg=f"fd3 sample {k}")

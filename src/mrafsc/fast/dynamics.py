@@ -29,7 +29,7 @@ gravity``, i.e. ``*ChainData`` or ``*CompiledDynamics.arrays``; ``F`` for the 3 
     aba_ws(*A, q, qd, tau, out_qdd, work)         out_qdd = M(q)^-1 (tau - b(q, qd)), articulated body
     fd_crba_ws(*A, q, qd, tau, out_qdd, work)     the same by CRBA + RNEA(qdd=0) + Cholesky
     fd3_ws(*A, q, qd, tau, out_qdd, work)         the same for exactly 3 joints, straight-line code
-    forward_dynamics_ws(...)                      fd3_ws for 3 joints, else aba_ws (FORWARD_DYNAMICS_METHOD)
+    forward_dynamics_ws(...)                      = aba_ws (FORWARD_DYNAMICS_METHOD; see the comment there)
     fk_position(*A, q, *F, out_p)                 out_p = world position of the frame
     fk_placement(*A, q, *F, out_R, out_p)         world rotation and position of the frame (oMf)
 
@@ -1295,41 +1295,20 @@ def fd3(R, p, axis, mass, com, inertia, armature, gravity, q, qd, tau, out_qdd):
     _fd3_core(R, p, axis, mass, com, inertia, armature, gravity, q, qd, tau, out_qdd)
 
 
-@numba.njit(**_NJI)
-def forward_dynamics_ws(R, p, axis, mass, com, inertia, armature, gravity, q, qd, tau, out_qdd, work):
-    """Forward dynamics with a caller's work buffer: :func:`fd3_ws` for 3 joints, else :func:`aba_ws`."""
-    # Inlined into the caller (numba IR): compiled as a function of its own, the branch makes
-    # numba increment / decrement the reference counts of the arrays on every call (about 0.2 us
-    # here), whether the branch is taken or not.
-    if q.shape[0] == 3:
-        _fd3_core(R, p, axis, mass, com, inertia, armature, gravity, q, qd, tau, out_qdd)
-    else:
-        aba_ws(R, p, axis, mass, com, inertia, armature, gravity, q, qd, tau, out_qdd, work)
-
-
-@numba.njit(**_NJ)
-def forward_dynamics(R, p, axis, mass, com, inertia, armature, gravity, q, qd, tau, out_qdd):
-    """Forward dynamics ``out_qdd = M(q)^-1 (tau - b(q, qd))``: :func:`fd3` for 3 joints, else :func:`aba`."""
-    if q.shape[0] == 3:
-        _fd3_core(R, p, axis, mass, com, inertia, armature, gravity, q, qd, tau, out_qdd)
-    else:
-        work = np.empty(work_shape(q.shape[0]))
-        _kinematics(R, p, axis, mass, com, inertia, q, work)
-        _aba_core(mass, armature, gravity, qd, tau, out_qdd, work)
-
-
-# The forward-dynamics kernel used by default: forward_dynamics_ws is fd3 for 3 joints (the
-# default plant, PUMA 560 joints 1-3) and the articulated-body algorithm otherwise.
-# benchmarks/bench_dynamics.py times them in an njit loop. On the 2-vCPU VM, same process,
-# medians (time.thread_time): PUMA n = 3, aba_ws 0.42 us -> fd3_ws 0.26 us per call (UR5 reduced
-# 0.45 -> 0.29 us); one RK4 stage of kernels.rk4_substeps (drives + dynamics) 0.75 -> 0.60 us
-# (0.63 -> 0.51 us in a quieter run). Why fd3 is faster: no loop and no work buffer (every
-# intermediate stays in a register or a spill slot), sin/cos before anything else (a sincos
-# call spills every live register), M by composite inertias + an LDL^T of 3x3 instead of the
-# 21-entry articulated-inertia updates, and exact run-time shortcuts for identity placements and
-# x/y/z axes. For other n, ABA is as fast as CRBA + Cholesky at 3 joints and faster from 1 to 7
-# joints otherwise (about 10 % for the 6-joint UR5); fd_crba stays as a tested alternative.
-FORWARD_DYNAMICS_METHOD = "fd3 (3 joints), aba (otherwise)"
+# The forward-dynamics kernel used by default: still the articulated-body algorithm, for every n.
+# benchmarks/bench_dynamics.py times the kernels in an njit loop: ABA is as fast as CRBA + Cholesky
+# for 3 joints and faster from 1 to 7 joints otherwise (about 10 % for the 6-joint UR5).
+# fd3_ws (3 joints only) is faster still: same process, 2-vCPU VM, time.thread_time medians, PUMA
+# aba_ws 0.42 us -> fd3_ws 0.26 us per call (UR5 reduced 0.45 -> 0.29 us), and the 12 s case-1
+# simulate_fast with rk4_substeps calling fd3_ws directly: about 47 -> 35 ms. But it cannot be
+# reached from here for free: a forward_dynamics_ws that tests n == 3 and calls (or inlines) fd3
+# or ABA measured no faster than aba_ws in simulate_fast (the branch makes numba increment and
+# decrement the reference counts of the 13 arrays on every call, about 0.2 us, and the inlined
+# version made rk4_substeps slower still). The choice has to be made by the caller, once per run
+# (e.g. a rk4_substeps compiled for fd3_ws when n == 3), so forward_dynamics_ws stays aba_ws.
+FORWARD_DYNAMICS_METHOD = "aba"
+forward_dynamics = aba
+forward_dynamics_ws = aba_ws
 
 
 # --------------------------------------------------------------------------------------------
