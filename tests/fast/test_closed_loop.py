@@ -113,15 +113,30 @@ def test_step_kernel_equals_readable(form: str, law: str) -> None:
 
 @pytest.mark.parametrize("n", [1, 2, 4])
 def test_step_kernel_other_sizes_and_q0(n: int) -> None:
-    """Other sizes, label sets (SISO with 9 labels and MIMO with 5**4 = 625 rules take NumPy's
-    8-accumulator and halving summation paths), reset with q0, and a reference that starts
-    non-finite (the reference model then waits for it)."""
+    """Other sizes, label sets (unequally spaced labels take the kernel's one-exp-per-label
+    path, 9 equally spaced ones its one-exp-per-input path; MIMO has 5**4 = 625 rules), reset
+    with q0, and a reference that starts non-finite (the reference model then waits for it)."""
     rng = np.random.default_rng(n)
     for form, labels in (("mimo", (-1.0, -0.3, 0.0, 0.5, 1.0)), ("siso", tuple(np.linspace(-1.0, 1.0, 9)))):
         params = MRAFSCParams(n_joints=n, form=form, labels=labels, sigma=0.7)
         _random_run(params, rng, 50)
         _random_run(params, rng, 35, q0=rng.normal(size=n), ref_nan_at=(0, 1, 12))
         _random_run(params, rng, 30, ref_nan_at=(0, 2))
+
+
+@pytest.mark.parametrize(("labels", "sigma"), [
+    ((-1.0, 0.0, 1.0), 0.1),    # equally spaced, (x - c_0)^2 / sigma^2 up to 400: the one-exp path
+    ((-1.0, 0.0, 1.0), 0.05),   # up to 1600: past the one-exp path's limit, one exp per label
+    ((-0.2, 0.0, 0.2), 0.06),   # inputs far beyond the outer labels, still the one-exp path (G ~ e^133)
+    ((-0.2, 0.0, 0.2), 0.02),   # the same past the limit
+    ((0.0,), 1.0),              # one label: every basis function is 1
+    ((-1.0, 1.0), 2.0),         # two labels
+])
+def test_step_kernel_label_sets(labels: tuple[float, ...], sigma: float) -> None:
+    """The factored fuzzy basis equals the softmax over the rules for narrow and wide widths."""
+    rng = np.random.default_rng(len(labels) * 1000 + int(sigma * 100))
+    for form in ("mimo", "siso"):
+        _random_run(MRAFSCParams(n_joints=3, form=form, labels=labels, sigma=sigma), rng, 40)
 
 
 def test_fast_mrafsc_protocol() -> None:

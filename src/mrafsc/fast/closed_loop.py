@@ -87,6 +87,17 @@ def controller_params(ctrl: MRAFSC) -> FloatArray:
     rm = ctrl.reference_model
     m = g.n_rules
     n_in = g.n_inputs
+    labels = np.asarray(g.labels, float)
+    s2 = float(g.sigma) ** 2
+    L = labels.size
+    spacing = np.diff(labels)
+    D = float(spacing[0]) if L > 1 else 1.0
+    # One exponential per input (kernels._memberships) for equally spaced labels (to 1e-12
+    # relative) when no strength relative to label 0 can overflow: (x - c_0)^2 / sigma^2 <= 600
+    # for every clipped input |x| <= 1.
+    reach = max(abs(-1.0 - labels[0]), abs(1.0 - labels[0]))
+    uniform = L > 1 and bool(np.all(np.abs(spacing - D) <= 1e-12 * abs(D))) and reach * reach / s2 <= 600.0
+    kappa = np.exp(-(2.0 * np.arange(L) - 1.0) * (D * D / s2)) if uniform else np.zeros(L)
     blocks: list[np.ndarray] = [
         np.asarray(p.beta, float),
         np.asarray(p.scale, float),
@@ -101,6 +112,8 @@ def controller_params(ctrl: MRAFSC) -> FloatArray:
         np.asarray(rm.a1, float),
         np.asarray(g.centers, float).reshape(-1),
         np.asarray(g.widths, float) ** 2,
+        np.asarray(g.labels, float),
+        kappa,
     ]
     header = np.zeros(_k.P_HEADER)
     header[0] = n
@@ -112,17 +125,23 @@ def controller_params(ctrl: MRAFSC) -> FloatArray:
     header[6] = ctrl.dt
     header[7] = ctrl._alpha
     header[8] = n_in
+    header[22] = g.n_labels
+    header[24] = s2
+    header[25] = 1.0 if uniform else 0.0
+    header[26] = D
+    header[28] = 2.0 * D / s2
     off = _k.P_HEADER
     for i, b in enumerate(blocks):
-        header[9 + i] = off
+        header[9 + i if i < 13 else (23 if i == 13 else 27)] = off
         off += b.size
     out = np.concatenate([header, *blocks])
     return out
 
 
-def controller_state(n: int, m: int) -> FloatArray:
-    """A fresh (reset) flat state array ``S`` for ``n`` joints and ``m`` rules per rule base."""
-    sizes = [m * n, m * n, 2 * n, n, n, n, n, n, n, n, n, m * n]
+def controller_state(n: int, m: int, n_labels: int) -> FloatArray:
+    """A fresh (reset) flat state array ``S`` for ``n`` joints, ``m`` rules per rule base and
+    ``n_labels`` labels per input (the rule base has at most ``n`` inputs)."""
+    sizes = [m * n, m, 2 * n, n, n, n, n, n, n, n, n, n * n_labels]
     S = np.zeros(_k.S_HEADER + sum(sizes))
     off = _k.S_HEADER
     for i, size in enumerate(sizes):
@@ -190,7 +209,7 @@ class FastMRAFSC:
         n, m = self.n_joints, r.grid.n_rules
         self._shape = (n,)
         P = controller_params(r)
-        S = controller_state(n, m)
+        S = controller_state(n, m, r.grid.n_labels)
         # One array [len(P), P, S] so that a step unboxes 4 arguments, not 5.
         self._PS = np.concatenate([[float(P.size)], P, S])
         self._P = self._PS[1 : 1 + P.size]
@@ -240,7 +259,7 @@ class FastMRAFSC:
     @property
     def theta_(self) -> FloatArray:
         m, n = self.grid.n_rules, self.n_joints
-        return self._view(6, m * n).reshape(m, n)
+        return self._view(6, m * n).reshape(n, m).T.copy()
 
     @property
     def w_(self) -> FloatArray:
@@ -275,15 +294,16 @@ class FastMRAFSC:
 
 
 def _basis_matrix(S: FloatArray, form: str, m: int, n: int) -> FloatArray:
-    """The basis matrix W (m, n) of the last step (the MIMO state keeps only its column w)."""
+    """The basis matrix W (m, n) of the last step (the MIMO state keeps only its column w; in the
+    SISO form, column j is joint j's memberships)."""
     if form == "mimo":
         return np.repeat(_block(S, 7, m)[:, None], n, axis=1)
-    return _block(S, 7, m * n).reshape(m, n).copy()
+    return _block(S, 17, m * n).reshape(n, m).T.copy()
 
 
 def _state_from_readable(ctrl: MRAFSC) -> FloatArray:
     """A state array holding a readable controller's current state (it must be freshly reset)."""
-    S = controller_state(ctrl.n_joints, ctrl.grid.n_rules)
+    S = controller_state(ctrl.n_joints, ctrl.grid.n_rules, ctrl.grid.n_labels)
     _reset_state(S, ctrl._q0)
     return S
 
@@ -291,7 +311,7 @@ def _state_from_readable(ctrl: MRAFSC) -> FloatArray:
 def _write_back(ctrl: MRAFSC, S: FloatArray) -> None:
     """Leave a readable MRAFSC in the state the compiled run ended in (as simulate would)."""
     n, m = ctrl.n_joints, ctrl.grid.n_rules
-    ctrl.theta_ = _block(S, 6, m * n).reshape(m, n).copy()
+    ctrl.theta_ = _block(S, 6, m * n).reshape(n, m).T.copy()
     ctrl.w_ = _basis_matrix(S, ctrl.params.form, m, n)
     ctrl._z = _block(S, 8, 2 * n).reshape(n, 2).copy() if S[0] else None
     ctrl._e_prev = _block(S, 9, n).copy() if S[1] else None

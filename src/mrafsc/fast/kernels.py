@@ -64,12 +64,16 @@ _JIT = {"cache": True, "nogil": True, "fastmath": False, "error_model": "numpy"}
 # (0 feedforward, 1 filter), 6 dt, 7 alpha (derivative filter pole), 8 n_in (inputs per rule base),
 # then offsets of the blocks: 9 beta, 10 scale, 11 eta, 12 mu (0 without e-modification),
 # 13 Phi, 14 theta_max, 15 output_gain, 16 voltage_limit, 17 Ad (n, 2, 2), 18 Bd (n, 2),
-# 19 a1, 20 centers (m, n_in), 21 widths^2 (m,).
-P_HEADER = 22
+# 19 a1, 20 centers (m, n_in), 21 widths^2 (m,); 22 L (labels per input), 23 offset of the labels
+# block (L,), 24 sigma^2 (the grid's one width, squared), 25 one exponential per input (equally
+# spaced labels, no overflow; see _memberships), 26 the label spacing D, 27 offset of kappa (L,):
+# kappa_l = exp(-(2l - 1) D^2 / sigma^2), 28 2 D / sigma^2.
+P_HEADER = 29
 # S header: 0 has_z, 1 has_e_prev, 2 gap, 3 n_faults, 4 has_q0, 5 fault at the last step (0/1);
-# then offsets: 6 theta (m, n), 7 W (m, n; MIMO: only w, the first m values, since every column
-# of the MIMO basis matrix is w), 8 z (n, 2), 9 e_prev, 10 de, 11 s, 12 e, 13 q_m, 14 u, 15 q0,
-# 16 x (n), 17 log-w scratch (m, n).
+# then offsets: 6 theta (n, m: joint-major, theta_[:, j] is contiguous), 7 W (MIMO: w (m), since
+# every column of the MIMO basis matrix is w; SISO: unused), 8 z (n, 2), 9 e_prev, 10 de, 11 s,
+# 12 e, 13 q_m, 14 u, 15 q0, 16 x (n), 17 memberships (n, L): row i = the normalized memberships
+# of input i (SISO: W[:, j] is row j).
 S_HEADER = 18
 
 
@@ -194,6 +198,69 @@ def _ref_advance(P, S, n, rq):  # pragma: no cover - compiled
         S[oz + 2 * j + 1] = n1
 
 
+
+@numba.njit(cache=True, nogil=True, fastmath=False, error_model="numpy", inline="always")
+def _memberships(P, olab, nl, xi, out):  # pragma: no cover - compiled
+    """Normalized Gaussian memberships of one input ``xi`` in its ``nl`` labels, into ``out``.
+
+    Eq. (6) for one input: ``e_l = exp(-(c_l - xi)^2 / sigma^2)`` up to a common factor, divided
+    by their sum. For equally spaced labels (header 25 set; spacing D) the strengths relative to
+    label 0 follow ``e_l = e_(l-1) G kappa_l`` with ``G = exp(2 D (xi - c_0) / sigma^2)`` and
+    ``kappa_l = exp(-(2l - 1) D^2 / sigma^2)``: one exponential per input. Header 25 is set only
+    when no ``e_l`` can overflow for ``|xi| <= 1`` (``max (xi - c_0)^2 / sigma^2 <= 600``); otherwise
+    one exponential per label, after subtracting the largest log-strength.
+    """
+    if P[25] != 0.0:
+        okap = int(P[27])
+        G = math.exp(P[28] * (xi - P[olab]))
+        r = 1.0
+        out[0] = 1.0
+        tot = 1.0
+        for l in range(1, nl):
+            r = r * (G * P[okap + l])
+            out[l] = r
+            tot += r
+    else:
+        s2 = P[24]
+        mx = -np.inf
+        for l in range(nl):
+            d = P[olab + l] - xi
+            lw = -(d * d) / s2
+            out[l] = lw
+            if lw > mx or l == 0:
+                mx = lw
+        tot = 0.0
+        for l in range(nl):
+            v = math.exp(out[l] - mx)
+            out[l] = v
+            tot += v
+    inv = 1.0 / tot
+    for l in range(nl):
+        out[l] = out[l] * inv
+
+
+@numba.njit(cache=True, nogil=True, fastmath=False, error_model="numpy", inline="always")
+def _dot(a, b, m):  # pragma: no cover - compiled
+    """sum_k a[k] b[k] over k < m with four interleaved partial sums (pairs of them added last)."""
+    a0 = 0.0
+    a1 = 0.0
+    a2 = 0.0
+    a3 = 0.0
+    stop = m - m % 4
+    k = 0
+    while k < stop:
+        a0 += a[k] * b[k]
+        a1 += a[k + 1] * b[k + 1]
+        a2 += a[k + 2] * b[k + 2]
+        a3 += a[k + 3] * b[k + 3]
+        k += 4
+    acc = (a0 + a1) + (a2 + a3)
+    while k < m:
+        acc += a[k] * b[k]
+        k += 1
+    return acc
+
+
 @numba.njit(**_JIT)
 def mrafsc_step(P, S, q, rq, rqd):  # pragma: no cover - compiled
     """One MRAFSC control period (:meth:`MRAFSC.step`), in place on the state ``S``.
@@ -307,51 +374,54 @@ def mrafsc_step(P, S, q, rq, rqd):  # pragma: no cover - compiled
     S[1] = 1.0
     S[2] = 1.0
 
-    # Fuzzy basis (fuzzy.fuzzy_basis): softmax of the Gaussian log-strengths.
+    # Fuzzy basis (fuzzy.fuzzy_basis). The grid is a product of one label set per input with one
+    # width, so the rule strengths factor: w_k = prod_i mu_i(l_i(k)) with mu_i the normalized
+    # memberships of input i (Eq. 6's sum over the L**n rules is the product of the n sums over
+    # L labels): _memberships costs one exponential per input for equally spaced labels, L
+    # otherwise, instead of L**n. Equal to the softmax over the rules to rounding
+    # (tests/fast/test_closed_loop.py).
+    nl = int(P[22])
+    olab = int(P[23])
+    for i in range(n):
+        _memberships(P, olab, nl, S[ox + i], S[olw + i * nl : olw + (i + 1) * nl])
     if form == 0:
-        mx = -np.inf
-        for k in range(m):
-            acc = 0.0
+        # The products, input 1 slowest (RuleGrid's lexicographic order).
+        W = S[oW : oW + m]
+        if n_in == 3:  # the paper's case, as three plain loops
+            m0 = S[olw : olw + nl]
+            m1 = S[olw + nl : olw + 2 * nl]
+            m2 = S[olw + 2 * nl : olw + 3 * nl]
+            k = 0
+            for a in range(nl):
+                for b in range(nl):
+                    wab = m0[a] * m1[b]
+                    for c in range(nl):
+                        W[k] = wab * m2[c]
+                        k += 1
+        else:  # expand in place, one input at a time
+            W[0] = 1.0
+            size = 1
             for i in range(n_in):
-                d = P[oc + k * n_in + i] - S[ox + i]
-                acc += d * d
-            lw = -acc / P[ow2 + k]
-            S[olw + k] = lw
-            if lw > mx or k == 0:
-                mx = lw
-        for k in range(m):
-            S[olw + k] = np.exp(S[olw + k] - mx)
-        tot = pairwise_sum(S, olw, m)
-        for k in range(m):
-            S[oW + k] = S[olw + k] / tot
-    else:  # joint j's own one-input rule base over x_j (fuzzy_basis(x[j:j+1], ...))
-        for j in range(n):
-            xj = S[ox + j]
-            ob = olw + j * m
-            mx = -np.inf
-            for k in range(m):
-                d = P[oc + k] - xj
-                lw = -(d * d) / P[ow2 + k]
-                S[ob + k] = lw
-                if lw > mx or k == 0:
-                    mx = lw
-            for k in range(m):
-                S[ob + k] = np.exp(S[ob + k] - mx)
-            tot = pairwise_sum(S, ob, m)
-            for k in range(m):
-                S[oW + k * n + j] = S[ob + k] / tot
+                mu = S[olw + i * nl : olw + (i + 1) * nl]
+                for b in range(size - 1, -1, -1):
+                    wb = W[b]
+                    for l in range(nl - 1, -1, -1):
+                        W[b * nl + l] = wb * mu[l]
+                size *= nl
 
-    # Adaptive law (adaptation.update_theta) on the clipped input x, column by column:
-    # theta_j <- decay theta_j + gain (eta drive) W_j, projected; u_j = K sum_k theta_kj W_kj.
+    # Adaptive law (adaptation.update_theta) on the clipped input x, joint by joint (theta is
+    # stored joint-major, (n, m), so that column j is contiguous):
+    # theta_kj <- decay_j theta_kj + gain_j eta_j drive_j W_kj, projected; u_j = K_j sum_k theta_kj W_kj.
     for j in range(n):
         x = S[ox + j]
         eta = P[oeta + j]
         Phi = P[oPhi + j]
         a = P[omu + j] * eta * abs(x)
         aT = a * dt
-        decay = np.exp(-aT)
+        em = math.expm1(-aT)
+        decay = 1.0 + em  # exp(-aT), from the expm1 that the gain needs anyway
         if aT > 1e-12:
-            gain = -math.expm1(-aT) / (a if a > 0 else 1.0)
+            gain = -em / (a if a > 0 else 1.0)
         else:
             gain = dt
         if law == 0:
@@ -366,22 +436,18 @@ def mrafsc_step(P, S, q, rq, rqd):  # pragma: no cover - compiled
                 ax = 0.0
             sg = 1.0 if x > 0 else (-1.0 if x < 0 else (0.0 if x == 0 else x))
             drive = sg * ax
-        ed = eta * drive
-        tmax = P[otm + j]
-        ow = oW if form == 0 else oW + j
-        sw = 1 if form == 0 else n
-        acc = 0.0
-        for k in range(m):
-            idx = oth + k * n + j
-            w = S[ow + k * sw]
-            th = decay * S[idx] + gain * (ed * w)
-            if proj:
-                th = _clip(th, -tmax, tmax)
-            S[idx] = th
-            if k == 0:
-                acc = th * w
-            else:
-                acc = acc + th * w
+        gd = gain * (eta * drive)
+        ow = oW if form == 0 else olw + j * nl  # SISO: W_j is joint j's memberships
+        th = S[oth + j * m : oth + (j + 1) * m]  # views: simpler loops than offsets into S
+        w = S[ow : ow + m]
+        if proj:
+            tmax = P[otm + j]
+            for k in range(m):
+                th[k] = _clip(decay * th[k] + gd * w[k], -tmax, tmax)
+        else:
+            for k in range(m):
+                th[k] = decay * th[k] + gd * w[k]
+        acc = _dot(th, w, m)
         vl = P[ovl + j]
         S[ou + j] = _clip(P[ogain + j] * acc, -vl, vl)
     _ref_advance(P, S, n, rq)
@@ -651,8 +717,8 @@ def closed_loop(
                 rec_u[j, i] = u[i]
             drive_torque_into(u, x, DP, rec_tau[j])
             mx = 0.0
-            for r in range(mn):
-                th = S[oth + r]
+            for r in range(mn):  # row-major (m, n) order, as np.linalg.norm(theta_) sums
+                th = S[oth + (r % n) * m + r // n]
                 sq[r] = th * th
                 a = abs(th)
                 if a > mx or r == 0:
@@ -662,7 +728,7 @@ def closed_loop(
             if record_theta:
                 for r in range(m):
                     for c in range(n):
-                        theta_hist[j, r, c] = S[oth + r * n + c]
+                        theta_hist[j, r, c] = S[oth + c * m + r]
             j += 1
         # 3. zero-order hold over the RK4 substeps
         rk4_substeps(t, h, sub, x, u, bare, loaded, loaded_from, loaded_until, DP, buf, work)
