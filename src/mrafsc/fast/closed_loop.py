@@ -69,7 +69,7 @@ def _packed_kernel() -> Any:
     """:func:`mrafsc.fast.kernels.mrafsc_step_packed_impl` compiled (or loaded from the cache) for
     its one signature, on first use."""
     if not _PACKED:
-        _PACKED.append(numba.njit(_k.PACKED_SIGNATURE, cache=True, nogil=True, error_model="numpy")(
+        _PACKED.append(numba.njit(_k.PACKED_SIGNATURE, cache=True, nogil=True, error_model="numpy", _nrt=False)(
             _k.mrafsc_step_packed_impl))
     return _PACKED[0]
 

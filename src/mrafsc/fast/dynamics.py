@@ -29,7 +29,7 @@ gravity``, i.e. ``*ChainData`` or ``*CompiledDynamics.arrays``; ``F`` for the 3 
     aba_ws(*A, q, qd, tau, out_qdd, work)         out_qdd = M(q)^-1 (tau - b(q, qd)), articulated body
     fd_crba_ws(*A, q, qd, tau, out_qdd, work)     the same by CRBA + RNEA(qdd=0) + Cholesky
     fd3_ws(*A, q, qd, tau, out_qdd, work)         the same for exactly 3 joints, straight-line code
-    forward_dynamics_ws(...)                      = aba_ws (FORWARD_DYNAMICS_METHOD; see the comment there)
+    forward_dynamics_ws(...)                      fd3_ws for 3 joints, else aba_ws (FORWARD_DYNAMICS_METHOD)
     fk_position(*A, q, *F, out_p)                 out_p = world position of the frame
     fk_placement(*A, q, *F, out_R, out_p)         world rotation and position of the frame (oMf)
 
@@ -819,28 +819,28 @@ def _cholesky_solve(work, n, rhs_out):
 # allocate the work buffer and call them: simpler to use, slower (see benchmarks/bench_dynamics.py).
 
 
-@numba.njit(cache=True, fastmath=False)
+@numba.njit(cache=True, fastmath=False, _nrt=False)
 def rnea_ws(R, p, axis, mass, com, inertia, armature, gravity, q, qd, qdd, out_tau, work):
     """Inverse dynamics ``out_tau = M(q) qdd + b(q, qd)`` (RNEA) with a caller's work buffer."""
     _kinematics(R, p, axis, mass, com, inertia, q, work)
     _rnea_core(mass, armature, gravity, qd, qdd, True, out_tau, work)
 
 
-@numba.njit(cache=True, fastmath=False)
+@numba.njit(cache=True, fastmath=False, _nrt=False)
 def crba_ws(R, p, axis, mass, com, inertia, armature, gravity, q, out_M, work):
     """Joint-space inertia matrix ``out_M = M(q)`` (CRBA) with a caller's work buffer."""
     _kinematics(R, p, axis, mass, com, inertia, q, work)
     _crba_core(mass, armature, out_M, work)
 
 
-@numba.njit(cache=True, fastmath=False)
+@numba.njit(cache=True, fastmath=False, _nrt=False)
 def aba_ws(R, p, axis, mass, com, inertia, armature, gravity, q, qd, tau, out_qdd, work):
     """Forward dynamics by the articulated-body algorithm with a caller's work buffer."""
     _kinematics(R, p, axis, mass, com, inertia, q, work)
     _aba_core(mass, armature, gravity, qd, tau, out_qdd, work)
 
 
-@numba.njit(cache=True, fastmath=False)
+@numba.njit(cache=True, fastmath=False, _nrt=False)
 def fd_crba_ws(R, p, axis, mass, com, inertia, armature, gravity, q, qd, tau, out_qdd, work):
     """Forward dynamics by CRBA + RNEA(qdd = 0) + Cholesky with a caller's work buffer."""
     n = q.shape[0]
@@ -936,7 +936,7 @@ def _fk_core(R, p, axis, q, frame_joint):
     return o, px, py, pz
 
 
-@numba.njit(cache=True, fastmath=False)
+@numba.njit(cache=True, fastmath=False, _nrt=False)
 def fk_position(R, p, axis, mass, com, inertia, armature, gravity, q, frame_joint, frame_R, frame_p, out_p):
     """World position of a frame at ``frame_p`` in the frame of joint ``frame_joint`` (-1: world)."""
     o, px, py, pz = _fk_core(R, p, axis, q, frame_joint)
@@ -948,7 +948,7 @@ def fk_position(R, p, axis, mass, com, inertia, armature, gravity, q, frame_join
     out_p[2] = pz + o[6] * fx + o[7] * fy + o[8] * fz
 
 
-@numba.njit(cache=True, fastmath=False)
+@numba.njit(cache=True, fastmath=False, _nrt=False)
 def fk_placement(
     R, p, axis, mass, com, inertia, armature, gravity, q, frame_joint, frame_R, frame_p, out_R, out_p
 ):
@@ -976,6 +976,10 @@ def fk_placement(
 # inertia about the world origin is the 10-tuple (m, h = m c, I = (xx, xy, xz, yy, yz, zz)).
 
 _NJ = {"cache": True, "fastmath": False, "error_model": "numpy"}
+# Kernels that allocate nothing are compiled without numba's reference counting (NRT): with it,
+# every call from another compiled function increments and decrements the count of each array
+# argument atomically, about 0.2 us per call for the 13 arrays of a forward-dynamics call.
+_NJ_HOT = {**_NJ, "_nrt": False}
 _NJI = {"cache": True, "fastmath": False, "error_model": "numpy", "inline": "always"}
 
 
@@ -1283,7 +1287,7 @@ def _fd3_core(R, p, axis, mass, com, inertia, armature, gravity, q, qd, tau, out
     out_qdd[2] = x2
 
 
-@numba.njit(**_NJ)
+@numba.njit(**_NJ_HOT)
 def fd3_ws(R, p, axis, mass, com, inertia, armature, gravity, q, qd, tau, out_qdd, work):
     """Forward dynamics of a chain of exactly 3 joints (``work`` is not used)."""
     _fd3_core(R, p, axis, mass, com, inertia, armature, gravity, q, qd, tau, out_qdd)
@@ -1295,20 +1299,33 @@ def fd3(R, p, axis, mass, com, inertia, armature, gravity, q, qd, tau, out_qdd):
     _fd3_core(R, p, axis, mass, com, inertia, armature, gravity, q, qd, tau, out_qdd)
 
 
-# The forward-dynamics kernel used by default: still the articulated-body algorithm, for every n.
-# benchmarks/bench_dynamics.py times the kernels in an njit loop: ABA is as fast as CRBA + Cholesky
-# for 3 joints and faster from 1 to 7 joints otherwise (about 10 % for the 6-joint UR5).
-# fd3_ws (3 joints only) is faster still: same process, 2-vCPU VM, time.thread_time medians, PUMA
-# aba_ws 0.42 us -> fd3_ws 0.26 us per call (UR5 reduced 0.45 -> 0.29 us), and the 12 s case-1
-# simulate_fast with rk4_substeps calling fd3_ws directly: about 47 -> 35 ms. But it cannot be
-# reached from here for free: a forward_dynamics_ws that tests n == 3 and calls (or inlines) fd3
-# or ABA measured no faster than aba_ws in simulate_fast (the branch makes numba increment and
-# decrement the reference counts of the 13 arrays on every call, about 0.2 us, and the inlined
-# version made rk4_substeps slower still). The choice has to be made by the caller, once per run
-# (e.g. a rk4_substeps compiled for fd3_ws when n == 3), so forward_dynamics_ws stays aba_ws.
-FORWARD_DYNAMICS_METHOD = "aba"
-forward_dynamics = aba
-forward_dynamics_ws = aba_ws
+# The forward-dynamics kernels used by default. benchmarks/bench_dynamics.py times the kernels in an
+# njit loop: ABA is as fast as CRBA + Cholesky for 3 joints and faster from 1 to 7 joints otherwise
+# (about 10 % for the 6-joint UR5); fd3 (3 joints only) is faster still: PUMA aba_ws 0.42 us ->
+# fd3_ws 0.26 us per call (UR5 reduced 0.45 -> 0.29 us; 2-vCPU VM, time.thread_time medians).
+# forward_dynamics_ws picks fd3_ws when n == 3 and aba_ws otherwise. The test costs nothing
+# because the kernels are compiled without reference counting (_NJ_HOT): with it, the branch made
+# numba increment and decrement the counts of the 13 arrays on every call (about 0.2 us), which
+# cancelled fd3's gain.
+FORWARD_DYNAMICS_METHOD = "fd3 for 3 joints, aba otherwise"
+
+
+@numba.njit(**_NJ_HOT)
+def forward_dynamics_ws(R, p, axis, mass, com, inertia, armature, gravity, q, qd, tau, out_qdd, work):
+    """Forward dynamics with a work buffer: :func:`fd3_ws` for 3 joints, :func:`aba_ws` otherwise."""
+    if q.shape[0] == 3:
+        _fd3_core(R, p, axis, mass, com, inertia, armature, gravity, q, qd, tau, out_qdd)
+    else:
+        aba_ws(R, p, axis, mass, com, inertia, armature, gravity, q, qd, tau, out_qdd, work)
+
+
+@numba.njit(**_NJ)
+def forward_dynamics(R, p, axis, mass, com, inertia, armature, gravity, q, qd, tau, out_qdd):
+    """Forward dynamics without a work buffer: :func:`fd3` for 3 joints, :func:`aba` otherwise."""
+    if q.shape[0] == 3:
+        _fd3_core(R, p, axis, mass, com, inertia, armature, gravity, q, qd, tau, out_qdd)
+    else:
+        aba(R, p, axis, mass, com, inertia, armature, gravity, q, qd, tau, out_qdd)
 
 
 # --------------------------------------------------------------------------------------------

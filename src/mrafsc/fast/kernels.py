@@ -57,6 +57,10 @@ __all__ = [
 
 
 _JIT = {"cache": True, "nogil": True, "fastmath": False, "error_model": "numpy"}
+# The kernels of the loop allocate nothing and are compiled without numba's reference counting:
+# with it, every call between compiled functions increments and decrements the count of each array
+# argument atomically (about 15 ns per array on the 2-vCPU VM; 13 arrays per dynamics call).
+_HOT = {**_JIT, "_nrt": False}
 
 # ------------------------------------------------------------------------------ layouts
 # P header: 0 n, 1 m (rules per rule base), 2 form (0 mimo, 1 siso), 3 law code (LAWS order:
@@ -113,21 +117,18 @@ def _pairwise_block(a, start, count):  # pragma: no cover - compiled
     return res
 
 
-@numba.njit(**_JIT)
-def pairwise_sum(a, start, count):  # pragma: no cover - compiled
+@numba.njit(**_HOT)
+def pairwise_sum_ws(a, start, count, fs, fc, fst, vals):  # pragma: no cover - compiled
     """``np.sum`` of the contiguous float64 slice ``a[start:start+count]``, bit for bit.
 
     NumPy sums contiguous float64 data pairwise: fewer than 8 values in a row, up to 128 with
     8 interleaved accumulators, more by halving (at a multiple of 8) and adding the halves.
-    The halving is done here with an explicit stack (numba cannot cache recursive functions).
+    The halving is done here with an explicit stack (numba cannot cache recursive functions):
+    ``fs``, ``fc``, ``fst`` (int64) and ``vals`` (float64) are buffers of 64 entries.
     """
     if count <= 128:
         return _pairwise_block(a, start, count)
     # Post-order walk of NumPy's recursion tree: (start, count, state) frames and a value stack.
-    fs = np.empty(64, dtype=np.int64)
-    fc = np.empty(64, dtype=np.int64)
-    fst = np.empty(64, dtype=np.int64)
-    vals = np.empty(64)
     top = 0
     nv = 0
     fs[0] = start
@@ -164,6 +165,16 @@ def pairwise_sum(a, start, count):  # pragma: no cover - compiled
             nv += 1
             top -= 1
     return vals[0]
+
+
+@numba.njit(**_JIT)
+def pairwise_sum(a, start, count):  # pragma: no cover - compiled
+    """``np.sum`` of the contiguous float64 slice ``a[start:start+count]``, bit for bit
+    (:func:`pairwise_sum_ws` with its own stack)."""
+    if count <= 128:
+        return _pairwise_block(a, start, count)
+    return pairwise_sum_ws(a, start, count, np.empty(64, dtype=np.int64), np.empty(64, dtype=np.int64),
+                           np.empty(64, dtype=np.int64), np.empty(64))
 
 
 @numba.njit(cache=True, nogil=True, fastmath=False, error_model="numpy", inline="always")
@@ -261,7 +272,7 @@ def _dot(a, b, m):  # pragma: no cover - compiled
     return acc
 
 
-@numba.njit(**_JIT)
+@numba.njit(**_HOT)
 def mrafsc_step(P, S, q, rq, rqd):  # pragma: no cover - compiled
     """One MRAFSC control period (:meth:`MRAFSC.step`), in place on the state ``S``.
 
@@ -468,7 +479,7 @@ def mrafsc_step_packed_impl(PS, q, rq, rqd):  # pragma: no cover - compiled
 PACKED_SIGNATURE = "int64(float64[::1], float64[::1], float64[::1], float64[::1])"
 
 
-@numba.njit(**_JIT)
+@numba.njit(**_HOT)
 def mrafsc_step_loop(P, S, Q, RQ, RQD, U):  # pragma: no cover - compiled
     """``len(Q)`` consecutive :func:`mrafsc_step` calls inside compiled code (benchmarks, tests):
     row k of ``U`` receives the command of step k."""
@@ -485,7 +496,7 @@ def mrafsc_step_loop(P, S, Q, RQ, RQD, U):  # pragma: no cover - compiled
 # Leaf kinds: 0 Sinusoid, 1 SpeedSchedule continuous, 2 SpeedSchedule literal (lv rows amplitude,
 # omega, phase, offset; ls = switch_time, factor), 3 Constant (lv row 0 = q), 4 Quintic
 # (lv rows q0, q1; ls = t0, t1).
-@numba.njit(**_JIT)
+@numba.njit(**_HOT)
 def traj_eval(wk, wf, woff, leaf, lv, ls, t, q, qd, qdd):  # pragma: no cover - compiled
     """Desired q, qd, qdd at time ``t`` (written into the (n,) buffers), as ``traj.sample(t)``."""
     n = q.shape[0]
@@ -551,7 +562,7 @@ def traj_eval(wk, wf, woff, leaf, lv, ls, t, q, qd, qdd):  # pragma: no cover - 
 
 
 # ------------------------------------------------------------------------------ plant
-@numba.njit(**_JIT)
+@numba.njit(**_HOT)
 def rk4_substeps(t, h, sub, x, u, bare, loaded, loaded_from, loaded_until, DP, buf, work):
     # pragma: no cover - compiled
     """``sub`` RK4 steps of h with u held, from t (simulation.rk4_step); x is updated in place.
@@ -603,7 +614,7 @@ def rk4_substeps(t, h, sub, x, u, bare, loaded, loaded_from, loaded_until, DP, b
             x[r] = x[r] + h6 * (buf[0, r] + 2.0 * buf[1, r] + 2.0 * buf[2, r] + buf[3, r])
 
 
-@numba.njit(**_JIT)
+@numba.njit(**_HOT)
 def fk_batch(ch, fj, fR, fp, Q, out):  # pragma: no cover - compiled
     """World position of a frame for every row of ``Q`` (fk_position), into ``out`` (N, 3)."""
     R, p, axis, mass, com, inertia, arm, g = ch
@@ -612,8 +623,8 @@ def fk_batch(ch, fj, fR, fp, Q, out):  # pragma: no cover - compiled
 
 
 # ------------------------------------------------------------------------------ closed loop
-@numba.njit(**_JIT)
-def closed_loop(
+@numba.njit(**_HOT)
+def _closed_loop_core(
     P,
     S,
     wk,
@@ -655,12 +666,13 @@ def closed_loop(
     theta_hist,
     Ybuf,
     fail_u,
+    scratch,
+    buf,
+    work,
+    istack,
 ):  # pragma: no cover - compiled
-    """The sampled-data loop of :func:`mrafsc.simulation.simulate` (see the module docstring).
-
-    Returns ``(status, k)``: 0 = finished; 1 = non-finite command at step k (in ``fail_u``);
-    2 = the plant state became non-finite during step k.
-    """
+    """:func:`closed_loop` on preallocated buffers: ``scratch`` (5 n + m n + 64,), ``buf`` (9, 2 n),
+    ``work`` (``work_shape(n)``), ``istack`` (3, 64) int64."""
     n = int(P[0])
     m = int(P[1])
     oth = int(S[6])
@@ -668,14 +680,13 @@ def closed_loop(
     ou = int(S[14])
     os_ = int(S[11])
     mn = m * n
-    rq = np.empty(n)
-    rqd = np.empty(n)
-    rqdd = np.empty(n)
-    qm = np.empty(n)
-    u = np.empty(n)
-    sq = np.empty(mn)
-    buf = np.empty((9, 2 * n))
-    work = np.empty(_dyn.work_shape(n))
+    rq = scratch[0:n]
+    rqd = scratch[n : 2 * n]
+    rqdd = scratch[2 * n : 3 * n]
+    qm = scratch[3 * n : 4 * n]
+    u = scratch[4 * n : 5 * n]
+    sq = scratch[5 * n : 5 * n + mn]
+    vals = scratch[5 * n + mn : 5 * n + mn + 64]
     j = 0
     for k in range(N_all):
         t = k * T
@@ -723,7 +734,10 @@ def closed_loop(
                 a = abs(th)
                 if a > mx or r == 0:
                     mx = a
-            th_norm[j] = math.sqrt(pairwise_sum(sq, 0, mn))
+            if mn <= 128:
+                th_norm[j] = math.sqrt(_pairwise_block(sq, 0, mn))
+            else:
+                th_norm[j] = math.sqrt(pairwise_sum_ws(sq, 0, mn, istack[0], istack[1], istack[2], vals))
             th_max[j] = mx
             if record_theta:
                 for r in range(m):
@@ -736,3 +750,64 @@ def closed_loop(
             if not math.isfinite(x[r]):
                 return 2, k
     return 0, N_all
+
+
+@numba.njit(**_JIT)
+def closed_loop(
+    P,
+    S,
+    wk,
+    wf,
+    woff,
+    leaf,
+    lv,
+    ls,
+    bare,
+    loaded,
+    loaded_from,
+    loaded_until,
+    DP,
+    enc_on,
+    res,
+    noise_on,
+    noise_std,
+    Z,
+    delay,
+    N_all,
+    stride,
+    T,
+    h,
+    sub,
+    x,
+    rec_t,
+    rec_q,
+    rec_qd,
+    rec_qmeas,
+    rec_qdes,
+    rec_qm,
+    rec_e,
+    rec_s,
+    rec_u,
+    rec_tau,
+    th_norm,
+    th_max,
+    record_theta,
+    theta_hist,
+    Ybuf,
+    fail_u,
+):  # pragma: no cover - compiled
+    """The sampled-data loop of :func:`mrafsc.simulation.simulate` (see the module docstring).
+
+    Allocates the loop's buffers once and runs :func:`_closed_loop_core` (compiled without
+    reference counting). Returns ``(status, k)``: 0 = finished; 1 = non-finite command at step k
+    (in ``fail_u``); 2 = the plant state became non-finite during step k.
+    """
+    n = int(P[0])
+    mn = int(P[1]) * n
+    return _closed_loop_core(
+        P, S, wk, wf, woff, leaf, lv, ls, bare, loaded, loaded_from, loaded_until, DP, enc_on, res, noise_on,
+        noise_std, Z, delay, N_all, stride, T, h, sub, x, rec_t, rec_q, rec_qd, rec_qmeas, rec_qdes, rec_qm,
+        rec_e, rec_s, rec_u, rec_tau, th_norm, th_max, record_theta, theta_hist, Ybuf, fail_u,
+        np.empty(5 * n + mn + 64), np.empty((9, 2 * n)), np.empty(_dyn.work_shape(n)),
+        np.empty((3, 64), dtype=np.int64),
+    )

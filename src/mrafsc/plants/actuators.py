@@ -51,13 +51,18 @@ try:  # numba is a dependency of mrafsc; the pure-Python fallback only keeps the
     import numba as _numba
 
     _njit = _numba.njit(cache=True, nogil=True)
+    # No reference counting for a kernel that allocates nothing: the compiled closed loop calls it
+    # four times per RK4 step, and each call would otherwise pay atomic increments and decrements.
+    _njit_no_nrt = _numba.njit(cache=True, nogil=True, _nrt=False)
 except ImportError:  # pragma: no cover
 
     def _njit(f):  # type: ignore[no-redef]
         return f
 
+    _njit_no_nrt = _njit
 
-@_njit
+
+@_njit_no_nrt
 def drive_torque_into(volts, x, P, out):  # pragma: no cover - compiled
     """Hot-path kernel: saturated drive torque - backlash deadzone - friction, written into ``out``.
 
