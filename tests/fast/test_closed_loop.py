@@ -247,6 +247,19 @@ def test_closed_loop_equals_readable(label: str, sections: dict) -> None:
     np.testing.assert_allclose(sc.controller.theta_, theta_slow, rtol=1e-9, atol=1e-12)
 
 
+def test_closed_loop_equals_readable_over_12_s_without_quantization() -> None:
+    """Issue 5: the whole 12 s case-1 run on the compiled path equals the readable Pinocchio path
+    to 1e-9 rad at every sample when the loop is smooth (ideal encoder). With quantization the
+    two part for good once a rounding-level difference flips an encoder count (after ~10 s in
+    case 1): the readable loop started 1e-15 rad off parts from itself the same way
+    (benchmarks/README.md), so the 3 s tests above carry quantization and this one does not."""
+    sc = _case1(12.0, sensor={"enabled": False})
+    assert sc.encoder is None
+    slow = sc.run()
+    fast = simulate_fast(sc)
+    _compare(slow, fast)
+
+
 def test_closed_loop_stride_theta_history_and_parts() -> None:
     sc = _case1(1.5, simulation={"record_every": 3, "record_theta": True}, plant={"payload_mass": 5.0,
                                                                                "payload_attach_time": 0.7})
