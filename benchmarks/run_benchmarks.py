@@ -121,8 +121,8 @@ def round_robin(funcs: dict[str, Any], repeats: int, number: int = 1) -> dict[st
     return out
 
 
-def case1(duration: float = 12.0):
-    over = {"simulation": {"duration": duration, "transient": min(2.0, duration / 2)}}
+def case1(duration: float = 12.0, **sections: dict):
+    over = {"simulation": {"duration": duration, "transient": min(2.0, duration / 2)}, **sections}
     return load_scenario(CASE1, overrides=over)
 
 
@@ -134,6 +134,17 @@ def _aba_loop(ch, Q, QD, TAU, out):  # pragma: no cover - compiled
     qdd = np.empty(Q.shape[1])
     for k in range(Q.shape[0]):
         dyn.aba_ws(R, p, axis, mass, com, inertia, arm, g, Q[k], QD[k], TAU[k], qdd, work)
+        for i in range(qdd.shape[0]):
+            out[k, i] = qdd[i]
+
+
+@numba.njit(cache=True)
+def _fd_loop(ch, Q, QD, TAU, out):  # pragma: no cover - compiled
+    R, p, axis, mass, com, inertia, arm, g = ch
+    work = np.empty(dyn.work_shape(Q.shape[1]))
+    qdd = np.empty(Q.shape[1])
+    for k in range(Q.shape[0]):
+        dyn.forward_dynamics_ws(R, p, axis, mass, com, inertia, arm, g, Q[k], QD[k], TAU[k], qdd, work)
         for i in range(qdd.shape[0]):
             out[k, i] = qdd[i]
 
@@ -382,6 +393,7 @@ def bench_plant(tab: Table, quick: bool) -> dict[str, Any]:
     q6, qd6, tau6 = np.r_[q0, 0, 0, 0], np.r_[qd0, 0, 0, 0], np.r_[tau0, 0, 0, 0]
     out = np.empty((N, 3))
     out2 = np.empty((N, 6))
+    out3 = np.empty((N, 3))
     Qc = np.ascontiguousarray(X[:, :3])
     QDc = np.ascontiguousarray(X[:, 3:])
 
@@ -394,17 +406,20 @@ def bench_plant(tab: Table, quick: bool) -> dict[str, Any]:
     r = round_robin({"rtb": lambda: puma.accel(q6, qd6, tau6)}, reps, number=max(10, number // 20))
     c = round_robin({
         "aba": lambda: _aba_loop(pl["bare"], Qc, QDc, TAU, out),
+        "fd": lambda: _fd_loop(pl["bare"], Qc, QDc, TAU, out3),
         "rk4": lambda: _rk4_loop(pl["bare"], pl["drive"], X, V, 1e-3, 5, out2),
     }, reps)
     tab.add(g, "readable Arm.derivatives (drives + Pinocchio aba), from Python", t["arm"], number)
     tab.add(g, "pinocchio.aba, from Python", t["pin"], number)
     tab.add(g, "Robotics Toolbox accel (6-joint DH, wrist at 0), from Python", r["rtb"],
             max(10, number // 20))
-    tab.add(g, "compiled ABA (mrafsc.fast.dynamics) in a compiled loop", c["aba"], N, ref=True)
-    tab.add(g, "compiled RK4 stage (drives + ABA) in a compiled loop", c["rk4"], N * 20)
-    # Agreement of the compiled ABA with Pinocchio on the recorded states.
+    tab.add(g, "compiled ABA (mrafsc.fast.dynamics.aba_ws) in a compiled loop", c["aba"], N, ref=True)
+    tab.add(g, f"compiled forward_dynamics_ws ({dyn.FORWARD_DYNAMICS_METHOD}) in a compiled loop", c["fd"], N)
+    tab.add(g, "compiled RK4 stage (drives + forward dynamics) in a compiled loop", c["rk4"], N * 20)
+    # Agreement of the compiled kernels with Pinocchio on the recorded states.
     pin_qdd = np.array([pin.aba(model, data, Qc[k], QDc[k], TAU[k]) for k in range(N)])
-    return {"max_abs_dqdd_compiled_vs_pinocchio": float(np.max(np.abs(out - pin_qdd))),
+    return {"max_abs_dqdd_compiled_vs_pinocchio": float(max(np.max(np.abs(out - pin_qdd)),
+                                                            np.max(np.abs(out3 - pin_qdd)))),
             "rk4_stages_per_control_step": 20}
 
 
@@ -417,6 +432,8 @@ def bench_loop(tab: Table, quick: bool) -> dict[str, Any]:
     t = round_robin({"fast": lambda: simulate_fast(sc)}, reps_fast)
     s = round_robin({"slow": lambda: sc.run()}, reps_slow)
     slow_res = sc.run()
+    sc_ideal = case1(sensor={"enabled": False})  # no quantization: the loop is smooth
+    dq_ideal = float(np.max(np.abs(simulate_fast(sc_ideal).q - sc_ideal.run().q)))
     tab.add(g, "readable simulate (Python loop, Pinocchio plant)", s["slow"], 1)
     tab.add(g, "simulate_fast (compiled loop)", t["fast"], 1, ref=True)
     if TIMER[0] is time.perf_counter:
@@ -435,6 +452,7 @@ def bench_loop(tab: Table, quick: bool) -> dict[str, Any]:
             note="1.2 s run x 10" if quick else "one run")
     return {
         "max_abs_dq_fast_vs_readable_rad": float(np.max(np.abs(fast_res.q - slow_res.q))),
+        "max_abs_dq_fast_vs_readable_no_quantization_rad": dq_ideal,
         "rms_error_deg_readable": slow_res.rms_error().tolist(),
         "rms_error_deg_fast": fast_res.rms_error().tolist(),
         "rms_error_deg_rtb_plant": rtb_res.rms_error().tolist(),
@@ -480,9 +498,11 @@ def main(argv: list[str] | None = None) -> int:
           f"after: {load1[0]:.2f} {load1[1]:.2f} {load1[2]:.2f}; {os.cpu_count()} CPUs")
     c, p, lp = extra["control"], extra["plant"], extra["loop"]
     dq = lp["max_abs_dq_fast_vs_readable_rad"]
-    print(f"agreement: max |dq| simulate_fast vs simulate (12 s): {dq:.3g} rad; "
+    dq0 = lp["max_abs_dq_fast_vs_readable_no_quantization_rad"]
+    print(f"agreement: max |dq| simulate_fast vs simulate (12 s): {dq0:.3g} rad with an ideal encoder, "
+          f"{dq:.3g} rad with quantization (the runs part once a rounding-level difference flips a count); "
           f"max |du| FastMRAFSC vs MRAFSC: {c['max_abs_du_fast_vs_readable_V']:.3g} V; "
-          f"max |dqdd| compiled ABA vs Pinocchio: {p['max_abs_dqdd_compiled_vs_pinocchio']:.3g} rad/s^2")
+          f"max |dqdd| compiled kernels vs Pinocchio: {p['max_abs_dqdd_compiled_vs_pinocchio']:.3g} rad/s^2")
     print(f"Python loop overhead included in the Python-called step rows: "
           f"{c['python_loop_overhead_per_step_s'] * 1e9:.0f} ns per step")
     print(f"RMS error (deg): readable {np.round(lp['rms_error_deg_readable'], 4).tolist()}, "
