@@ -158,6 +158,14 @@ class MRAFSCParams:
                 ),
             )
         check_choice(self.reference_mode, "reference_mode", REFERENCE_MODES, owner=owner)
+        if self.law == "deadzone" and np.any(self.Phi >= 1.0):
+            # The laws see x = clip(s / S, -1, 1): a dead zone |x| < Phi >= 1 covers every input.
+            j = int(np.argmax(self.Phi >= 1.0))
+            raise ValueError(
+                f"The 'Phi' parameter of {owner} must be < 1 with law='deadzone' (the fuzzy inputs are clipped "
+                f"to [-1, 1], so a dead zone of width {self.Phi[j]!r} on joint {j + 1} would never adapt). "
+                f"Got {self.Phi.tolist()} instead."
+            )
         object.__setattr__(
             self, "sigma", check_scalar(self.sigma, "sigma", owner=owner, low=0.0, low_inclusive=False)
         )
