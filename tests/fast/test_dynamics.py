@@ -545,18 +545,36 @@ def _three_joint_models():
         [_unaligned(rng.normal(size=3)), pin.JointModelRY(), _unaligned([0.0, 0.0, -1.0])],
         [_unaligned([1.0, 0.0, 0.0]), _unaligned(rng.normal(size=3)), _unaligned(rng.normal(size=3))],
     ]
+    # -x, -y, -z given as RevoluteUnaligned (fd3l's signed 2D rotations) at every joint
+    kinds.append([_unaligned([-1.0, 0.0, 0.0]), _unaligned([0.0, -1.0, 0.0]), _unaligned([0.0, 0.0, -1.0])])
+    kinds.append([_unaligned([0.0, 0.0, -1.0]), _unaligned([-1.0, 0.0, 0.0]), _unaligned([0.0, -1.0, 0.0])])
+    kinds.append([_unaligned([0.0, -1.0, 0.0]), _unaligned([0.0, 0.0, -1.0]), _unaligned([-1.0, 0.0, 0.0])])
     for k, joints in enumerate(kinds):
         models[f"random{k}"] = _random_model(joints, 40 + k, gravity=[0.7, -1.3, -9.5] if k % 2 else None)
-    # identity placements (the skipped product) with aligned axes
-    model = pin.Model()
-    pin.seed(47)
-    parent = 0
-    for i, joint in enumerate([pin.JointModelRZ(), pin.JointModelRY(), pin.JointModelRX()]):
-        placement = pin.SE3(np.eye(3), np.array([0.1 * i, 0.3, -0.2])) if i else pin.SE3.Identity()
-        parent = model.addJoint(parent, joint, placement, f"j{i}")
-        model.appendBodyToJoint(parent, pin.Inertia.Random(), pin.SE3.Random())
-    model.armature = np.array([0.0, 0.3, 0.01])
-    models["identity_placements"] = model
+    # identity placements (the skipped products) with aligned and unaligned axes: every axis path
+    # of fd3l's joint 2 (x, y, z, unaligned) with an identity R_2
+    identity_kinds = {
+        "identity_placements": [pin.JointModelRZ(), pin.JointModelRY(), pin.JointModelRX()],
+        "identity_placements_y": [pin.JointModelRX(), pin.JointModelRZ(), pin.JointModelRY()],
+        "identity_placements_z": [pin.JointModelRY(), pin.JointModelRX(), pin.JointModelRZ()],
+        "identity_placements_unaligned": [
+            _unaligned(rng.normal(size=3)),
+            _unaligned(rng.normal(size=3)),
+            _unaligned(rng.normal(size=3)),
+        ],
+    }
+    for m, (name, joints) in enumerate(identity_kinds.items()):
+        model = pin.Model()
+        pin.seed(47 + m)
+        parent = 0
+        for i, joint in enumerate(joints):
+            placement = pin.SE3(np.eye(3), np.array([0.1 * i, 0.3, -0.2])) if i else pin.SE3.Identity()
+            parent = model.addJoint(parent, joint, placement, f"j{i}")
+            model.appendBodyToJoint(parent, pin.Inertia.Random(), pin.SE3.Random())
+        model.armature = np.array([0.0, 0.3, 0.01])
+        if m % 2:
+            model.gravity = pin.Motion(np.array([-2.0, 3.1, -8.9]), np.zeros(3))
+        models[name] = model
     return models
 
 
@@ -571,16 +589,21 @@ def test_fd3_against_pinocchio(three_joint):
     data = model.createData()
     arrays = tuple(D.extract_chain(model))
     work = np.full(D.work_shape(3), np.nan)
-    outs = {name: np.empty(3) for name in ("fd3", "fd3_ws", "forward_dynamics", "forward_dynamics_ws")}
+    names = ("fd3", "fd3_ws", "fd3l", "fd3l_ws", "forward_dynamics", "forward_dynamics_ws")
+    outs = {name: np.empty(3) for name in names}
     for k, (q, qd, _, tau) in enumerate(_samples(3, 50)):
         ref = pin.aba(model, data, q, qd, tau)
         D.fd3(*arrays, q, qd, tau, outs["fd3"])
         D.fd3_ws(*arrays, q, qd, tau, outs["fd3_ws"], work)
+        D.fd3l(*arrays, q, qd, tau, outs["fd3l"])
+        D.fd3l_ws(*arrays, q, qd, tau, outs["fd3l_ws"], work)
         D.forward_dynamics(*arrays, q, qd, tau, outs["forward_dynamics"])
         D.forward_dynamics_ws(*arrays, q, qd, tau, outs["forward_dynamics_ws"], work)
         for name, out in outs.items():
             np.testing.assert_allclose(out, ref, **TOL, err_msg=f"{name} sample {k}")
         assert np.array_equal(outs["fd3_ws"], outs["fd3"])
+        assert np.array_equal(outs["fd3l_ws"], outs["fd3l"])
+        assert np.array_equal(outs["forward_dynamics_ws"], outs["fd3l"])
 
 
 def test_ur5_reduced_fd3(ur5_reduced):
@@ -594,11 +617,13 @@ def test_ur5_reduced_fd3(ur5_reduced):
         D.fd3(*arrays, q, qd, tau, out)
         np.testing.assert_allclose(out, ref, **TOL, err_msg=f"sample {k}")
         np.testing.assert_allclose(dyn.forward_dynamics(q, qd, tau), out, **TOL)
+        D.fd3l(*arrays, q, qd, tau, out)
+        np.testing.assert_allclose(out, ref, **TOL, err_msg=f"fd3l sample {k}")
 
 
 @pytest.mark.parametrize("n", range(1, 8))
 def test_forward_dynamics_dispatch_random_chains(n):
-    """forward_dynamics(_ws) (and fd3_ws at 3 joints) match pin.aba on random chains."""
+    """forward_dynamics(_ws) (and fd3_ws, fd3l_ws at 3 joints) match pin.aba on random chains."""
     rng = np.random.default_rng(60 + n)
     choices = [pin.JointModelRX, pin.JointModelRY, pin.JointModelRZ, None]
     joints = []
@@ -621,3 +646,5 @@ def test_forward_dynamics_dispatch_random_chains(n):
         if n == 3:
             D.fd3_ws(*arrays, q, qd, tau, same, work)
             np.testing.assert_allclose(same, ref, **TOL, err_msg=f"fd3 sample {k}")
+            D.fd3l_ws(*arrays, q, qd, tau, same, work)
+            np.testing.assert_allclose(same, ref, **TOL, err_msg=f"fd3l sample {k}")
