@@ -589,21 +589,18 @@ def test_fd3_against_pinocchio(three_joint):
     data = model.createData()
     arrays = tuple(D.extract_chain(model))
     work = np.full(D.work_shape(3), np.nan)
-    names = ("fd3", "fd3_ws", "fd3l", "fd3l_ws", "forward_dynamics", "forward_dynamics_ws")
+    names = ("fd3", "fd3_ws", "forward_dynamics", "forward_dynamics_ws")  # the last two: fd3l at n = 3
     outs = {name: np.empty(3) for name in names}
     for k, (q, qd, _, tau) in enumerate(_samples(3, 50)):
         ref = pin.aba(model, data, q, qd, tau)
         D.fd3(*arrays, q, qd, tau, outs["fd3"])
         D.fd3_ws(*arrays, q, qd, tau, outs["fd3_ws"], work)
-        D.fd3l(*arrays, q, qd, tau, outs["fd3l"])
-        D.fd3l_ws(*arrays, q, qd, tau, outs["fd3l_ws"], work)
         D.forward_dynamics(*arrays, q, qd, tau, outs["forward_dynamics"])
         D.forward_dynamics_ws(*arrays, q, qd, tau, outs["forward_dynamics_ws"], work)
         for name, out in outs.items():
             np.testing.assert_allclose(out, ref, **TOL, err_msg=f"{name} sample {k}")
         assert np.array_equal(outs["fd3_ws"], outs["fd3"])
-        assert np.array_equal(outs["fd3l_ws"], outs["fd3l"])
-        assert np.array_equal(outs["forward_dynamics_ws"], outs["fd3l"])
+        assert np.array_equal(outs["forward_dynamics_ws"], outs["forward_dynamics"])
 
 
 def test_ur5_reduced_fd3(ur5_reduced):
@@ -617,13 +614,14 @@ def test_ur5_reduced_fd3(ur5_reduced):
         D.fd3(*arrays, q, qd, tau, out)
         np.testing.assert_allclose(out, ref, **TOL, err_msg=f"sample {k}")
         np.testing.assert_allclose(dyn.forward_dynamics(q, qd, tau), out, **TOL)
-        D.fd3l(*arrays, q, qd, tau, out)
+        D.forward_dynamics(*arrays, q, qd, tau, out)  # fd3l
         np.testing.assert_allclose(out, ref, **TOL, err_msg=f"fd3l sample {k}")
 
 
 @pytest.mark.parametrize("n", range(1, 8))
 def test_forward_dynamics_dispatch_random_chains(n):
-    """forward_dynamics(_ws) (and fd3_ws, fd3l_ws at 3 joints) match pin.aba on random chains."""
+    """forward_dynamics(_ws) (fd3l at 3 joints, else ABA; and fd3_ws at 3 joints) match pin.aba on
+    random chains."""
     rng = np.random.default_rng(60 + n)
     choices = [pin.JointModelRX, pin.JointModelRY, pin.JointModelRZ, None]
     joints = []
@@ -646,5 +644,4 @@ def test_forward_dynamics_dispatch_random_chains(n):
         if n == 3:
             D.fd3_ws(*arrays, q, qd, tau, same, work)
             np.testing.assert_allclose(same, ref, **TOL, err_msg=f"fd3 sample {k}")
-            D.fd3l_ws(*arrays, q, qd, tau, same, work)
-            np.testing.assert_allclose(same, ref, **TOL, err_msg=f"fd3l sample {k}")
+

@@ -29,8 +29,8 @@ gravity``, i.e. ``*ChainData`` or ``*CompiledDynamics.arrays``; ``F`` for the 3 
     aba_ws(*A, q, qd, tau, out_qdd, work)         out_qdd = M(q)^-1 (tau - b(q, qd)), articulated body
     fd_crba_ws(*A, q, qd, tau, out_qdd, work)     the same by CRBA + RNEA(qdd=0) + Cholesky
     fd3_ws(*A, q, qd, tau, out_qdd, work)         the same for exactly 3 joints, straight-line code
-    fd3l_ws(*A, q, qd, tau, out_qdd, work)        the same, straight-line code in joint 1's frame
-    forward_dynamics_ws(...)                      fd3l_ws for 3 joints, else aba_ws (FORWARD_DYNAMICS_METHOD)
+    forward_dynamics_ws(...)                      3 joints: straight-line code in joint 1's frame
+                                                  (fd3l), else aba_ws (FORWARD_DYNAMICS_METHOD)
     fk_position(*A, q, *F, out_p)                 out_p = world position of the frame
     fk_placement(*A, q, *F, out_R, out_p)         world rotation and position of the frame (oMf)
 
@@ -39,7 +39,6 @@ gravity``, i.e. ``*ChainData`` or ``*CompiledDynamics.arrays``; ``F`` for the 3 
     aba(*A, q, qd, tau, out_qdd)                  the *_ws kernels in a hot loop)
     fd_crba(*A, q, qd, tau, out_qdd)
     fd3(*A, q, qd, tau, out_qdd)
-    fd3l(*A, q, qd, tau, out_qdd)
     forward_dynamics(*A, q, qd, tau, out_qdd)
 
 All outputs are written in place; nothing is returned; results do not depend on the previous
@@ -1297,8 +1296,11 @@ def fd3_ws(R, p, axis, mass, com, inertia, armature, gravity, q, qd, tau, out_qd
 
 @numba.njit(**_NJ)
 def fd3(R, p, axis, mass, com, inertia, armature, gravity, q, qd, tau, out_qdd):
-    """Forward dynamics of a chain of exactly 3 joints (``out_qdd = M(q)^-1 (tau - b(q, qd))``)."""
-    _fd3_core(R, p, axis, mass, com, inertia, armature, gravity, q, qd, tau, out_qdd)
+    """Forward dynamics of a chain of exactly 3 joints (``out_qdd = M(q)^-1 (tau - b(q, qd))``).
+
+    Calls :func:`fd3_ws` (one compiled copy of the straight-line code: compiling it takes seconds).
+    """
+    fd3_ws(R, p, axis, mass, com, inertia, armature, gravity, q, qd, tau, out_qdd, np.empty((0, 0)))
 
 
 # ------------------------------------------------------------ three-joint kernel, link-1 frame
@@ -1624,18 +1626,6 @@ def _fd3l_core(R, p, axis, mass, com, inertia, armature, gravity, q, qd, tau, ou
     out_qdd[2] = x2
 
 
-@numba.njit(**_NJ_HOT)
-def fd3l_ws(R, p, axis, mass, com, inertia, armature, gravity, q, qd, tau, out_qdd, work):
-    """:func:`fd3_ws` in joint 1's frame (``work`` is not used)."""
-    _fd3l_core(R, p, axis, mass, com, inertia, armature, gravity, q, qd, tau, out_qdd)
-
-
-@numba.njit(**_NJ)
-def fd3l(R, p, axis, mass, com, inertia, armature, gravity, q, qd, tau, out_qdd):
-    """:func:`fd3` in joint 1's frame (``out_qdd = M(q)^-1 (tau - b(q, qd))``)."""
-    _fd3l_core(R, p, axis, mass, com, inertia, armature, gravity, q, qd, tau, out_qdd)
-
-
 # The forward-dynamics kernels used by default. benchmarks/bench_dynamics.py times the kernels in an
 # njit loop: ABA is as fast as CRBA + Cholesky for 3 joints and faster from 1 to 7 joints otherwise
 # (about 10 % for the 6-joint UR5); fd3 (3 joints only) is faster still: PUMA aba_ws 0.42 us ->
@@ -1646,7 +1636,8 @@ def fd3l(R, p, axis, mass, com, inertia, armature, gravity, q, qd, tau, out_qdd)
 # reduced 0.556 -> 0.429 (0.77), random unaligned axes and placements 0.593 -> 0.490 (0.83).
 # simulate_fast on case 1 (12 s, 48,000 calls), three alternating process pairs, medians of 15:
 # fd3 42.7 / 42.8 / 45.3 ms -> fd3l 40.4 / 39.1 / 38.3 ms (same trajectory to 1.6e-14 without
-# encoder quantization). forward_dynamics_ws picks fd3l when n == 3 and aba_ws otherwise. The test
+# encoder quantization). forward_dynamics_ws picks fd3l when n == 3 and aba_ws otherwise (fd3l is
+# compiled only inside it: each compiled copy of the straight-line code costs about 15 s). The test
 # costs nothing because the kernels are compiled without reference counting (_NJ_HOT): with it,
 # the branch made numba increment and decrement the counts of the 13 arrays on every call (about
 # 0.2 us), which cancelled fd3's gain.
@@ -1655,7 +1646,9 @@ FORWARD_DYNAMICS_METHOD = "fd3l for 3 joints, aba otherwise"
 
 @numba.njit(**_NJ_HOT)
 def forward_dynamics_ws(R, p, axis, mass, com, inertia, armature, gravity, q, qd, tau, out_qdd, work):
-    """Forward dynamics with a work buffer: :func:`fd3l_ws` for 3 joints, :func:`aba_ws` otherwise."""
+    """Forward dynamics with a work buffer: the joint-1-frame straight-line kernel (``_fd3l_core``)
+    for 3 joints, :func:`aba_ws` otherwise. The 3-joint code is compiled only here (it takes about
+    15 s on the 2-vCPU VM), so it has no separate public kernel."""
     if q.shape[0] == 3:
         _fd3l_core(R, p, axis, mass, com, inertia, armature, gravity, q, qd, tau, out_qdd)
     else:
@@ -1664,11 +1657,9 @@ def forward_dynamics_ws(R, p, axis, mass, com, inertia, armature, gravity, q, qd
 
 @numba.njit(**_NJ)
 def forward_dynamics(R, p, axis, mass, com, inertia, armature, gravity, q, qd, tau, out_qdd):
-    """Forward dynamics without a work buffer: :func:`fd3l` for 3 joints, :func:`aba` otherwise."""
-    if q.shape[0] == 3:
-        _fd3l_core(R, p, axis, mass, com, inertia, armature, gravity, q, qd, tau, out_qdd)
-    else:
-        aba(R, p, axis, mass, com, inertia, armature, gravity, q, qd, tau, out_qdd)
+    """:func:`forward_dynamics_ws` with its own work buffer."""
+    forward_dynamics_ws(R, p, axis, mass, com, inertia, armature, gravity, q, qd, tau, out_qdd,
+                        np.empty(work_shape(q.shape[0])))
 
 
 # --------------------------------------------------------------------------------------------

@@ -314,8 +314,6 @@ def mrafsc_step(P, S, q, rq, rqd):  # pragma: no cover - compiled
     otm = int(P[14])
     ogain = int(P[15])
     ovl = int(P[16])
-    oc = int(P[20])
-    ow2 = int(P[21])
     oth = int(S[6])
     oW = int(S[7])
     oz = int(S[8])
