@@ -1655,6 +1655,14 @@ def forward_dynamics_ws(R, p, axis, mass, com, inertia, armature, gravity, q, qd
         aba_ws(R, p, axis, mass, com, inertia, armature, gravity, q, qd, tau, out_qdd, work)
 
 
+#: :func:`forward_dynamics_ws` inlined into a compiled caller (the closed loop's RK4 stages): it
+#: saves passing the 13 array structs on each of the loop's 48,000 calls per 12 s run. Not cached
+#: by itself (an inlined function is compiled as part of its caller, which is cached).
+forward_dynamics_ws_inline = numba.njit(**{**_NJ_HOT, "cache": False, "inline": "always"})(
+    forward_dynamics_ws.py_func
+)
+
+
 @numba.njit(**_NJ)
 def forward_dynamics(R, p, axis, mass, com, inertia, armature, gravity, q, qd, tau, out_qdd):
     """:func:`forward_dynamics_ws` with its own work buffer."""

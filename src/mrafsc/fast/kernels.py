@@ -604,7 +604,7 @@ def rk4_substeps(t, h, sub, x, u, bare, loaded, loaded_from, loaded_until, DP, b
                 R, p, axis, mass, com, inertia, arm, g = loaded
             else:
                 R, p, axis, mass, com, inertia, arm, g = bare
-            _dyn.forward_dynamics_ws(R, p, axis, mass, com, inertia, arm, g, qb, qdb, tau, qdd, work)
+            _dyn.forward_dynamics_ws_inline(R, p, axis, mass, com, inertia, arm, g, qb, qdb, tau, qdd, work)
             for r in range(n):
                 buf[stage, r] = xs[n + r]
                 buf[stage, n + r] = qdd[r]
