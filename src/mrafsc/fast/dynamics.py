@@ -1655,6 +1655,10 @@ def forward_dynamics_ws(R, p, axis, mass, com, inertia, armature, gravity, q, qd
         aba_ws(R, p, axis, mass, com, inertia, armature, gravity, q, qd, tau, out_qdd, work)
 
 
+#: :func:`fk_position` inlined into a compiled caller (the forward kinematics of a recorded run,
+#: 2 x 2,400 calls): not cached by itself, compiled as part of its cached caller.
+fk_position_inline = numba.njit(cache=False, fastmath=False, _nrt=False, inline="always")(fk_position.py_func)
+
 #: :func:`forward_dynamics_ws` inlined into a compiled caller (the closed loop's RK4 stages): it
 #: saves passing the 13 array structs on each of the loop's 48,000 calls per 12 s run. Not cached
 #: by itself (an inlined function is compiled as part of its caller, which is cached).

@@ -617,7 +617,7 @@ def fk_batch(ch, fj, fR, fp, Q, out):  # pragma: no cover - compiled
     """World position of a frame for every row of ``Q`` (fk_position), into ``out`` (N, 3)."""
     R, p, axis, mass, com, inertia, arm, g = ch
     for k in range(Q.shape[0]):
-        _dyn.fk_position(R, p, axis, mass, com, inertia, arm, g, Q[k], fj, fR, fp, out[k])
+        _dyn.fk_position_inline(R, p, axis, mass, com, inertia, arm, g, Q[k], fj, fR, fp, out[k])
 
 
 # ------------------------------------------------------------------------------ closed loop
