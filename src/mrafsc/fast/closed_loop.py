@@ -4,11 +4,13 @@
 (encoder, MRAFSC, zero-order hold over ``substeps`` RK4 steps of the arm) in one numba call
 (:func:`mrafsc.fast.kernels.closed_loop`) and returns the same
 :class:`~mrafsc.simulation.SimulationResult`. It reproduces the readable path to rounding
-(tests/fast/test_closed_loop.py: q at every sample to 1e-9 rad); the differences come from
-the compiled articulated-body algorithm (:mod:`mrafsc.fast.dynamics`, equal to Pinocchio's to
-about 1e-12 relative) and from ulp-level differences of ``exp``/``expm1``/``tanh``. Over long runs
-the two part once such a difference flips an encoder count (case 1: after about 10 s); the
-readable loop started 1e-15 rad off parts from itself just the same (benchmarks/README.md).
+(tests/fast/test_closed_loop.py: q at every sample to 1e-9 rad; over a whole 12 s run without
+encoder quantization, 1.6e-14 rad); the differences come from the compiled dynamics
+(:mod:`mrafsc.fast.dynamics`, equal to Pinocchio's to about 1e-13 relative), the reordered
+arithmetic of :mod:`mrafsc.fast.kernels` (factored fuzzy basis) and ulp-level differences of
+``exp``/``expm1``/``tanh``. With quantization, over long runs the two part once such a difference
+flips an encoder count (case 1: after about 10 s); the readable loop started 1e-15 rad off parts
+from itself just the same (benchmarks/README.md).
 
 What it covers (:func:`supports_fast` says why a scenario is not covered, and
 :func:`run_fast` then falls back to the readable loop):

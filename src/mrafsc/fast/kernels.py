@@ -1,9 +1,13 @@
 """Numba kernels of the compiled closed loop: the MRAFSC step, trajectories, drives, RK4.
 
-Every kernel repeats the arithmetic of the readable code it replaces, operation for
-operation and in the same order (NumPy's summation orders included), so that the compiled
-loop reproduces :func:`mrafsc.simulation.simulate` to rounding (the transcendental functions
-``exp``, ``expm1``, ``sin``, ``cos`` and ``tanh`` may differ from NumPy's by an ulp):
+Every kernel computes what the readable code it replaces computes, so that the compiled loop
+reproduces :func:`mrafsc.simulation.simulate` to rounding. Most repeat the readable arithmetic
+operation for operation; three places reorder it for speed, each equal to rounding and tested
+(tests/fast/test_closed_loop.py, 1e-12): the fuzzy basis is factored over the inputs (one
+exponential per input instead of one per rule, see :func:`_memberships`), the consequent sum
+u_j uses four partial sums, and exp(-aT) is 1 + expm1(-aT). The transcendental functions
+``exp``, ``expm1``, ``sin``, ``cos`` and ``tanh`` may differ from NumPy's by an ulp. The hot
+kernels allocate nothing and are compiled without numba's reference counting (``_HOT``).
 
 * :func:`mrafsc_step` is :meth:`mrafsc.controllers.mrafsc.MRAFSC.step` (reference model,
   backward difference of e, s = de + beta e, clipped input, fuzzy basis,
