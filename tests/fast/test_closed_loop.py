@@ -32,6 +32,7 @@ from mrafsc.fast.closed_loop import (
     FastMRAFSC,
     _sample_compiled,
     compile_trajectory,
+    controller_params,
     run_fast,
     simulate_fast,
     supports_fast,
@@ -124,19 +125,25 @@ def test_step_kernel_other_sizes_and_q0(n: int) -> None:
         _random_run(params, rng, 30, ref_nan_at=(0, 2))
 
 
-@pytest.mark.parametrize(("labels", "sigma"), [
-    ((-1.0, 0.0, 1.0), 0.1),    # equally spaced, (x - c_0)^2 / sigma^2 up to 400: the one-exp path
-    ((-1.0, 0.0, 1.0), 0.05),   # up to 1600: past the one-exp path's limit, one exp per label
-    ((-0.2, 0.0, 0.2), 0.06),   # inputs far beyond the outer labels, still the one-exp path (G ~ e^133)
-    ((-0.2, 0.0, 0.2), 0.02),   # the same past the limit
-    ((0.0,), 1.0),              # one label: every basis function is 1
-    ((-1.0, 1.0), 2.0),         # two labels
+@pytest.mark.parametrize(("labels", "sigma", "one_exp"), [
+    ((-1.0, 0.0, 1.0), 0.1, True),    # equally spaced, (x - c_0)^2 / sigma^2 up to 400: the one-exp path
+    ((-1.0, 0.0, 1.0), 0.05, False),  # up to 1600: past the one-exp path's limit, one exp per label
+    ((-0.2, 0.0, 0.2), 0.06, True),   # inputs far beyond the outer labels, still one-exp (G ~ e^133)
+    ((-0.2, 0.0, 0.2), 0.02, False),  # the same past the limit
+    ((0.0,), 1.0, False),             # one label: every basis function is 1
+    ((-1.0, 1.0), 2.0, True),         # two labels
+    ((-1.0, 1.0), 0.1, False),        # reach^2 / sigma^2 = 400 but G = exp(2 D reach / sigma^2) = e^800
+    ((-0.5, 0.5), 0.063, False),      # the same with G ~ e^756
+    ((-1.0, -0.3, 0.5), 0.5, False),  # unequally spaced
 ])
-def test_step_kernel_label_sets(labels: tuple[float, ...], sigma: float) -> None:
-    """The factored fuzzy basis equals the softmax over the rules for narrow and wide widths."""
-    rng = np.random.default_rng(len(labels) * 1000 + int(sigma * 100))
+def test_step_kernel_label_sets(labels: tuple[float, ...], sigma: float, one_exp: bool) -> None:
+    """The factored fuzzy basis equals the softmax over the rules for narrow and wide widths, on
+    the path (one exponential per input, or per label) the case is meant to take."""
+    rng = np.random.default_rng(len(labels) * 1000 + int(sigma * 1000))
     for form in ("mimo", "siso"):
-        _random_run(MRAFSCParams(n_joints=3, form=form, labels=labels, sigma=sigma), rng, 40)
+        params = MRAFSCParams(n_joints=3, form=form, labels=labels, sigma=sigma)
+        assert controller_params(MRAFSC(params, dt=0.005))[25] == (1.0 if one_exp else 0.0)
+        _random_run(params, rng, 40)
 
 
 def test_fast_mrafsc_protocol() -> None:

@@ -94,11 +94,18 @@ def controller_params(ctrl: MRAFSC) -> FloatArray:
     L = labels.size
     spacing = np.diff(labels)
     D = float(spacing[0]) if L > 1 else 1.0
-    # One exponential per input (kernels._memberships) for equally spaced labels (to 1e-12
-    # relative) when no strength relative to label 0 can overflow: (x - c_0)^2 / sigma^2 <= 600
-    # for every clipped input |x| <= 1.
+    # One exponential per input (kernels._memberships) for equally spaced labels (to 4 ulp: the
+    # kernel then takes c_l = c_0 + l D exactly) when nothing it computes can overflow for a
+    # clipped input |x| <= 1: neither G = exp(2 D (x - c_0) / sigma^2), exponent <= 2 D reach /
+    # sigma^2, nor a strength relative to label 0, exponent <= reach^2 / sigma^2.
     reach = max(abs(-1.0 - labels[0]), abs(1.0 - labels[0]))
-    uniform = L > 1 and bool(np.all(np.abs(spacing - D) <= 1e-12 * abs(D))) and reach * reach / s2 <= 600.0
+    ulp4 = 4.0 * np.finfo(np.float64).eps * float(np.max(np.abs(labels))) if L > 1 else 0.0
+    uniform = (
+        L > 1
+        and bool(np.all(np.abs(spacing - D) <= ulp4))
+        and reach * reach / s2 <= 600.0
+        and 2.0 * D * reach / s2 <= 600.0
+    )
     kappa = np.exp(-(2.0 * np.arange(L) - 1.0) * (D * D / s2)) if uniform else np.zeros(L)
     blocks: list[np.ndarray] = [
         np.asarray(p.beta, float),

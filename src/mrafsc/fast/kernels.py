@@ -222,8 +222,9 @@ def _memberships(P, olab, nl, xi, out):  # pragma: no cover - compiled
     by their sum. For equally spaced labels (header 25 set; spacing D) the strengths relative to
     label 0 follow ``e_l = e_(l-1) G kappa_l`` with ``G = exp(2 D (xi - c_0) / sigma^2)`` and
     ``kappa_l = exp(-(2l - 1) D^2 / sigma^2)``: one exponential per input. Header 25 is set only
-    when no ``e_l`` can overflow for ``|xi| <= 1`` (``max (xi - c_0)^2 / sigma^2 <= 600``); otherwise
-    one exponential per label, after subtracting the largest log-strength.
+    when neither ``G`` nor any ``e_l`` can overflow for ``|xi| <= 1`` (both exponents <= 600, see
+    ``closed_loop.controller_params``); otherwise one exponential per label, after subtracting the
+    largest log-strength.
     """
     if P[25] != 0.0:
         okap = int(P[27])
