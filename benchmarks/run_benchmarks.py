@@ -22,11 +22,17 @@ machine calibration (run first and last)
 closed loop, 12 s case 1 (2400 control steps, 5 RK4 steps each)
     :func:`mrafsc.simulation.simulate` on the Pinocchio plant; :func:`simulate_fast` (*); the
     readable loop on a Robotics Toolbox plant (``accel`` as the plant, run once).
+sweep, the shipped example cut to ``--sweep-runs`` runs (default 400; 12 s case-1 runs)
+    :func:`mrafsc.sweep.run_sweep` serially in this process (``workers=0``, *) and on a Dask
+    LocalCluster of 2 processes, per run (execution wall time / runs), with runs/s, plant steps/s
+    (RK4 steps of the arm) and the extrapolation to 10,000 runs (``benchmarks/bench_sweep.py``
+    splits a run into its stages).
 
     python benchmarks/run_benchmarks.py                 # full (about 2 minutes)
     python benchmarks/run_benchmarks.py --quick         # fewer repeats, 1.2 s RTB loop (x10)
     python benchmarks/run_benchmarks.py --json out.json # also write the results (atomically)
     python benchmarks/run_benchmarks.py --timer thread  # this thread's CPU time instead of wall time
+    python benchmarks/run_benchmarks.py --sweep-runs 0  # without the sweep group
 
 Not a test: timings depend on the machine and its load; the load average is printed and
 stored. The first run compiles the numba kernels (cached afterwards); the compilation is
@@ -460,6 +466,26 @@ def bench_loop(tab: Table, quick: bool) -> dict[str, Any]:
     }
 
 
+def bench_sweep(tab: Table, runs: int) -> dict[str, Any]:
+    """``mrafsc sweep`` on the shipped example (12 s runs), cut to ``runs`` runs: serially in this
+    process (``workers=0``, the reference) and on a Dask LocalCluster of 2 processes. One sweep
+    each (a sweep is itself a median-free aggregate of ``runs`` runs); per-run time = execution
+    wall time / runs."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import bench_sweep as bs  # noqa: PLC0415 - benchmarks/ is not a package
+
+    g = f"sweep, example, {runs} runs of 12 s"
+    spec = bs.example_spec(runs)
+    serial = bs.sweep(spec, 0)
+    cluster = bs.sweep(spec, 2)
+    tab.add(g, "serial in this process (workers=0), per run", [serial["execution_s"]], serial["runs"], ref=True)
+    tab.add(g, "Dask LocalCluster, 2 workers, per run", [cluster["execution_s"]], cluster["runs"],
+            note=f"{cluster['workers']} workers used, {cluster['runs_per_s']:.1f} runs/s, "
+                 f"{cluster['plant_steps_per_s']:.3g} plant steps/s, "
+                 f"10,000 runs in {cluster['extrapolated_10000_runs_s'] / 60:.1f} min at this rate")
+    return {"serial": serial, "cluster": cluster}
+
+
 def machine() -> dict[str, Any]:
     info = {"python": sys.version.split()[0], "platform": platform.platform(),
             "processor": platform.processor(), "cpus": os.cpu_count(), "numpy": np.__version__,
@@ -479,6 +505,9 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer repeats and a 1.2 s Robotics Toolbox loop")
     ap.add_argument("--json", metavar="OUT", help="write the results to this JSON file (atomically)")
+    ap.add_argument("--sweep-runs", type=int, default=None, metavar="N",
+                    help="runs of the example sweep to time serially and on 2 workers (default 400, "
+                         "--quick 100; 0 skips; needs the sweep extra, dask)")
     ap.add_argument("--timer", choices=("wall", "thread"), default="wall",
                     help="wall: time.perf_counter (default); thread: time.thread_time, this thread's CPU "
                          "time (not counting time descheduled by other processes)")
@@ -490,6 +519,14 @@ def main(argv: list[str] | None = None) -> int:
     bench_calibration(tab, args.quick, "start")
     extra = {"control": bench_control(tab, args.quick), "plant": bench_plant(tab, args.quick),
              "loop": bench_loop(tab, args.quick)}
+    n_sweep = (100 if args.quick else 400) if args.sweep_runs is None else args.sweep_runs
+    if n_sweep > 0:
+        try:
+            import distributed  # noqa: F401, PLC0415
+        except ImportError:
+            print("sweep rows skipped: dask.distributed is not installed (pip install -e '.[sweep]')")
+        else:
+            extra["sweep"] = bench_sweep(tab, n_sweep)
     bench_calibration(tab, args.quick, "end")
     load1 = os.getloadavg()
     print(tab.render())
