@@ -76,7 +76,8 @@ class SimulationConfig:
         Record the full consequent history theta(t) (shape (N, m, n)); the norm and the
         largest |theta_kj| are always recorded.
     record_every : int
-        Record every k-th control step (long runs); metrics use the recorded samples.
+        Record every k-th control step (long runs); metrics use the recorded samples, except the
+        command's total variation, which the loop accumulates at every control step.
     """
 
     duration: float
@@ -244,8 +245,9 @@ class SimulationResult:
         per joint), ``chattering_hf_fraction`` (command power above 20 Hz; NaN for a
         decimated record, whose Nyquist frequency may be below it), ``saturation_fraction``,
         ``theta_max_abs``, ``final_theta_norm``, ``joint_limit_violation``, ``n_faults``,
-        ``wall_time_s``. With ``record_every > 1`` the total variation and saturation are those
-        of the decimated record (a lower bound on the full-rate total variation).
+        ``wall_time_s``. With ``record_every > 1`` the total variation is the loop's full-rate
+        accumulator (every control step; ``meta["chattering_tv_full_rate"]``) and the saturation
+        fraction that of the decimated record.
 
         ``keys`` (optional) selects some of them, in that order, and computes only those (a
         sweep needs ten of the fourteen); each value is the one the full dictionary holds.
@@ -277,7 +279,11 @@ class SimulationResult:
             elif k == "ee_max_error_mm":
                 v = (1e3 * _m.max_abs(ee_err, mk)).tolist()
             elif k == "chattering_tv":
-                v = _m.total_variation_rate(self.volts, self.t, mk).tolist()
+                full = self.meta.get("chattering_tv_full_rate")
+                if int(self.meta.get("record_every", 1)) > 1 and full is not None:
+                    v = [float(x) for x in full]  # every control step, not only the recorded ones
+                else:
+                    v = _m.total_variation_rate(self.volts, self.t, mk).tolist()
             elif k == "chattering_hf_fraction":
                 if int(self.meta.get("record_every", 1)) > 1:
                     # the decimated record's Nyquist frequency may be below 20 Hz
@@ -465,6 +471,12 @@ def simulate(
     theta_hist = None
     f = plant.derivatives
     j = 0
+    # Full-rate total variation of the command over the metrics' window (every control step, not
+    # only the recorded ones): with record_every > 1 the record alone gives a lower bound.
+    tv_sum = np.zeros(n)
+    tv_span = [math.nan, math.nan]
+    u_prev = None
+    t_window = config.transient - 1e-12  # SimulationResult.mask
     start = time.perf_counter()
     for k in range(N_all):
         t = k * T
@@ -478,6 +490,13 @@ def simulate(
             u = hook(t, u)
         if not np.all(np.isfinite(u)):
             raise FloatingPointError(f"The controller returned a non-finite command {u!r} at t = {t:.4f} s.")
+        if t >= t_window:
+            if u_prev is None:
+                tv_span[0] = t
+            else:
+                tv_sum += np.abs(u - u_prev)
+            u_prev = np.array(u, dtype=float)
+            tv_span[1] = t
         if k % stride == 0:
             d = controller.diagnostics()
             theta = d.get("theta")
@@ -523,7 +542,19 @@ def simulate(
         wall=wall,
         theta=theta_hist,
         meta=meta,
+        extra_info=full_rate_info(tv_sum, tv_span),
     )
+
+
+def full_rate_info(tv_sum: FloatArray, tv_span: Sequence[float]) -> dict[str, Any]:
+    """The loop's full-rate accumulators for the result's metadata: the command's total variation
+    per second over the metrics' window, from every control step (``chattering_tv_full_rate``,
+    V/s per joint; None when the window holds fewer than two steps, which SimulationConfig's
+    transient check rules out)."""
+    span = float(tv_span[1] - tv_span[0])
+    if not span > 0:
+        return {"chattering_tv_full_rate": None}
+    return {"chattering_tv_full_rate": (np.asarray(tv_sum, dtype=float) / span).tolist()}
 
 
 def assemble_result(

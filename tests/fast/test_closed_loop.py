@@ -37,6 +37,7 @@ from mrafsc.fast.closed_loop import (
     simulate_fast,
     supports_fast,
 )
+from mrafsc.metrics import total_variation_rate
 from mrafsc.plants.actuators import _net_drive_torque
 from mrafsc.trajectories import Constant, Quintic, Shifted, Sinusoid, SpeedSchedule, TimeScaled
 
@@ -68,7 +69,10 @@ def _compare(slow, fast, tol_q: float = 1e-9) -> None:
             np.testing.assert_allclose(mf[key], ms[key], rtol=1e-6, atol=1e-9, err_msg=key)
     for key in ("voltage_limit", "q_lower", "q_upper"):
         np.testing.assert_array_equal(getattr(fast, key), getattr(slow, key))
-    assert {k: v for k, v in fast.meta.items() if k != "engine"} == slow.meta
+    full = "chattering_tv_full_rate"  # an accumulated float: equal to rounding
+    np.testing.assert_allclose(fast.meta[full], slow.meta[full], rtol=1e-9, atol=1e-9)
+    assert {k: v for k, v in fast.meta.items() if k not in ("engine", full)} == {
+        k: v for k, v in slow.meta.items() if k != full}
 
 
 # ------------------------------------------------------------------------------ step kernel
@@ -265,6 +269,23 @@ def test_closed_loop_equals_readable_over_12_s_without_quantization() -> None:
     slow = sc.run()
     fast = simulate_fast(sc)
     _compare(slow, fast)
+
+
+def test_decimated_record_keeps_the_full_rate_total_variation() -> None:
+    """With record_every > 1 the chattering metric is the loop's full-rate total variation: equal,
+    on both engines, to the total variation of the same run recorded at every step (the record
+    stride does not change the run), which a decimated record alone underestimates."""
+    full = _case1(2.0)
+    dec = _case1(2.0, simulation={"record_every": 4})
+    ref_slow = full.run()
+    ref = np.asarray(ref_slow.metrics()["chattering_tv"])
+    # The accumulator equals the record's own total variation when every step is recorded.
+    np.testing.assert_allclose(ref_slow.meta["chattering_tv_full_rate"], ref, rtol=1e-12)
+    for result in (dec.run(), simulate_fast(dec)):
+        tv = np.asarray(result.metrics()["chattering_tv"])
+        np.testing.assert_allclose(tv, ref, rtol=1e-9)
+        lower = total_variation_rate(result.volts, result.t, result.mask)
+        assert np.all(lower < tv)  # what the decimated record alone would report
 
 
 def test_closed_loop_stride_theta_history_and_parts() -> None:

@@ -48,7 +48,7 @@ from .._validation import FloatArray, as_vector
 from ..adaptation import LAW_CODES
 from ..controllers.base import ReferenceSample
 from ..controllers.mrafsc import MRAFSC, MRAFSCParams
-from ..simulation import SimulationConfig, SimulationResult, assemble_result
+from ..simulation import SimulationConfig, SimulationResult, assemble_result, full_rate_info
 from . import kernels as _k
 from .dynamics import ChainData, FrameData, extract_chain, extract_frame
 
@@ -621,6 +621,8 @@ def simulate_fast(
     theta_hist = np.empty((N, m, n)) if config.record_theta else np.empty((0, m, n))
     Ybuf = np.empty((max(N_all, 1), n))
     fail_u = np.zeros(n)
+    tv_sum = np.zeros(n)
+    tv_span = np.full(2, np.nan)
 
     start = time.perf_counter()
     status, k = _k.closed_loop(
@@ -660,6 +662,9 @@ def simulate_fast(
         theta_hist,
         Ybuf,
         fail_u,
+        float(config.transient) - 1e-12,  # SimulationResult.mask
+        tv_sum,
+        tv_span,
     )
     wall = time.perf_counter() - start  # the loop only, as simulate() times it
     if readable is not None:
@@ -680,7 +685,8 @@ def simulate_fast(
     _k.fk_batch(bare, fr.joint, fr.R, fr.p, rec["q_d"], ee_d)
     return assemble_result(
         plant, controller, trajectory, config, t_rec=t_rec, rec=rec, theta_norm=th_norm, theta_max_abs=th_max,
-        ee=ee, ee_d=ee_d, wall=wall, theta=theta_hist, meta=meta, extra_info={"engine": "numba"},
+        ee=ee, ee_d=ee_d, wall=wall, theta=theta_hist, meta=meta,
+        extra_info={**full_rate_info(tv_sum, tv_span), "engine": "numba"},
     )
 
 

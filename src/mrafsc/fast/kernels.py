@@ -669,12 +669,15 @@ def _closed_loop_core(
     theta_hist,
     Ybuf,
     fail_u,
+    t_window,
+    tv_sum,
+    tv_span,
     scratch,
     buf,
     work,
     istack,
 ):  # pragma: no cover - compiled
-    """:func:`closed_loop` on preallocated buffers: ``scratch`` (5 n + m n + 64,), ``buf`` (9, 2 n),
+    """:func:`closed_loop` on preallocated buffers: ``scratch`` (6 n + m n + 64,), ``buf`` (9, 2 n),
     ``work`` (``work_shape(n)``), ``istack`` (3, 64) int64."""
     n = int(P[0])
     m = int(P[1])
@@ -690,6 +693,8 @@ def _closed_loop_core(
     u = scratch[4 * n : 5 * n]
     sq = scratch[5 * n : 5 * n + mn]
     vals = scratch[5 * n + mn : 5 * n + mn + 64]
+    u_prev = scratch[5 * n + mn + 64 : 6 * n + mn + 64]
+    have_prev = False
     j = 0
     for k in range(N_all):
         t = k * T
@@ -718,6 +723,16 @@ def _closed_loop_core(
             for i in range(n):
                 fail_u[i] = u[i]
             return 1, k
+        if t >= t_window:  # full-rate total variation over the metrics' window (simulate's)
+            if have_prev:
+                for i in range(n):
+                    tv_sum[i] += abs(u[i] - u_prev[i])
+            else:
+                tv_span[0] = t
+                have_prev = True
+            for i in range(n):
+                u_prev[i] = u[i]
+            tv_span[1] = t
         if k % stride == 0:
             rec_t[j] = t
             for i in range(n):
@@ -798,8 +813,14 @@ def closed_loop(
     theta_hist,
     Ybuf,
     fail_u,
+    t_window,
+    tv_sum,
+    tv_span,
 ):  # pragma: no cover - compiled
     """The sampled-data loop of :func:`mrafsc.simulation.simulate` (see the module docstring).
+
+    ``tv_sum`` (n,) accumulates sum |u_k - u_(k-1)| over the control steps with t >= ``t_window``
+    (every step, whatever the record stride), ``tv_span`` (2,) receives the first and last such t.
 
     Allocates the loop's buffers once and runs :func:`_closed_loop_core` (compiled without
     reference counting). Returns ``(status, k)``: 0 = finished; 1 = non-finite command at step k
@@ -811,6 +832,6 @@ def closed_loop(
         P, S, wk, wf, woff, leaf, lv, ls, bare, loaded, loaded_from, loaded_until, DP, enc_on, res, noise_on,
         noise_std, Z, delay, N_all, stride, T, h, sub, x, rec_t, rec_q, rec_qd, rec_qmeas, rec_qdes, rec_qm,
         rec_e, rec_s, rec_u, rec_tau, th_norm, th_max, record_theta, theta_hist, Ybuf, fail_u,
-        np.empty(5 * n + mn + 64), np.empty((9, 2 * n)), np.empty(_dyn.work_shape(n)),
+        t_window, tv_sum, tv_span, np.empty(6 * n + mn + 64), np.empty((9, 2 * n)), np.empty(_dyn.work_shape(n)),
         np.empty((3, 64), dtype=np.int64),
     )
