@@ -9,12 +9,10 @@ all in one process, medians over ``--repeat`` repeats (``timeit.repeat``) of:
   closed-loop use; the per-call cost is printed), with a preallocated work buffer (``*_ws``) and
   without (the kernel allocates it), and the RNEA / CRBA kernels for reference.
 
-``fd3_ws`` and ``forward_dynamics_ws`` (at 3 joints: straight-line code in world axes, and in
-joint 1's frame, fd3l) are timed
-on the 3-joint models only; ``forward_dynamics_ws`` is what the compiled closed loop calls
+``forward_dynamics_ws`` is what the compiled closed loop calls
 (fd3l for 3 joints, ``aba_ws`` otherwise; see the comment at ``FORWARD_DYNAMICS_METHOD``).
 
-Then ``aba_ws`` against ``fd_crba_ws`` (and ``fd3_ws``, fd3l at 3 joints) on random serial
+Then ``aba_ws`` against ``fd_crba_ws`` (and fd3l at 3 joints) on random serial
 chains of 1 to 7 joints, which is how ``FORWARD_DYNAMICS_METHOD`` was chosen.
 
 By default the timer is the thread's CPU clock (``time.thread_time``), which does not count time
@@ -150,8 +148,7 @@ def bench_model(bench: Bench, model: pin.Model) -> dict[str, tuple[float, float]
     py("CompiledDynamics.forward_dynamics (Python)", lambda: dyn.forward_dynamics(q, qd, tau))
     py("pin.rnea (Python)", lambda: pin.rnea(model, data, q, qd, tau))
     py("pin.crba (Python)", lambda: pin.crba(model, data, q))
-    names = ("aba_ws", "fd_crba_ws", "fd3_ws", "forward_dynamics_ws", "rnea_ws")  # the 4th is fd3l at n = 3
-    for name in names if n == 3 else [nm for nm in names if nm != "fd3_ws"]:
+    for name in ("aba_ws", "fd_crba_ws", "forward_dynamics_ws", "rnea_ws"):  # the 3rd is fd3l at n = 3
         kernel = getattr(D, name)
         jit(f"{name} (njit loop)", lambda c, k=kernel: _loop_ws(k, *A, q, qd, tau, out, work, c))
     jit("crba_ws (njit loop)", lambda c: _loop_crba(D.crba_ws, *A, q, mat, work, c))
@@ -223,17 +220,11 @@ def main(argv: list[str] | None = None) -> None:
         )
         extra = ""
         if n == 3:
-            t_fd3 = bench.njit(
-                lambda c, A=A, q=q, qd=qd, tau=tau, out=out, w=work: _loop_ws(D.fd3_ws, *A, q, qd, tau, out, w, c)
-            )
             fdws = D.forward_dynamics_ws  # fd3l at n = 3
             t_fd3l = bench.njit(
                 lambda c, A=A, q=q, qd=qd, tau=tau, out=out, w=work, f=fdws: _loop_ws(f, *A, q, qd, tau, out, w, c)
             )
-            extra = (
-                f"  fd3_ws {t_fd3 * 1e6:.3f} (aba/fd3 {t_aba / t_fd3:.2f})"
-                f"  fd3l {t_fd3l * 1e6:.3f} (fd3l/fd3 {t_fd3l / t_fd3:.2f})"
-            )
+            extra = f"  fd3l {t_fd3l * 1e6:.3f} (aba/fd3l {t_aba / t_fd3l:.2f})"
         print(f"{n:6d}  {t_aba * 1e6:8.3f}  {t_crba * 1e6:10.3f}  {t_aba / t_crba:11.3f}{extra}")
 
 

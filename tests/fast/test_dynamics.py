@@ -510,7 +510,7 @@ def test_wrapper_validates_inputs(ur5_reduced):
     np.testing.assert_array_equal(dyn.mass_matrix(qs), dyn.mass_matrix(q))
 
 
-# ----------------------------------------------------------- the 3-joint kernel (fd3) and dispatch
+# ---------------------------------------------------------- the 3-joint kernel (fd3l) and dispatch
 
 
 def _random_model(kinds, seed, gravity=None):
@@ -583,27 +583,24 @@ def three_joint(request):
     return _three_joint_models()[request.param]
 
 
-def test_fd3_against_pinocchio(three_joint):
+def test_fd3l_against_pinocchio(three_joint):
     model = three_joint
     assert model.nq == 3
     data = model.createData()
     arrays = tuple(D.extract_chain(model))
     work = np.full(D.work_shape(3), np.nan)
-    names = ("fd3", "fd3_ws", "forward_dynamics", "forward_dynamics_ws")  # the last two: fd3l at n = 3
+    names = ("forward_dynamics", "forward_dynamics_ws")  # fd3l at n = 3
     outs = {name: np.empty(3) for name in names}
     for k, (q, qd, _, tau) in enumerate(_samples(3, 50)):
         ref = pin.aba(model, data, q, qd, tau)
-        D.fd3(*arrays, q, qd, tau, outs["fd3"])
-        D.fd3_ws(*arrays, q, qd, tau, outs["fd3_ws"], work)
         D.forward_dynamics(*arrays, q, qd, tau, outs["forward_dynamics"])
         D.forward_dynamics_ws(*arrays, q, qd, tau, outs["forward_dynamics_ws"], work)
         for name, out in outs.items():
             np.testing.assert_allclose(out, ref, **TOL, err_msg=f"{name} sample {k}")
-        assert np.array_equal(outs["fd3_ws"], outs["fd3"])
         assert np.array_equal(outs["forward_dynamics_ws"], outs["forward_dynamics"])
 
 
-def test_ur5_reduced_fd3(ur5_reduced):
+def test_ur5_reduced_fd3l(ur5_reduced):
     model = ur5_reduced
     data = model.createData()
     arrays = tuple(D.extract_chain(model))
@@ -611,17 +608,14 @@ def test_ur5_reduced_fd3(ur5_reduced):
     out = np.empty(3)
     for k, (q, qd, _, tau) in enumerate(_samples(3, 51)):
         ref = pin.aba(model, data, q, qd, tau)
-        D.fd3(*arrays, q, qd, tau, out)
-        np.testing.assert_allclose(out, ref, **TOL, err_msg=f"sample {k}")
-        np.testing.assert_allclose(dyn.forward_dynamics(q, qd, tau), out, **TOL)
         D.forward_dynamics(*arrays, q, qd, tau, out)  # fd3l
         np.testing.assert_allclose(out, ref, **TOL, err_msg=f"fd3l sample {k}")
+        np.testing.assert_allclose(dyn.forward_dynamics(q, qd, tau), out, **TOL)
 
 
 @pytest.mark.parametrize("n", range(1, 8))
 def test_forward_dynamics_dispatch_random_chains(n):
-    """forward_dynamics(_ws) (fd3l at 3 joints, else ABA; and fd3_ws at 3 joints) match pin.aba on
-    random chains."""
+    """forward_dynamics(_ws) (fd3l at 3 joints, else ABA) match pin.aba on random chains."""
     rng = np.random.default_rng(60 + n)
     choices = [pin.JointModelRX, pin.JointModelRY, pin.JointModelRZ, None]
     joints = []
@@ -634,14 +628,10 @@ def test_forward_dynamics_dispatch_random_chains(n):
     work = np.empty(D.work_shape(n))
     out = np.empty(n)
     plain = np.empty(n)
-    same = np.empty(n)
     for k, (q, qd, _, tau) in enumerate(_samples(n, 80 + n)):
         ref = pin.aba(model, data, q, qd, tau)
         D.forward_dynamics_ws(*arrays, q, qd, tau, out, work)
         np.testing.assert_allclose(out, ref, **TOL, err_msg=f"n={n} sample {k}")
         D.forward_dynamics(*arrays, q, qd, tau, plain)
         assert np.array_equal(plain, out)
-        if n == 3:
-            D.fd3_ws(*arrays, q, qd, tau, same, work)
-            np.testing.assert_allclose(same, ref, **TOL, err_msg=f"fd3 sample {k}")
 

@@ -28,7 +28,6 @@ gravity``, i.e. ``*ChainData`` or ``*CompiledDynamics.arrays``; ``F`` for the 3 
     crba_ws(*A, q, out_M, work)                   out_M = M(q), full, symmetric, with armature
     aba_ws(*A, q, qd, tau, out_qdd, work)         out_qdd = M(q)^-1 (tau - b(q, qd)), articulated body
     fd_crba_ws(*A, q, qd, tau, out_qdd, work)     the same by CRBA + RNEA(qdd=0) + Cholesky
-    fd3_ws(*A, q, qd, tau, out_qdd, work)         the same for exactly 3 joints, straight-line code
     forward_dynamics_ws(...)                      3 joints: straight-line code in joint 1's frame
                                                   (fd3l), else aba_ws (FORWARD_DYNAMICS_METHOD)
     fk_position(*A, q, *F, out_p)                 out_p = world position of the frame
@@ -38,7 +37,6 @@ gravity``, i.e. ``*ChainData`` or ``*CompiledDynamics.arrays``; ``F`` for the 3 
     crba(*A, q, out_M)                            the *_ws kernel (simpler, measurably slower: use
     aba(*A, q, qd, tau, out_qdd)                  the *_ws kernels in a hot loop)
     fd_crba(*A, q, qd, tau, out_qdd)
-    fd3(*A, q, qd, tau, out_qdd)
     forward_dynamics(*A, q, qd, tau, out_qdd)
 
 All outputs are written in place; nothing is returned; results do not depend on the previous
@@ -970,11 +968,8 @@ def fk_placement(
 
 # ----------------------------------------------------------------------- three-joint kernel
 #
-# fd3: forward dynamics of a 3-joint chain, straight-line code with every intermediate in a
-# local variable (no work buffer, no loop): world-convention kinematics as above, the joint-space
-# inertia M by composite inertias (CRBA), the bias b by RNEA with qdd = 0, and M qdd = tau - b
-# solved by a closed-form LDL^T. Spatial motions / forces are 6-tuples (linear, angular); a body
-# inertia about the world origin is the 10-tuple (m, h = m c, I = (xx, xy, xz, yy, yz, zz)).
+# Spatial motions / forces of the 3-joint kernel below are 6-tuples (linear, angular); a body
+# inertia is the 10-tuple (m, h = m c, I = (xx, xy, xz, yy, yz, zz)).
 
 _NJ = {"cache": True, "fastmath": False, "error_model": "numpy"}
 # Kernels that allocate nothing are compiled without numba's reference counting (NRT): with it,
@@ -982,50 +977,6 @@ _NJ = {"cache": True, "fastmath": False, "error_model": "numpy"}
 # argument atomically, about 0.2 us per call for the 13 arrays of a forward-dynamics call.
 _NJ_HOT = {**_NJ, "_nrt": False}
 _NJI = {"cache": True, "fastmath": False, "error_model": "numpy", "inline": "always"}
-
-
-@numba.njit(**_NJI)
-def _body_world(o, px, py, pz, m, com, inertia, i):
-    """World inertia (m, h, I about the origin) of link i whose joint frame is (o, (px, py, pz))."""
-    lx = com[i, 0]
-    ly = com[i, 1]
-    lz = com[i, 2]
-    cx = px + o[0] * lx + o[1] * ly + o[2] * lz
-    cy = py + o[3] * lx + o[4] * ly + o[5] * lz
-    cz = pz + o[6] * lx + o[7] * ly + o[8] * lz
-    k00 = inertia[i, 0, 0]
-    k01 = inertia[i, 0, 1]
-    k02 = inertia[i, 0, 2]
-    k11 = inertia[i, 1, 1]
-    k12 = inertia[i, 1, 2]
-    k22 = inertia[i, 2, 2]
-    t00 = o[0] * k00 + o[1] * k01 + o[2] * k02
-    t01 = o[0] * k01 + o[1] * k11 + o[2] * k12
-    t02 = o[0] * k02 + o[1] * k12 + o[2] * k22
-    t10 = o[3] * k00 + o[4] * k01 + o[5] * k02
-    t11 = o[3] * k01 + o[4] * k11 + o[5] * k12
-    t12 = o[3] * k02 + o[4] * k12 + o[5] * k22
-    t20 = o[6] * k00 + o[7] * k01 + o[8] * k02
-    t21 = o[6] * k01 + o[7] * k11 + o[8] * k12
-    t22 = o[6] * k02 + o[7] * k12 + o[8] * k22
-    mx = m * cx
-    my = m * cy
-    mz = m * cz
-    xx = mx * cx
-    yy = my * cy
-    zz = mz * cz
-    return (
-        m,
-        mx,
-        my,
-        mz,
-        t00 * o[0] + t01 * o[1] + t02 * o[2] + (yy + zz),
-        t00 * o[3] + t01 * o[4] + t02 * o[5] - mx * cy,
-        t00 * o[6] + t01 * o[7] + t02 * o[8] - mx * cz,
-        t10 * o[3] + t11 * o[4] + t12 * o[5] + (xx + zz),
-        t10 * o[6] + t11 * o[7] + t12 * o[8] - my * cz,
-        t20 * o[6] + t21 * o[7] + t22 * o[8] + (xx + yy),
-    )
 
 
 @numba.njit(**_NJI)
@@ -1104,209 +1055,13 @@ def _scale6(a, s):
     return (a[0] * s, a[1] * s, a[2] * s, a[3] * s, a[4] * s, a[5] * s)
 
 
-@numba.njit(**_NJI)
-def _motion_subspace(px, py, pz, sx, sy, sz):
-    return (py * sz - pz * sy, pz * sx - px * sz, px * sy - py * sx, sx, sy, sz)
-
-
-@numba.njit(**_NJI)
-def _gravity_force(b, gx, gy, gz):
-    """b times the base acceleration (-g, 0): (-m g, -h x g)."""
-    m, hx, hy, hz = b[0], b[1], b[2], b[3]
-    return (
-        -(m * gx),
-        -(m * gy),
-        -(m * gz),
-        -(hy * gz - hz * gy),
-        -(hz * gx - hx * gz),
-        -(hx * gy - hy * gx),
-    )
-
-
-@numba.njit(**_NJI)
-def _place(o, R, i):
-    """``o @ R[i]``, skipped (exactly) when ``R[i]`` is the identity, tested at run time."""
-    if (
-        R[i, 0, 0] == 1.0
-        and R[i, 1, 1] == 1.0
-        and R[i, 2, 2] == 1.0
-        and R[i, 0, 1] == 0.0
-        and R[i, 0, 2] == 0.0
-        and R[i, 1, 0] == 0.0
-        and R[i, 1, 2] == 0.0
-        and R[i, 2, 0] == 0.0
-        and R[i, 2, 1] == 0.0
-    ):
-        return o
-    return _mm(o, _placement(R, i))
-
-
-@numba.njit(**_NJI)
-def _axis_rotate(b, ax, ay, az, s, c):
-    """``b @ rot(axis, q)`` and ``b @ axis`` given ``s = sin(q)``, ``c = cos(q)`` (9-tuple ``b``).
-
-    An axis equal to x, y or z (tested at run time: the data stay run-time data) rotates two
-    columns of ``b`` (12 products) instead of Rodrigues + a 3x3 product (42); any other axis takes
-    the general path. Both agree to rounding.
-    """
-    if ax == 0.0 and ay == 0.0:
-        if az == 1.0:  # columns 0, 1: (c b0 + s b1, c b1 - s b0)
-            return (
-                (
-                    c * b[0] + s * b[1],
-                    c * b[1] - s * b[0],
-                    b[2],
-                    c * b[3] + s * b[4],
-                    c * b[4] - s * b[3],
-                    b[5],
-                    c * b[6] + s * b[7],
-                    c * b[7] - s * b[6],
-                    b[8],
-                ),
-                b[2],
-                b[5],
-                b[8],
-            )
-    elif ay == 0.0 and az == 0.0:
-        if ax == 1.0:  # columns 1, 2
-            return (
-                (
-                    b[0],
-                    c * b[1] + s * b[2],
-                    c * b[2] - s * b[1],
-                    b[3],
-                    c * b[4] + s * b[5],
-                    c * b[5] - s * b[4],
-                    b[6],
-                    c * b[7] + s * b[8],
-                    c * b[8] - s * b[7],
-                ),
-                b[0],
-                b[3],
-                b[6],
-            )
-    elif ax == 0.0 and az == 0.0:
-        if ay == 1.0:  # columns 2, 0
-            return (
-                (
-                    c * b[0] - s * b[2],
-                    b[1],
-                    c * b[2] + s * b[0],
-                    c * b[3] - s * b[5],
-                    b[4],
-                    c * b[5] + s * b[3],
-                    c * b[6] - s * b[8],
-                    b[7],
-                    c * b[8] + s * b[6],
-                ),
-                b[1],
-                b[4],
-                b[7],
-            )
-    return _joint_rotate_sc(b, ax, ay, az, s, c)
-
-
-@numba.njit(**_NJI)
-def _fd3_core(R, p, axis, mass, com, inertia, armature, gravity, q, qd, tau, out_qdd):
-    """Forward dynamics of a chain of exactly 3 joints (CRBA + RNEA + LDL^T, no work buffer)."""
-    # Kinematics: world rotation o_i, position of joint i, motion subspace S_i, body inertia B_i.
-    # sin and cos first: a call to sincos spills every live floating-point register.
-    sn0 = np.sin(q[0])
-    cs0 = np.cos(q[0])
-    sn1 = np.sin(q[1])
-    cs1 = np.cos(q[1])
-    sn2 = np.sin(q[2])
-    cs2 = np.cos(q[2])
-    o0, sx, sy, sz = _axis_rotate(_placement(R, 0), axis[0, 0], axis[0, 1], axis[0, 2], sn0, cs0)
-    px = p[0, 0]
-    py = p[0, 1]
-    pz = p[0, 2]
-    S0 = _motion_subspace(px, py, pz, sx, sy, sz)
-    B0 = _body_world(o0, px, py, pz, mass[0], com, inertia, 0)
-    tx = p[1, 0]
-    ty = p[1, 1]
-    tz = p[1, 2]
-    px += o0[0] * tx + o0[1] * ty + o0[2] * tz
-    py += o0[3] * tx + o0[4] * ty + o0[5] * tz
-    pz += o0[6] * tx + o0[7] * ty + o0[8] * tz
-    o1, sx, sy, sz = _axis_rotate(_place(o0, R, 1), axis[1, 0], axis[1, 1], axis[1, 2], sn1, cs1)
-    S1 = _motion_subspace(px, py, pz, sx, sy, sz)
-    B1 = _body_world(o1, px, py, pz, mass[1], com, inertia, 1)
-    tx = p[2, 0]
-    ty = p[2, 1]
-    tz = p[2, 2]
-    px += o1[0] * tx + o1[1] * ty + o1[2] * tz
-    py += o1[3] * tx + o1[4] * ty + o1[5] * tz
-    pz += o1[6] * tx + o1[7] * ty + o1[8] * tz
-    o2, sx, sy, sz = _axis_rotate(_place(o1, R, 2), axis[2, 0], axis[2, 1], axis[2, 2], sn2, cs2)
-    S2 = _motion_subspace(px, py, pz, sx, sy, sz)
-    B2 = _body_world(o2, px, py, pz, mass[2], com, inertia, 2)
-    # Mass matrix from the composite inertias C2 = B2, C1 = B1 + B2, C0 = B0 + C1.
-    C1 = _add10(B1, B2)
-    C0 = _add10(B0, C1)
-    F2 = _imul(B2, S2)
-    F1 = _imul(C1, S1)
-    F0 = _imul(C0, S0)
-    m00 = _dot6(S0, F0) + armature[0]
-    m11 = _dot6(S1, F1) + armature[1]
-    m22 = _dot6(S2, F2) + armature[2]
-    m10 = _dot6(S0, F1)
-    m20 = _dot6(S0, F2)
-    m21 = _dot6(S1, F2)
-    # Bias: velocities v_i, accelerations a_i without gravity (a_0 = v_0 x S_0 qd_0 = 0), body
-    # forces f_i = B_i a_i + v_i x* B_i v_i (S_0^T f_0 = 0: a body turning about a fixed axis),
-    # gravity through the composite inertias: C_i (-g, 0).
-    J0 = _scale6(S0, qd[0])
-    J1 = _scale6(S1, qd[1])
-    J2 = _scale6(S2, qd[2])
-    v1 = _add6(J0, J1)
-    v2 = _add6(v1, J2)
-    a1 = _crossm(v1, J1)
-    a2 = _add6(a1, _crossm(v2, J2))
-    f2 = _add6(_imul(B2, a2), _crossf(v2, _imul(B2, v2)))
-    f12 = _add6(_add6(_imul(B1, a1), _crossf(v1, _imul(B1, v1))), f2)
-    gx = gravity[0]
-    gy = gravity[1]
-    gz = gravity[2]
-    r0 = tau[0] - (_dot6(S0, f12) + _dot6(S0, _gravity_force(C0, gx, gy, gz)))
-    r1 = tau[1] - (_dot6(S1, f12) + _dot6(S1, _gravity_force(C1, gx, gy, gz)))
-    r2 = tau[2] - (_dot6(S2, f2) + _dot6(S2, _gravity_force(B2, gx, gy, gz)))
-    # M qdd = r by M = L diag(d) L^T.
-    d0 = m00
-    l10 = m10 / d0
-    l20 = m20 / d0
-    d1 = m11 - l10 * m10
-    l21 = (m21 - l20 * m10) / d1
-    d2 = m22 - l20 * m20 - l21 * (m21 - l20 * m10)
-    y1 = r1 - l10 * r0
-    y2 = r2 - l20 * r0 - l21 * y1
-    x2 = y2 / d2
-    x1 = y1 / d1 - l21 * x2
-    x0 = r0 / d0 - l10 * x1 - l20 * x2
-    out_qdd[0] = x0
-    out_qdd[1] = x1
-    out_qdd[2] = x2
-
-
-@numba.njit(**_NJ_HOT)
-def fd3_ws(R, p, axis, mass, com, inertia, armature, gravity, q, qd, tau, out_qdd, work):
-    """Forward dynamics of a chain of exactly 3 joints (``work`` is not used)."""
-    _fd3_core(R, p, axis, mass, com, inertia, armature, gravity, q, qd, tau, out_qdd)
-
-
-@numba.njit(**_NJ)
-def fd3(R, p, axis, mass, com, inertia, armature, gravity, q, qd, tau, out_qdd):
-    """Forward dynamics of a chain of exactly 3 joints (``out_qdd = M(q)^-1 (tau - b(q, qd))``).
-
-    Calls :func:`fd3_ws` (one compiled copy of the straight-line code: compiling it takes seconds).
-    """
-    fd3_ws(R, p, axis, mass, com, inertia, armature, gravity, q, qd, tau, out_qdd, np.empty((0, 0)))
-
-
 # ------------------------------------------------------------ three-joint kernel, link-1 frame
 #
-# fd3l: the same dynamics as fd3, in the coordinates of joint 1's frame instead of the world's
-# (Featherstone's local-frame idea applied once: the world-convention recursions hold in any
+# fd3l: forward dynamics of a 3-joint chain, straight-line code with every intermediate in a local
+# variable (no work buffer, no loop): the joint-space inertia M by composite inertias (CRBA), the
+# bias b by RNEA with qdd = 0, and M qdd = tau - b solved by a closed-form LDL^T, all in the
+# coordinates of joint 1's frame instead of the world's (Featherstone's local-frame idea applied
+# once: the world-convention recursions hold in any
 # frame fixed at the current instant). There the link-1 inertia and the motion subspaces of
 # joints 1 and 2 are constant (S_1 = (0, a_1), S_2 = (p_2 x R_2 a_2, R_2 a_2)), only S_0 (through
 # q_1) and the link-2 inertia (through q_2) move, q_0 enters through gravity alone, and body 0
@@ -1637,7 +1392,8 @@ def _fd3l_core(R, p, axis, mass, com, inertia, armature, gravity, q, qd, tau, ou
 # simulate_fast on case 1 (12 s, 48,000 calls), three alternating process pairs, medians of 15:
 # fd3 42.7 / 42.8 / 45.3 ms -> fd3l 40.4 / 39.1 / 38.3 ms (same trajectory to 1.6e-14 without
 # encoder quantization). forward_dynamics_ws picks fd3l when n == 3 and aba_ws otherwise (fd3l is
-# compiled only inside it: each compiled copy of the straight-line code costs about 15 s). The test
+# compiled only inside it: each compiled copy of the straight-line code costs about 15 s; the
+# world-axes fd3, superseded, was removed). The test
 # costs nothing because the kernels are compiled without reference counting (_NJ_HOT): with it,
 # the branch made numba increment and decrement the counts of the 13 arrays on every call (about
 # 0.2 us), which cancelled fd3's gain.
