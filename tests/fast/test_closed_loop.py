@@ -146,7 +146,7 @@ def test_step_kernel_label_sets(labels: tuple[float, ...], sigma: float, one_exp
     rng = np.random.default_rng(len(labels) * 1000 + int(sigma * 1000))
     for form in ("mimo", "siso"):
         params = MRAFSCParams(n_joints=3, form=form, labels=labels, sigma=sigma)
-        assert controller_params(MRAFSC(params, dt=0.005))[25] == (1.0 if one_exp else 0.0)
+        assert controller_params(MRAFSC(params, dt=0.005))[kernels.P_ONE_EXP] == (1.0 if one_exp else 0.0)
         _random_run(params, rng, 40)
 
 

@@ -119,8 +119,6 @@ def controller_params(ctrl: MRAFSC) -> FloatArray:
         np.asarray(rm.Ad, float).reshape(-1),
         np.asarray(rm.Bd, float).reshape(-1),
         np.asarray(rm.a1, float),
-        np.asarray(g.centers, float).reshape(-1),
-        np.asarray(g.widths, float) ** 2,
         np.asarray(g.labels, float),
         kappa,
     ]
@@ -134,14 +132,14 @@ def controller_params(ctrl: MRAFSC) -> FloatArray:
     header[6] = ctrl.dt
     header[7] = ctrl._alpha
     header[8] = n_in
-    header[22] = g.n_labels
-    header[24] = s2
-    header[25] = 1.0 if uniform else 0.0
-    header[26] = D
-    header[28] = 2.0 * D / s2
+    header[20] = g.n_labels
+    header[22] = s2
+    header[_k.P_ONE_EXP] = 1.0 if uniform else 0.0
+    header[24] = D
+    header[26] = 2.0 * D / s2
     off = _k.P_HEADER
     for i, b in enumerate(blocks):
-        header[9 + i if i < 13 else (23 if i == 13 else 27)] = off
+        header[9 + i if i < 11 else (21 if i == 11 else 25)] = off
         off += b.size
     out = np.concatenate([header, *blocks])
     return out

@@ -72,11 +72,12 @@ _HOT = {**_JIT, "_nrt": False}
 # (0 feedforward, 1 filter), 6 dt, 7 alpha (derivative filter pole), 8 n_in (inputs per rule base),
 # then offsets of the blocks: 9 beta, 10 scale, 11 eta, 12 mu (0 without e-modification),
 # 13 Phi, 14 theta_max, 15 output_gain, 16 voltage_limit, 17 Ad (n, 2, 2), 18 Bd (n, 2),
-# 19 a1, 20 centers (m, n_in), 21 widths^2 (m,); 22 L (labels per input), 23 offset of the labels
-# block (L,), 24 sigma^2 (the grid's one width, squared), 25 one exponential per input (equally
-# spaced labels, no overflow; see _memberships), 26 the label spacing D, 27 offset of kappa (L,):
-# kappa_l = exp(-(2l - 1) D^2 / sigma^2), 28 2 D / sigma^2.
-P_HEADER = 29
+# 19 a1; 20 L (labels per input), 21 offset of the labels block (L,), 22 sigma^2 (the grid's one
+# width, squared), 23 one exponential per input (equally spaced labels, no overflow; see
+# _memberships), 24 the label spacing D, 25 offset of kappa (L,):
+# kappa_l = exp(-(2l - 1) D^2 / sigma^2), 26 2 D / sigma^2.
+P_HEADER = 27
+P_ONE_EXP = 23  # the header slot of the one-exponential-per-input flag
 # S header: 0 has_z, 1 has_e_prev, 2 gap, 3 n_faults, 4 has_q0, 5 fault at the last step (0/1);
 # then offsets: 6 theta (n, m: joint-major, theta_[:, j] is contiguous), 7 W (MIMO: w (m), since
 # every column of the MIMO basis matrix is w; SISO: unused), 8 z (n, 2), 9 e_prev, 10 de, 11 s,
@@ -219,16 +220,16 @@ def _memberships(P, olab, nl, xi, out):  # pragma: no cover - compiled
     """Normalized Gaussian memberships of one input ``xi`` in its ``nl`` labels, into ``out``.
 
     Eq. (6) for one input: ``e_l = exp(-(c_l - xi)^2 / sigma^2)`` up to a common factor, divided
-    by their sum. For equally spaced labels (header 25 set; spacing D) the strengths relative to
-    label 0 follow ``e_l = e_(l-1) G kappa_l`` with ``G = exp(2 D (xi - c_0) / sigma^2)`` and
-    ``kappa_l = exp(-(2l - 1) D^2 / sigma^2)``: one exponential per input. Header 25 is set only
+    by their sum. For equally spaced labels (header slot P_ONE_EXP set; spacing D) the strengths
+    relative to label 0 follow ``e_l = e_(l-1) G kappa_l`` with ``G = exp(2 D (xi - c_0) / sigma^2)`` and
+    ``kappa_l = exp(-(2l - 1) D^2 / sigma^2)``: one exponential per input. P_ONE_EXP is set only
     when neither ``G`` nor any ``e_l`` can overflow for ``|xi| <= 1`` (both exponents <= 600, see
     ``closed_loop.controller_params``); otherwise one exponential per label, after subtracting the
     largest log-strength.
     """
-    if P[25] != 0.0:
-        okap = int(P[27])
-        G = math.exp(P[28] * (xi - P[olab]))
+    if P[23] != 0.0:
+        okap = int(P[25])
+        G = math.exp(P[26] * (xi - P[olab]))
         r = 1.0
         out[0] = 1.0
         tot = 1.0
@@ -237,7 +238,7 @@ def _memberships(P, olab, nl, xi, out):  # pragma: no cover - compiled
             out[l] = r
             tot += r
     else:
-        s2 = P[24]
+        s2 = P[22]
         mx = -np.inf
         for l in range(nl):
             d = P[olab + l] - xi
@@ -394,8 +395,8 @@ def mrafsc_step(P, S, q, rq, rqd):  # pragma: no cover - compiled
     # L labels): _memberships costs one exponential per input for equally spaced labels, L
     # otherwise, instead of L**n. Equal to the softmax over the rules to rounding
     # (tests/fast/test_closed_loop.py).
-    nl = int(P[22])
-    olab = int(P[23])
+    nl = int(P[20])
+    olab = int(P[21])
     for i in range(n):
         _memberships(P, olab, nl, S[ox + i], S[olw + i * nl : olw + (i + 1) * nl])
     if form == 0:
