@@ -134,23 +134,13 @@ def case1(duration: float = 12.0, **sections: dict):
 
 # ------------------------------------------------------------------------------ compiled loops
 @numba.njit(cache=True)
-def _aba_loop(ch, Q, QD, TAU, out):  # pragma: no cover - compiled
+def _fd_loop(kernel, ch, Q, QD, TAU, out):  # pragma: no cover - compiled
+    """``kernel`` (a ``*_ws`` forward-dynamics kernel of mrafsc.fast.dynamics) on every row."""
     R, p, axis, mass, com, inertia, arm, g = ch
     work = np.empty(dyn.work_shape(Q.shape[1]))
     qdd = np.empty(Q.shape[1])
     for k in range(Q.shape[0]):
-        dyn.aba_ws(R, p, axis, mass, com, inertia, arm, g, Q[k], QD[k], TAU[k], qdd, work)
-        for i in range(qdd.shape[0]):
-            out[k, i] = qdd[i]
-
-
-@numba.njit(cache=True)
-def _fd_loop(ch, Q, QD, TAU, out):  # pragma: no cover - compiled
-    R, p, axis, mass, com, inertia, arm, g = ch
-    work = np.empty(dyn.work_shape(Q.shape[1]))
-    qdd = np.empty(Q.shape[1])
-    for k in range(Q.shape[0]):
-        dyn.forward_dynamics_ws(R, p, axis, mass, com, inertia, arm, g, Q[k], QD[k], TAU[k], qdd, work)
+        kernel(R, p, axis, mass, com, inertia, arm, g, Q[k], QD[k], TAU[k], qdd, work)
         for i in range(qdd.shape[0]):
             out[k, i] = qdd[i]
 
@@ -411,8 +401,8 @@ def bench_plant(tab: Table, quick: bool) -> dict[str, Any]:
     }, reps, number=number)
     r = round_robin({"rtb": lambda: puma.accel(q6, qd6, tau6)}, reps, number=max(10, number // 20))
     c = round_robin({
-        "aba": lambda: _aba_loop(pl["bare"], Qc, QDc, TAU, out),
-        "fd": lambda: _fd_loop(pl["bare"], Qc, QDc, TAU, out3),
+        "aba": lambda: _fd_loop(dyn.aba_ws, pl["bare"], Qc, QDc, TAU, out),
+        "fd": lambda: _fd_loop(dyn.forward_dynamics_ws, pl["bare"], Qc, QDc, TAU, out3),
         "rk4": lambda: _rk4_loop(pl["bare"], pl["drive"], X, V, 1e-3, 5, out2),
     }, reps)
     tab.add(g, "readable Arm.derivatives (drives + Pinocchio aba), from Python", t["arm"], number)
