@@ -240,9 +240,9 @@ def _cold_rows(spec: sw.SweepSpec, engine: str) -> dict[str, np.ndarray]:
         data = sw.apply_parameters(spec.base_data, spec.run_parameters(i), spec.n_joints)
         sc = scenario_from_dict(data, name=f"run{i}", base_dir=sw.Path(spec.base_dir))
         with np.errstate(all="ignore"):
-            res = run_fast(sc, fallback=False) if engine == "fast" else sc.run()
+            res = run_fast(sc, fallback=False) if engine == "fast" else sc.run(engine="python")
         if engine == "fast":
-            assert res.meta["engine"] == "numba"
+            assert res.meta["engine"] == "compiled"
         m = res.metrics()
         for k in _METRIC_COLUMNS:
             rows[k].append(m[k])
@@ -291,10 +291,10 @@ def test_diverged_run_is_recorded_not_raised(tmp_path, monkeypatch):
 
     real_run = Scenario.run
 
-    def run(self):
+    def run(self, **kw):
         if self.plant.payload_mass > 3.0:
             raise FloatingPointError("The plant state became non-finite at t = 0.5 s (the arm ran away).")
-        return real_run(self)
+        return real_run(self, **kw)
 
     monkeypatch.setattr(Scenario, "run", run)
     spec = spec_from(engine="python")
@@ -326,7 +326,7 @@ class FakeFast:
     @classmethod
     def simulate_fast(cls, scenario):  # the sweep calls it once supports_fast said yes
         cls.calls += 1
-        return scenario.run()
+        return scenario.run(engine="python")
 
     run_fast = simulate_fast
 

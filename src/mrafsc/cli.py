@@ -46,13 +46,16 @@ def _cmd_run(args: argparse.Namespace) -> int:
         )
     path = Path(args.config) if args.config else scenario_path(args.case)
     out = prepare_out_dir(args.out)
-    metrics = run_scenario_to_dir(path, out, quick=args.quick)
+    metrics = run_scenario_to_dir(path, out, quick=args.quick, engine=args.engine)
     rms = ", ".join(f"{v:.4f}" for v in metrics["rms_error_deg"])
     ee = ", ".join(f"{v:.3f}" for v in metrics["ee_rms_error_mm"])
     print(
         f"{path.stem}: RMS joint error [{rms}] deg, end-effector RMS [{ee}] mm, "
-        f"saturation {100 * metrics['saturation_fraction']:.1f} %, wall {metrics['wall_time_s']:.2f} s"
+        f"saturation {100 * metrics['saturation_fraction']:.1f} %, loop {1e3 * metrics['wall_time_s']:.1f} ms "
+        f"({metrics['engine']} engine)"
     )
+    if metrics["engine_reason"]:
+        print(f"python engine: {metrics['engine_reason']}")
     print(f"wrote {out / 'metrics.json'} and {out / 'result.npz'}")
     return 0
 
@@ -102,6 +105,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--config", help="scenario TOML file")
     p.add_argument("--out", required=True, help="output folder (metrics.json, result.npz)")
     p.add_argument("--quick", action="store_true", help="shortened run (for tests)")
+    p.add_argument("--engine", choices=("auto", "compiled", "python"), default=None,
+                   help="loop engine (default: the scenario's [simulation] engine, else auto)")
     p.set_defaults(func=_cmd_run)
 
     p = sub.add_parser("cases", help="list the shipped cases")

@@ -85,8 +85,11 @@ class Scenario:
     source: dict[str, Any]
     name: str = "scenario"
 
-    def run(self):  # noqa: ANN201 - SimulationResult
-        """Run the scenario and return its :class:`~mrafsc.simulation.SimulationResult`."""
+    def run(self, *, engine: str | None = None):  # noqa: ANN201 - SimulationResult
+        """Run the scenario and return its :class:`~mrafsc.simulation.SimulationResult`.
+
+        ``engine`` ({'auto', 'compiled', 'python'}) overrides ``[simulation] engine``.
+        """
         from .simulation import simulate
 
         return simulate(
@@ -97,6 +100,7 @@ class Scenario:
             encoder=self.encoder,
             faults=self.faults,
             meta={"scenario": self.name, "config": self.source},
+            engine=engine,
         )
 
 

@@ -28,12 +28,14 @@ from typing import Any, Protocol
 import numpy as np
 
 from . import metrics as _m
-from ._validation import FloatArray, as_vector, check_scalar
+from ._validation import FloatArray, as_vector, check_choice, check_scalar
 from .controllers.base import Controller, ReferenceSample
 from .io import atomic_save_npz, atomic_write_json, to_jsonable
 from .plants.base import Plant
 
-__all__ = ["SimulationConfig", "SimulationResult", "simulate", "rk4_step", "Fault"]
+__all__ = ["SimulationConfig", "SimulationResult", "simulate", "rk4_step", "Fault", "ENGINES"]
+
+ENGINES = ("auto", "compiled", "python")
 
 _METRIC_KEYS = (
     "rms_error_deg",
@@ -78,6 +80,9 @@ class SimulationConfig:
     record_every : int
         Record every k-th control step (long runs); metrics use the recorded samples, except the
         command's total variation, which the loop accumulates at every control step.
+    engine : {'auto', 'compiled', 'python'}
+        Which engine runs the loop (see :func:`simulate`): ``auto`` runs the compiled loop whenever
+        every component has a compiled form and the Python loop otherwise.
     """
 
     duration: float
@@ -88,9 +93,11 @@ class SimulationConfig:
     transient: float = 1.0
     record_theta: bool = False
     record_every: int = 1
+    engine: str = "auto"
 
     def __post_init__(self) -> None:
         o = "SimulationConfig"
+        check_choice(self.engine, "engine", ENGINES, owner=o)
         object.__setattr__(
             self, "duration", check_scalar(self.duration, "duration", owner=o, low=0.0, low_inclusive=False)
         )
@@ -400,15 +407,23 @@ def simulate(
     q0: FloatArray | None = None,
     faults: Sequence[Any] = (),
     meta: dict[str, Any] | None = None,
+    engine: str | None = None,
 ) -> SimulationResult:
-    """Run the sampled-data closed loop.
+    """Run the sampled-data closed loop on the compiled or the Python engine.
+
+    Both engines run the same loop (encoder, controller, zero-order hold over the plant step) and
+    return the same :class:`SimulationResult`; ``result.meta["engine"]`` says which one ran and,
+    where ``auto`` fell back to Python, ``result.meta["engine_reason"]`` names the component that
+    has no compiled form.
 
     Parameters
     ----------
     plant : Plant
-        Stateless plant (``derivatives(t, x, volts)``).
+        Stateless plant: either ``derivatives(t, x, volts)`` (integrated here by RK4 with the
+        command held over ``config.substeps`` steps) or ``advance(t, x, volts, period)``, a plant
+        that steps itself over one control period (an external physics engine, a real arm).
     controller : Controller
-        Owns its adaptive state; it is reset here with the run's seed and q0.
+        Owns its adaptive state; it is reset here with the run's seed.
     trajectory : Trajectory
         ``sample(t) -> ReferenceSample`` of desired angles.
     config : SimulationConfig
@@ -421,11 +436,46 @@ def simulate(
         and ``command(t, volts)`` hooks (:class:`Fault`, :mod:`mrafsc.faults`).
     meta : dict, optional
         Extra metadata stored in the result.
+    engine : {'auto', 'compiled', 'python'}, optional
+        Overrides ``config.engine``. ``compiled`` raises ``ValueError`` naming the component that
+        cannot be compiled.
 
     Returns
     -------
     SimulationResult
     """
+    if not isinstance(config, SimulationConfig):
+        raise TypeError(f"The 'config' parameter of simulate must be a SimulationConfig. Got {config!r} instead.")
+    engine = config.engine if engine is None else check_choice(engine, "engine", ENGINES, owner="simulate")
+    reason = "engine = 'python' was requested"
+    if engine != "python":
+        from .fast import closed_loop as _compiled
+
+        ok, reason = _compiled.supports_fast(plant, controller, trajectory, config, encoder=encoder, faults=faults)
+        if ok:
+            return _compiled.simulate_fast(
+                plant, controller, trajectory, config, encoder=encoder, q0=q0, meta=meta
+            )
+        if engine == "compiled":
+            raise ValueError(f"engine = 'compiled' was requested, but {reason[0].lower()}{reason[1:]}")
+    return _simulate_python(
+        plant, controller, trajectory, config, encoder=encoder, q0=q0, faults=faults, meta=meta, reason=reason
+    )
+
+
+def _simulate_python(
+    plant: Plant,
+    controller: Controller,
+    trajectory: Any,
+    config: SimulationConfig,
+    *,
+    encoder: Any | None = None,
+    q0: FloatArray | None = None,
+    faults: Sequence[Any] = (),
+    meta: dict[str, Any] | None = None,
+    reason: str = "",
+) -> SimulationResult:
+    """The Python engine of :func:`simulate` (``reason``: why it runs, for the metadata)."""
     if not isinstance(config, SimulationConfig):
         raise TypeError(f"The 'config' parameter of simulate must be a SimulationConfig. Got {config!r} instead.")
     n = plant.n_joints
@@ -469,7 +519,8 @@ def simulate(
             "the duration."
         ) from None
     theta_hist = None
-    f = plant.derivatives
+    advance = getattr(plant, "advance", None)  # a plant that steps itself over one period
+    f = None if advance is not None else plant.derivatives
     j = 0
     # Full-rate total variation of the command over the metrics' window (every control step, not
     # only the recorded ones): with record_every > 1 the record alone gives a lower bound.
@@ -521,8 +572,11 @@ def simulate(
             else:
                 th_norm[j] = th_max[j] = 0.0
             j += 1
-        for i in range(sub):
-            x = rk4_step(f, t + i * h, x, u, h)
+        if advance is not None:
+            x = np.asarray(advance(t, x, u, T), dtype=float)
+        else:
+            for i in range(sub):
+                x = rk4_step(f, t + i * h, x, u, h)
         if not np.all(np.isfinite(x)):
             raise FloatingPointError(f"The plant state became non-finite at t = {t + T:.4f} s (the arm ran away).")
     wall = time.perf_counter() - start
@@ -542,7 +596,7 @@ def simulate(
         wall=wall,
         theta=theta_hist,
         meta=meta,
-        extra_info=full_rate_info(tv_sum, tv_span),
+        extra_info={**full_rate_info(tv_sum, tv_span), "engine": "python", "engine_reason": reason},
     )
 
 

@@ -674,7 +674,7 @@ def run_chunk(task: Mapping[str, Any]) -> dict[str, np.ndarray]:
             with warnings.catch_warnings(), np.errstate(all="ignore"):
                 warnings.simplefilter("ignore", RuntimeWarning)
                 # _choose_engine has run supports_fast: run_fast would run it again
-                result = mod.simulate_fast(scenario) if engine == "fast" else scenario.run()
+                result = mod.simulate_fast(scenario) if engine == "fast" else scenario.run(engine="python")
             m = result.metrics(keys=_CHUNK_METRICS)
             finite = all(np.all(np.isfinite(np.asarray(m[k], dtype=float)))
                          for k in ("rms_error_deg", "max_error_deg", "ee_rms_error_mm"))

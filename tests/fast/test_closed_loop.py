@@ -54,7 +54,7 @@ def _case1(duration: float = 3.0, **sections: dict) -> mrafsc.config.Scenario:
 
 
 def _compare(slow, fast, tol_q: float = 1e-9) -> None:
-    assert fast.meta["engine"] == "numba"
+    assert fast.meta["engine"] == "compiled"
     assert fast.q.shape == slow.q.shape
     np.testing.assert_array_equal(fast.t, slow.t)
     dq = np.max(np.abs(fast.q - slow.q))
@@ -71,8 +71,10 @@ def _compare(slow, fast, tol_q: float = 1e-9) -> None:
         np.testing.assert_array_equal(getattr(fast, key), getattr(slow, key))
     full = "chattering_tv_full_rate"  # an accumulated float: equal to rounding
     np.testing.assert_allclose(fast.meta[full], slow.meta[full], rtol=1e-9, atol=1e-9)
-    assert {k: v for k, v in fast.meta.items() if k not in ("engine", full)} == {
-        k: v for k, v in slow.meta.items() if k != full}
+    assert slow.meta["engine"] == "python"
+    skip = ("engine", "engine_reason", full)
+    assert {k: v for k, v in fast.meta.items() if k not in skip} == {
+        k: v for k, v in slow.meta.items() if k not in skip}
 
 
 # ------------------------------------------------------------------------------ step kernel
@@ -250,7 +252,7 @@ def test_unsupported_trajectory_names_its_type() -> None:
 def test_closed_loop_equals_readable(label: str, sections: dict) -> None:
     sc = _case1(3.0 if label in ("mimo", "siso") else 2.0, **sections)
     assert supports_fast(sc) == (True, "")
-    slow = sc.run()
+    slow = sc.run(engine="python")
     theta_slow = sc.controller.theta_.copy()
     fast = simulate_fast(sc)
     _compare(slow, fast)
@@ -266,7 +268,7 @@ def test_closed_loop_equals_readable_over_12_s_without_quantization() -> None:
     (benchmarks/README.md), so the 3 s tests above carry quantization and this one does not."""
     sc = _case1(12.0, sensor={"enabled": False})
     assert sc.encoder is None
-    slow = sc.run()
+    slow = sc.run(engine="python")
     fast = simulate_fast(sc)
     _compare(slow, fast)
 
@@ -277,11 +279,11 @@ def test_decimated_record_keeps_the_full_rate_total_variation() -> None:
     stride does not change the run), which a decimated record alone underestimates."""
     full = _case1(2.0)
     dec = _case1(2.0, simulation={"record_every": 4})
-    ref_slow = full.run()
+    ref_slow = full.run(engine="python")
     ref = np.asarray(ref_slow.metrics()["chattering_tv"])
     # The accumulator equals the record's own total variation when every step is recorded.
     np.testing.assert_allclose(ref_slow.meta["chattering_tv_full_rate"], ref, rtol=1e-12)
-    for result in (dec.run(), simulate_fast(dec)):
+    for result in (dec.run(engine="python"), simulate_fast(dec)):
         tv = np.asarray(result.metrics()["chattering_tv"])
         np.testing.assert_allclose(tv, ref, rtol=1e-9)
         lower = total_variation_rate(result.volts, result.t, result.mask)
@@ -291,7 +293,7 @@ def test_decimated_record_keeps_the_full_rate_total_variation() -> None:
 def test_closed_loop_stride_theta_history_and_parts() -> None:
     sc = _case1(1.5, simulation={"record_every": 3, "record_theta": True}, plant={"payload_mass": 5.0,
                                                                                "payload_attach_time": 0.7})
-    slow = sc.run()
+    slow = sc.run(engine="python")
     fast_ctrl = FastMRAFSC.from_controller(sc.controller)
     fast = simulate_fast(sc.plant, fast_ctrl, sc.trajectory, sc.simulation, encoder=sc.encoder,
                          meta={"scenario": sc.name, "config": sc.source})
@@ -303,12 +305,12 @@ def test_closed_loop_stride_theta_history_and_parts() -> None:
 
 def test_run_fast_and_fallback() -> None:
     sc = _case1(0.5)
-    assert run_fast(sc).meta["engine"] == "numba"
+    assert run_fast(sc).meta["engine"] == "compiled"
     disturbed = _case1(0.5, plant={"disturbance": {"amplitude": [1.0, 0.0, 0.0], "omega": 2.0}})
     ok, why = supports_fast(disturbed)
     assert not ok and "disturbance" in why
     res = run_fast(disturbed)
-    assert "engine" not in res.meta
+    assert res.meta["engine"] == "python" and "disturbance" in res.meta["engine_reason"]
     with pytest.raises(NotImplementedError, match="disturbance"):
         run_fast(disturbed, fallback=False)
     with pytest.raises(NotImplementedError, match="disturbance"):

@@ -59,15 +59,21 @@ def feasibility_of(scenario: Any) -> dict[str, Any]:
 
 
 def run_scenario_to_dir(path: str | Path, out: Path, *, quick: bool = False,
-                        overrides: dict[str, Any] | None = None) -> dict[str, Any]:
-    """Run one scenario file, write ``out/metrics.json`` and ``out/result.npz`` (+ ``result.json``)."""
+                        overrides: dict[str, Any] | None = None, engine: str | None = None) -> dict[str, Any]:
+    """Run one scenario file, write ``out/metrics.json`` and ``out/result.npz`` (+ ``result.json``).
+
+    ``engine`` overrides the scenario's ``[simulation] engine``; ``metrics.json`` records the engine
+    that ran (``engine``) and, when the compiled one could not, why (``engine_reason``).
+    """
     ov = dict(overrides or {})
     if quick:
         ov.setdefault("simulation", {})
         ov["simulation"] = {**ov["simulation"], "duration": 2.0, "transient": 0.5}
     scenario = load_scenario(path, overrides=ov or None)
-    result = scenario.run()
+    result = scenario.run(engine=engine)
     metrics = result.metrics()
+    metrics["engine"] = result.meta["engine"]
+    metrics["engine_reason"] = result.meta["engine_reason"]
     metrics.update(feasibility_of(scenario))
     metrics["scenario"] = scenario.name
     result.save(out / "result.npz")

@@ -684,7 +684,7 @@ def simulate_fast(
     return assemble_result(
         plant, controller, trajectory, config, t_rec=t_rec, rec=rec, theta_norm=th_norm, theta_max_abs=th_max,
         ee=ee, ee_d=ee_d, wall=wall, theta=theta_hist, meta=meta,
-        extra_info={**full_rate_info(tv_sum, tv_span), "engine": "numba"},
+        extra_info={**full_rate_info(tv_sum, tv_span), "engine": "compiled", "engine_reason": ""},
     )
 
 
