@@ -84,7 +84,8 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``mrafsc`` command."""
-    from . import __version__, _cli_certify
+    from . import __version__
+    from .theory import _cli as certify_cli
 
     parser = argparse.ArgumentParser(
         prog="mrafsc",
@@ -95,7 +96,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--debug", action="store_true", help="show tracebacks instead of one-line errors")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
-    _cli_certify.add_parser(sub)
+    certify_cli.add_parser(sub)
 
     p = sub.add_parser("run", help="run one scenario (a shipped case by name, or a TOML file)")
     p.add_argument("case", nargs="?", help="name of a shipped case (see 'mrafsc cases')")

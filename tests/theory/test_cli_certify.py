@@ -1,4 +1,4 @@
-"""Tests of the ``mrafsc certify`` subcommand (src/mrafsc/_cli_certify.py), run in-process.
+"""Tests of the ``mrafsc certify`` subcommand (src/mrafsc/theory/_cli.py), run in-process.
 
 The parser is built the way ``mrafsc.cli`` does: a top-level parser with subparsers, to which
 ``add_parser`` adds "certify"; ``run`` (the subparser's ``func``) gives the exit code.
@@ -14,7 +14,7 @@ import sys
 
 import pytest
 
-from mrafsc import _cli_certify
+from mrafsc.theory import _cli as certify_cli
 
 KEYS = ("hurwitz", "spr", "P", "Q", "P11_range", "error_bound")
 
@@ -22,14 +22,14 @@ KEYS = ("hurwitz", "spr", "P", "Q", "P11_range", "error_bound")
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="mrafsc")
     sub = parser.add_subparsers(dest="command")
-    _cli_certify.add_parser(sub)
+    certify_cli.add_parser(sub)
     return parser
 
 
 def _run(argv, capsys):
     args = _parser().parse_args(["certify", *argv])
-    assert args.func is _cli_certify.run
-    rc = _cli_certify.run(args)
+    assert args.func is certify_cli.run
+    rc = certify_cli.run(args)
     out, err = capsys.readouterr()
     return rc, out, err
 
@@ -54,9 +54,7 @@ def test_json_paper_defaults(capsys):
 
 def test_json_options_are_passed_through(capsys):
     # eps = 0, mu = 0 -> phi = 0 and the bound is the layer part Phi/beta = 0.2 / 4 = 0.05 rad
-    rc, out, _ = _run(
-        ["--json", "--eps", "0", "--mu", "0", "--Phi", "0.2", "--beta", "4", "--P11", "1000"], capsys
-    )
+    rc, out, _ = _run(["--json", "--eps", "0", "--mu", "0", "--Phi", "0.2", "--beta", "4", "--P11", "1000"], capsys)
     assert rc == 0
     d = json.loads(out)
     assert d["P11"] == 1000.0 and d["P"] == [[1000.0, 10.0], [10.0, 1.0]]
@@ -64,11 +62,7 @@ def test_json_options_are_passed_through(capsys):
     assert d["error_bound"] == pytest.approx(0.05)
     rc, out, _ = _run(["--json", "--rules", "8", "--theta-max", "1", "--g-bound", "2"], capsys)
     d = json.loads(out)
-    assert (
-        d["parameters"]["m"] == 8
-        and d["parameters"]["theta_max"] == 1.0
-        and d["parameters"]["g_bound"] == 2.0
-    )
+    assert d["parameters"]["m"] == 8 and d["parameters"]["theta_max"] == 1.0 and d["parameters"]["g_bound"] == 2.0
 
 
 def test_text_report(capsys):
@@ -141,13 +135,13 @@ def test_debug_flag_lets_the_exception_through():
     args = _parser().parse_args(["certify", "--den", "0", "1", "2"])
     args.debug = True
     with pytest.raises(ValueError, match="'den'"):
-        _cli_certify.run(args)
+        certify_cli.run(args)
 
 
 def test_subprocess_stderr_has_no_traceback():
     code = (
         "import argparse, sys\n"
-        "from mrafsc import _cli_certify as c\n"
+        "from mrafsc.theory import _cli as c\n"
         "p = argparse.ArgumentParser(prog='mrafsc'); s = p.add_subparsers(dest='command'); c.add_parser(s)\n"
         "a = p.parse_args(sys.argv[1:]); sys.exit(c.run(a))\n"
     )

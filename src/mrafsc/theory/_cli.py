@@ -1,9 +1,10 @@
 """The ``mrafsc certify`` subcommand: SPR / KYP / P11-range / error-bound certificate.
 
 ``mrafsc.cli`` calls :func:`add_parser` to register the subcommand and :func:`run` to
-execute it. All the work is :func:`mrafsc.theory.certify`; this module only parses
-options, prints, and turns the library's ValueError/TypeError into one stderr line and exit
-code 2.
+execute it. All the work is :func:`~mrafsc.theory.certificate.certify`; this module only
+parses options, prints, and turns the library's ValueError/TypeError into one stderr line
+and exit code 2. It lives beside the certificate because it mirrors certify's signature
+(the option of every parameter, for the error messages).
 """
 
 from __future__ import annotations
@@ -13,7 +14,8 @@ import json
 import re
 import sys
 
-from . import theory
+from .certificate import DEFAULT_EPS, DEFAULT_G_BOUND, certify
+from .kyp import PAPER_P11
 
 __all__ = ["add_parser", "run"]
 
@@ -68,23 +70,23 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[
     p.add_argument(
         "--P11",
         type=float,
-        default=theory.PAPER_P11,
+        default=PAPER_P11,
         help="free entry of P in P b = c (Eq. 36; default: 400, Eq. 37)",
     )
     p.add_argument(
         "--eps",
         type=float,
-        default=theory.DEFAULT_EPS,
+        default=DEFAULT_EPS,
         help="bound on the fuzzy approximation error, Eq. (18), units of u "
-        f"(default: {theory.DEFAULT_EPS:g}, not given in the paper)",
+        f"(default: {DEFAULT_EPS:g}, not given in the paper)",
     )
     p.add_argument(
         "--g-bound",
         type=float,
-        default=theory.DEFAULT_G_BOUND,
+        default=DEFAULT_G_BOUND,
         dest="g_bound",
         help="bound on |sum_j g_ij| (G = M(q)^-1), rad/s^2 per unit u "
-        f"(default: {theory.DEFAULT_G_BOUND:g}, normalized units)",
+        f"(default: {DEFAULT_G_BOUND:g}, normalized units)",
     )
     p.add_argument("--mu", type=float, default=0.02, help="e-modification rate (default: 0.02)")
     p.add_argument("--rules", type=int, default=27, help="number of fuzzy rules m (default: 27)")
@@ -96,9 +98,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[
         help="consequent bound theta_max (default: 2)",
     )
     p.add_argument("--Phi", type=float, default=0.1, help="boundary-layer width, rad/s (default: 0.1)")
-    p.add_argument(
-        "--beta", type=float, default=None, help="beta of s = de/dt + beta e, rad/s (default: c1/c2 = 10)"
-    )
+    p.add_argument("--beta", type=float, default=None, help="beta of s = de/dt + beta e, rad/s (default: c1/c2 = 10)")
     p.add_argument(
         "--sampling-rate",
         type=float,
@@ -118,7 +118,7 @@ def run(args: argparse.Namespace) -> int:
     exception propagates).
     """
     try:
-        report = theory.certify(
+        report = certify(
             num=args.num,
             den=args.den,
             P11=args.P11,
