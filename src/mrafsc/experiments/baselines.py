@@ -6,6 +6,7 @@ from collections.abc import Callable
 from typing import Any
 
 from .claims import ee_rms_mm
+from .variants import scenario_dict
 
 __all__ = ["BASELINES", "run_baselines"]
 
@@ -24,7 +25,6 @@ def run_baselines(
     """Run every baseline on cases 1, 3A and 3B (plus computed torque with the payload unknown
     to its model on 3B). Returns one row per run with its key metrics."""
     from ..config import scenario_from_dict
-    from .reproduce import _scenario_dict
 
     rows = []
     runs = [(c, v, name, label, ctrl) for c, v in _ON for name, label, ctrl in BASELINES]
@@ -39,7 +39,7 @@ def run_baselines(
     )
     for case, variant, name, label, ctrl in runs:
         # the baseline's [controller] table replaces the MRAFSC's wholesale (no MRAFSC keys leak in)
-        d = _scenario_dict(cases[case], variant, quick=quick)
+        d = scenario_dict(cases[case], variant, quick=quick)
         d["controller"] = dict(ctrl)
         try:
             res = scenario_from_dict(d, name=f"{case}/{variant}/{name}").run()

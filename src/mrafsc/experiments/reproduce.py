@@ -14,59 +14,20 @@ from __future__ import annotations
 
 import math
 import time
-import tomllib
 from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..config import merge, scenario_from_dict
+from ..config import scenario_from_dict
 from ..io import atomic_write_json
 from ..simulation import SimulationResult
 from .claims import ee_rms_mm
-from .runner import CASES_DIR, feasibility_of
+from .runner import feasibility_of
+from .variants import QUICK, Case, load_case, scenario_dict
 
 __all__ = ["reproduce", "load_case", "run_variant", "tune_to_equal_error", "QUICK"]
-
-# Shortened settings for --quick (tests): (duration, transient) per case
-QUICK = {"case1": (3.0, 1.0), "case2": (6.0, 1.0), "case3a": (10.0, 8.0), "case3b": (3.0, 1.0)}
-
-
-@dataclass(frozen=True)
-class Case:
-    name: str
-    base: dict[str, Any]
-    variants: dict[str, tuple[str, dict[str, Any]]]
-    meta: dict[str, Any]
-
-
-def load_case(name: str) -> Case:
-    """Read a shipped case: its base scenario, its variants (label, overrides) and its [meta]."""
-    path = CASES_DIR / f"{name}.toml"
-    with path.open("rb") as fh:
-        data = tomllib.load(fh)
-    variants_raw = data.pop("variants", {})
-    variants = {}
-    for vname, v in variants_raw.items():
-        v = dict(v)
-        label = str(v.pop("label", vname))
-        variants[vname] = (label, v)
-    return Case(name, data, variants, dict(data.get("meta", {})))
-
-
-def _scenario_dict(
-    case: Case, variant: str, *, quick: bool, extra: dict[str, Any] | None = None
-) -> dict[str, Any]:
-    d = merge(case.base, case.variants[variant][1])
-    if quick:
-        dur, tr = QUICK[case.name]
-        d = merge(d, {"simulation": {"duration": dur, "transient": tr}})
-    if extra:
-        d = merge(d, extra)
-    return d
-
 
 def run_variant(
     case: Case,
@@ -76,7 +37,7 @@ def run_variant(
     extra: dict[str, Any] | None = None,
 ) -> tuple[SimulationResult, dict[str, Any]]:
     """Run one variant of a case; returns the result and its metrics (feasibility included)."""
-    d = _scenario_dict(case, variant, quick=quick, extra=extra)
+    d = scenario_dict(case, variant, quick=quick, extra=extra)
     sc = scenario_from_dict(d, name=f"{case.name}/{variant}")
     res = sc.run()
     m = res.metrics()
