@@ -22,6 +22,11 @@ output j. Four named variants:
     :math:`\dot\theta_j = \eta_j w (s_j - \Phi_j \mathrm{sat}(s_j/\Phi_j))`: no adaptation
     inside the boundary layer, gradient adaptation on the distance to it (Slotine & Li's
     boundary-layer dead zone).
+``sign_fix``
+    :math:`\dot\theta_j = \eta_j |s_j| w\,\mathrm{sat}(s_j/\Phi_j)`: the minimal sign fix of
+    Eq. (27) (its :math:`s_j` replaced by :math:`|s_j|`). Outside the layer it is the gradient
+    law (Eq. 26), inside it the gradient law scaled by :math:`|s|/\Phi`; as
+    :math:`\Phi \to 0` it tends to Eq. (26), which is how the paper presents the layer.
 
 Each may add e-modification, :math:`-\mu_j \eta_j |s_j| \theta_j` (Eqs. 27, 38), and
 projection onto :math:`|\theta_{kj}| \le \theta_{max}` (the box of Eq. 17).
@@ -43,15 +48,17 @@ Euclidean projection onto the box, i.e. elementwise clipping) follows, when it i
 
 from __future__ import annotations
 
+import math
 from typing import Final
 
 import numpy as np
 
+from ._jit import kernel
 from ._validation import FloatArray
 
-__all__ = ["LAWS", "LAW_CODES", "sat", "theta_rate", "update_theta"]
+__all__ = ["LAWS", "LAW_CODES", "sat", "law_drive", "adapt_column"]
 
-LAWS: Final = ("gradient", "printed", "saturated", "deadzone")
+LAWS: Final = ("gradient", "printed", "saturated", "deadzone", "sign_fix")
 LAW_CODES: Final = {name: code for code, name in enumerate(LAWS)}
 
 
@@ -60,80 +67,48 @@ def sat(x: FloatArray | float) -> FloatArray:
     return np.clip(x, -1.0, 1.0)
 
 
-def _drive(law: str, s: FloatArray, Phi: FloatArray) -> FloatArray:
-    """The factor that multiplies eta w in each law (shape (n,))."""
-    if law == "gradient":
+@kernel(inline=True)
+def _sat(v):  # pragma: no cover - compiled
+    return -1.0 if v < -1.0 else (1.0 if v > 1.0 else v)
+
+
+@kernel(inline=True)
+def law_drive(law, s, Phi):  # pragma: no cover - compiled
+    r"""The factor of :math:`\eta w` in law ``law`` (a code of :data:`LAW_CODES`) for one joint's s."""
+    if law == 0:  # gradient, Eq. (26)
         return s
-    if law == "printed":
-        return s * sat(s / Phi)  # Eq. (27) as printed: never negative
-    if law == "saturated":
-        return sat(s / Phi)
-    if law == "deadzone":
-        # s - Phi sat(s / Phi), written so that it is exactly 0 inside the layer
-        return np.sign(s) * np.maximum(np.abs(s) - Phi, 0.0)
-    raise ValueError(f"The 'law' parameter must be one of {', '.join(map(repr, LAWS))}. Got {law!r} instead.")
+    if law == 1:  # Eq. (27) as printed: never negative
+        return s * _sat(s / Phi)
+    if law == 2:  # saturated
+        return _sat(s / Phi)
+    if law == 3:  # deadzone: s - Phi sat(s / Phi), exactly 0 inside the layer
+        a = abs(s) - Phi
+        if a < 0.0:
+            a = 0.0
+        return (1.0 if s > 0 else (-1.0 if s < 0 else 0.0)) * a
+    return abs(s) * _sat(s / Phi)  # sign_fix
 
 
-def theta_rate(
-    law: str,
-    s: FloatArray,
-    W: FloatArray,
-    theta: FloatArray,
-    eta: FloatArray,
-    mu: FloatArray,
-    Phi: FloatArray,
-) -> FloatArray:
-    r"""Time derivative of the consequents for one adaptive law (continuous time).
+@kernel(inline=True)
+def adapt_column(law, s, w, theta, eta, mu, Phi, dt, projection, theta_max):  # pragma: no cover - compiled
+    r"""One control period of the adaptive law for output j, in place on ``theta`` (its m consequents).
 
-    Parameters
-    ----------
-    law : {'gradient', 'printed', 'saturated', 'deadzone'}
-        Which law; see the module docstring.
-    s : ndarray, shape (n,)
-        Sliding variables, in the units the gains are stated in (mrafsc uses the
-        normalized, clipped input clip(s_j / S_j, -1, 1)).
-    W : ndarray, shape (m, n)
-        Column j is the basis vector feeding output j (the MIMO form repeats one w in every
-        column; the SISO-based form has each joint's own basis).
-    theta : ndarray, shape (m, n)
-        Current consequents.
-    eta, mu, Phi : ndarray, shape (n,)
-        Learning rates (1/s), e-modification rates (0 turns it off) and boundary-layer
-        widths (> 0), per output.
-
-    Returns
-    -------
-    ndarray, shape (m, n)
-        :math:`\dot\theta = \eta w\,\mathrm{drive}(s) - \mu\eta|s|\theta`.
+    Integrates :math:`\dot\theta + a \theta = b` (Eq. 38) with :math:`a = \mu\eta|s|` and
+    :math:`b = \eta w\,\mathrm{drive}(s)` exactly over the period with s and w held,
+    :math:`\theta \leftarrow e^{-aT}\theta + (1 - e^{-aT}) b / a` (forward Euler when a = 0),
+    then projects onto :math:`|\theta_k| \le \theta_{max}` when ``projection``.
     """
-    drive = _drive(law, s, Phi)
-    return eta[None, :] * (W * drive[None, :] - (mu * np.abs(s))[None, :] * theta)
-
-
-def update_theta(
-    law: str,
-    s: FloatArray,
-    W: FloatArray,
-    theta: FloatArray,
-    eta: FloatArray,
-    mu: FloatArray,
-    Phi: FloatArray,
-    dt: float,
-    theta_max: FloatArray | None,
-) -> FloatArray:
-    """One control period of an adaptive law (exact for s, w held; see the module docstring),
-    followed by the box projection.
-
-    ``theta_max`` of shape (n,) bounds column j; ``None`` turns projection off.
-    Returns the new consequents (a new array).
-    """
-    a = mu * eta * np.abs(s)  # (n,) decay rate of Eq. (38)
+    a = mu * eta * abs(s)
     aT = a * dt
-    decay = np.exp(-aT)
-    # (1 - e^{-aT}) / a, -> T as a -> 0
-    gain = np.where(aT > 1e-12, -np.expm1(-aT) / np.where(a > 0, a, 1.0), dt)
-    b = (eta * _drive(law, s, Phi))[None, :] * W
-    new = decay[None, :] * theta + gain[None, :] * b
-    if theta_max is not None:
-        np.clip(new, -theta_max[None, :], theta_max[None, :], out=new)
-    return new
+    em = math.expm1(-aT)
+    decay = 1.0 + em  # exp(-aT), from the expm1 that the gain needs anyway
+    gain = -em / (a if a > 0 else 1.0) if aT > 1e-12 else dt  # (1 - e^{-aT}) / a -> T as a -> 0
+    gd = gain * (eta * law_drive(law, s, Phi))
+    m = theta.shape[0]
+    if projection:
+        for k in range(m):
+            v = decay * theta[k] + gd * w[k]
+            theta[k] = -theta_max if v < -theta_max else (theta_max if v > theta_max else v)
+    else:
+        for k in range(m):
+            theta[k] = decay * theta[k] + gd * w[k]

@@ -19,63 +19,109 @@ rule 26 is (P, P, P).
 from __future__ import annotations
 
 import itertools
+import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
+from ._jit import kernel
 from ._validation import FloatArray, as_vector, check_scalar
 
-__all__ = ["RuleGrid", "firing_strengths", "fuzzy_basis", "normalize_inputs"]
+__all__ = ["RuleGrid", "BasisParams", "memberships_into", "rule_products_into", "basis_into", "normalize_inputs"]
 
 
-def firing_strengths(s: FloatArray, centers: FloatArray, sigma: FloatArray) -> FloatArray:
-    r"""Rule firing strengths :math:`W_k(s)`, paper Eq. (4).
+class BasisParams(NamedTuple):
+    r"""The label set of a rule grid as the compiled basis kernels read it (:meth:`RuleGrid.kernel_params`).
 
-    Parameters
-    ----------
-    s : ndarray, shape (n,)
-        Normalized inputs (normally in [-1, 1]).
-    centers : ndarray, shape (m, n)
-        Rule centres :math:`c_{ik}`, one row per rule.
-    sigma : ndarray, shape (m,)
-        Rule widths :math:`\sigma_k` (> 0).
-
-    Returns
-    -------
-    ndarray, shape (m,)
-        :math:`W_k = \exp(-\sum_i (s_i - c_{ik})^2 / \sigma_k^2)`, each in (0, 1].
+    Every input has the same labels and one width sigma, so the rule strengths factor over the
+    inputs: :math:`w_k = \prod_i \mu_i(l_i(k))` with :math:`\mu_i` the normalized memberships of
+    input i in its L labels (Eq. 6's sum over the L**n rules is the product of the n sums over L
+    labels). That costs n L exponentials instead of L**n (n for equally spaced labels, below).
     """
-    d2 = np.sum((centers - s[None, :]) ** 2, axis=1)
-    return np.exp(-d2 / sigma**2)
+
+    labels: FloatArray
+    """(L,) label centres c_l."""
+    sigma2: float
+    """sigma^2."""
+    one_exp: bool
+    """Equally spaced labels whose recurrence cannot overflow for |x| <= 1 (see :func:`memberships_into`)."""
+    kappa: FloatArray
+    """(L,) kappa_l = exp(-(2 l - 1) D^2 / sigma^2) for spacing D (zeros when not ``one_exp``)."""
+    g_coef: float
+    """2 D / sigma^2."""
 
 
-def fuzzy_basis(s: FloatArray, centers: FloatArray, sigma: FloatArray) -> FloatArray:
-    r"""Normalized fuzzy basis functions :math:`w_k(s)`, paper Eqs. (4) and (6).
+@kernel(inline=True)
+def memberships_into(bp, x, out):  # pragma: no cover - compiled
+    r"""Normalized Gaussian memberships of one input ``x`` in the L labels, into ``out`` (L,).
 
-    Parameters
-    ----------
-    s : ndarray, shape (n,)
-        Normalized inputs.
-    centers : ndarray, shape (m, n)
-        Rule centres.
-    sigma : ndarray, shape (m,)
-        Rule widths (> 0).
-
-    Returns
-    -------
-    ndarray, shape (m,)
-        :math:`w_k = W_k / \sum_l W_l`; the entries are positive and sum to 1.
-
-    Notes
-    -----
-    Computed as a softmax of the log-strengths (the largest exponent is subtracted before
-    ``exp``), which is algebraically Eq. (6) and cannot underflow to 0/0 for narrow widths
-    or inputs far outside the grid.
+    Eq. (6) for one input: :math:`\mu_l = e_l / \sum_k e_k` with
+    :math:`e_l = \exp(-(c_l - x)^2 / \sigma^2)`. For equally spaced labels (spacing D) the
+    strengths relative to label 0 follow :math:`e_l = e_{l-1} G \kappa_l` with
+    :math:`G = \exp(2 D (x - c_0) / \sigma^2)`: one exponential per input. Otherwise one
+    exponential per label after subtracting the largest log-strength (no 0/0 for narrow widths).
     """
-    log_w = -np.sum((centers - s[None, :]) ** 2, axis=1) / sigma**2
-    log_w -= log_w.max()
-    w = np.exp(log_w)
-    return w / w.sum()
+    nl = bp.labels.shape[0]
+    if bp.one_exp:
+        G = math.exp(bp.g_coef * (x - bp.labels[0]))
+        r = 1.0
+        out[0] = 1.0
+        tot = 1.0
+        for l in range(1, nl):
+            r = r * (G * bp.kappa[l])
+            out[l] = r
+            tot += r
+    else:
+        mx = -np.inf
+        for l in range(nl):
+            d = bp.labels[l] - x
+            lw = -(d * d) / bp.sigma2
+            out[l] = lw
+            if lw > mx or l == 0:
+                mx = lw
+        tot = 0.0
+        for l in range(nl):
+            v = math.exp(out[l] - mx)
+            out[l] = v
+            tot += v
+    inv = 1.0 / tot
+    for l in range(nl):
+        out[l] = out[l] * inv
+
+
+@kernel(inline=True)
+def rule_products_into(mu, n_in, out):  # pragma: no cover - compiled
+    """Fuzzy basis w (m = L**n_in,) from the memberships ``mu`` (rows 0..n_in-1, each (L,)), Eqs. (4), (6).
+
+    The rules in :class:`RuleGrid`'s order (lexicographic, input 1 slowest).
+    """
+    nl = mu.shape[1]
+    if n_in == 3:  # the paper's case, as three plain loops
+        k = 0
+        for a in range(nl):
+            for b in range(nl):
+                wab = mu[0, a] * mu[1, b]
+                for c in range(nl):
+                    out[k] = wab * mu[2, c]
+                    k += 1
+        return
+    out[0] = 1.0
+    size = 1
+    for i in range(n_in):  # expand in place, one input at a time
+        for b in range(size - 1, -1, -1):
+            wb = out[b]
+            for l in range(nl - 1, -1, -1):
+                out[b * nl + l] = wb * mu[i, l]
+        size *= nl
+
+
+@kernel
+def basis_into(bp, x, mu, out):  # pragma: no cover - compiled
+    """w(x) for inputs ``x`` (n_in,): memberships into ``mu`` (n_in, L), products into ``out`` (L**n_in,)."""
+    for i in range(x.shape[0]):
+        memberships_into(bp, x[i], mu[i])
+    rule_products_into(mu, x.shape[0], out)
 
 
 def normalize_inputs(s: FloatArray, scale: FloatArray) -> FloatArray:
@@ -150,10 +196,34 @@ class RuleGrid:
         """Number of rules, m = L**n."""
         return self.centers.shape[0]
 
+    def kernel_params(self) -> BasisParams:
+        """The label set as the compiled basis kernels read it (:class:`BasisParams`)."""
+        labels = np.array(self.labels, dtype=np.float64)
+        s2 = self.sigma**2
+        L = labels.size
+        spacing = np.diff(labels)
+        D = float(spacing[0]) if L > 1 else 1.0
+        # One exponential per input for equally spaced labels (to 4 ulp: the kernel then takes
+        # c_l = c_0 + l D) when nothing it computes can overflow for a clipped input |x| <= 1:
+        # neither G (exponent <= 2 D reach / sigma^2) nor a strength relative to label 0
+        # (exponent <= reach^2 / sigma^2).
+        reach = max(abs(-1.0 - labels[0]), abs(1.0 - labels[0]))
+        ulp4 = 4.0 * np.finfo(np.float64).eps * float(np.max(np.abs(labels))) if L > 1 else 0.0
+        uniform = bool(
+            L > 1
+            and np.all(np.abs(spacing - D) <= ulp4)
+            and reach * reach / s2 <= 600.0
+            and 2.0 * D * reach / s2 <= 600.0
+        )
+        kappa = np.exp(-(2.0 * np.arange(L) - 1.0) * (D * D / s2)) if uniform else np.zeros(L)
+        return BasisParams(labels=labels, sigma2=float(s2), one_exp=uniform, kappa=kappa, g_coef=2.0 * D / s2)
+
     def basis(self, s: FloatArray) -> FloatArray:
-        """Fuzzy basis functions w(s), shape (m,), for normalized inputs ``s`` of shape (n,)."""
+        """Fuzzy basis functions w(s), shape (m,), for normalized inputs ``s`` of shape (n,), Eqs. (4), (6)."""
         s = as_vector(s, "s", self.n_inputs, owner="RuleGrid.basis")
-        return fuzzy_basis(s, self.centers, self.widths)
+        out = np.empty(self.n_rules)
+        basis_into(self.kernel_params(), s, np.empty((self.n_inputs, self.n_labels)), out)
+        return out
 
     def output(self, theta: FloatArray, s: FloatArray) -> FloatArray:
         r"""Fuzzy system output :math:`u_j = \theta_j^T w(s)`, Eqs. (5) and (7).

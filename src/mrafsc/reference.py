@@ -31,9 +31,10 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg
 
+from ._jit import kernel
 from ._validation import FloatArray, as_vector, check_choice, check_scalar
 
-__all__ = ["ReferenceModel", "REFERENCE_MODES"]
+__all__ = ["ReferenceModel", "REFERENCE_MODES", "reference_initial_into", "reference_output_into", "reference_advance"]
 
 REFERENCE_MODES = ("feedforward", "filter")
 
@@ -98,23 +99,61 @@ class ReferenceModel:
         Returns an array of shape (n, 2): in ``feedforward`` mode the transient
         [q_m - q_d, qd_m - qd_d]; in ``filter`` mode [q_m, qd_m].
         """
-        z = np.zeros((self.n_joints, 2))
-        z[:, 0] = q0
-        if self.mode == "feedforward":
-            z[:, 0] -= q_d
-            z[:, 1] -= qd_d
+        z = np.empty((self.n_joints, 2))
+        reference_initial_into(
+            self.mode == "feedforward", np.asarray(q0, float), np.asarray(q_d, float), np.asarray(qd_d, float), z
+        )
         return z
 
     def output(self, z: FloatArray, q_d: FloatArray, qd_d: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Model output (q_m, qd_m), each shape (n,), from its state and the current q_d, qd_d."""
-        if self.mode == "feedforward":
-            return q_d + z[:, 0], qd_d + z[:, 1]
-        return z[:, 0].copy(), z[:, 1].copy()
+        q_m, qd_m = np.empty(self.n_joints), np.empty(self.n_joints)
+        reference_output_into(self.mode == "feedforward", z, np.asarray(q_d, float), np.asarray(qd_d, float), q_m, qd_m)
+        return q_m, qd_m
 
     def advance(self, z: FloatArray, q_d: FloatArray) -> FloatArray:
         """State one period later. ``q_d`` (shape (n,)) is the desired angle at the current
         instant, held over the period in ``filter`` mode and unused in ``feedforward`` mode."""
-        out = np.einsum("jab,jb->ja", self.Ad, z)
-        if self.mode == "filter":
-            out += self.Bd * (self.a1 * q_d)[:, None]
+        out = np.array(z, dtype=np.float64, order="C")
+        reference_advance(self.mode == "feedforward", self.Ad, self.Bd, self.a1, out, np.asarray(q_d, float))
         return out
+
+
+@kernel(inline=True)
+def reference_initial_into(feedforward, q0, q_d, qd_d, z):  # pragma: no cover - compiled
+    """Model state (n, 2) of a model that starts at ``q0``, at rest: [q0 - q_d, -qd_d] (feedforward) or [q0, 0]."""
+    for j in range(z.shape[0]):
+        if feedforward:
+            z[j, 0] = q0[j] - q_d[j]
+            z[j, 1] = 0.0 - qd_d[j]
+        else:
+            z[j, 0] = q0[j]
+            z[j, 1] = 0.0
+
+
+@kernel(inline=True)
+def reference_output_into(feedforward, z, q_d, qd_d, q_m, qd_m):  # pragma: no cover - compiled
+    """q_m, qd_m (n,) from the model state ``z`` (n, 2): q_d + z in ``feedforward`` mode, z in ``filter`` mode."""
+    for j in range(z.shape[0]):
+        if feedforward:
+            q_m[j] = q_d[j] + z[j, 0]
+            qd_m[j] = qd_d[j] + z[j, 1]
+        else:
+            q_m[j] = z[j, 0]
+            qd_m[j] = z[j, 1]
+
+
+@kernel(inline=True)
+def reference_advance(feedforward, Ad, Bd, a1, z, q_d):  # pragma: no cover - compiled
+    """z <- e^{AT} z (+ the ZOH input term Bd a1 q_d in ``filter`` mode), in place, Eqs. (12)-(13)."""
+    for j in range(z.shape[0]):
+        z0 = z[j, 0]
+        z1 = z[j, 1]
+        n0 = Ad[j, 0, 0] * z0 + Ad[j, 0, 1] * z1
+        n1 = Ad[j, 1, 0] * z0 + Ad[j, 1, 1] * z1
+        if not feedforward:
+            r = a1[j] * q_d[j]
+            n0 = n0 + Bd[j, 0] * r
+            n1 = n1 + Bd[j, 1] * r
+        z[j, 0] = n0
+        z[j, 1] = n1

@@ -25,11 +25,13 @@ import difflib
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Any, Protocol, runtime_checkable
+from functools import cached_property
+from typing import Any, NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ._jit import kernel
 from ._validation import FloatArray, as_matrix, as_vector, check_choice, check_scalar, fmt_value
 from .controllers.base import ReferenceSample
 
@@ -49,6 +51,9 @@ __all__ = [
     "joint_range_ok",
     "scale_to_envelope",
     "TRAJECTORY_KINDS",
+    "TrajectoryProgram",
+    "trajectory_program",
+    "traj_eval",
     "trajectory_from_config",
 ]
 
@@ -124,7 +129,9 @@ def _readonly(a: FloatArray) -> FloatArray:
 
 
 class _TrajectoryBase:
-    """Shared ``sample`` / ``sample_many`` plumbing; subclasses implement ``_eval``."""
+    """Shared ``sample`` / ``sample_many`` plumbing: every shipped trajectory is evaluated by the
+    compiled :func:`traj_eval` on its :class:`TrajectoryProgram` (the compiled closed loop runs the
+    same kernel); a wrapper of a user's trajectory composes in Python (``_eval_python``)."""
 
     __slots__ = ()
 
@@ -132,8 +139,22 @@ class _TrajectoryBase:
     def n_joints(self) -> int:  # pragma: no cover - overridden
         raise NotImplementedError
 
-    def _eval(self, t: FloatArray) -> SampleArrays:  # pragma: no cover - overridden
+    @cached_property
+    def program(self) -> TrajectoryProgram | None:
+        """The compiled form of this trajectory (None when it wraps one that has none)."""
+        return trajectory_program(self)
+
+    def _eval_python(self, t: FloatArray) -> SampleArrays:  # pragma: no cover - wrappers override
         raise NotImplementedError
+
+    def _eval(self, t: FloatArray) -> SampleArrays:
+        prog = self.program
+        if prog is None:
+            return self._eval_python(t)
+        q, qd, qdd = (np.empty((t.shape[0], self.n_joints)) for _ in range(3))
+        for k in range(t.shape[0]):
+            traj_eval(prog, float(t[k]), q[k], qd[k], qdd[k])
+        return q, qd, qdd
 
     def sample(self, t: float) -> ReferenceSample:
         """Desired joint angles, velocities and accelerations at one instant.
@@ -245,12 +266,6 @@ class Sinusoid(_TrajectoryBase):
     def n_joints(self) -> int:
         return int(self.amplitude.shape[0])
 
-    def _eval(self, t: FloatArray) -> SampleArrays:
-        arg = t[:, None] * self.omega + self.phase
-        s, c = np.sin(arg), np.cos(arg)
-        a, w = self.amplitude, self.omega
-        return self.offset + a * s, a * w * c, -a * w * w * s
-
     def to_dict(self) -> dict[str, Any]:
         """``{"kind": "sine", "amplitude": [...], "omega": [...], "phase": [...], "offset": [...]}``."""
         assert self.phase is not None and self.offset is not None
@@ -340,23 +355,6 @@ class SpeedSchedule(_TrajectoryBase):
     def n_joints(self) -> int:
         return self.base.n_joints
 
-    def _eval(self, t: FloatArray) -> SampleArrays:
-        b = self.base
-        assert b.phase is not None and b.offset is not None
-        tc = t[:, None]
-        after = tc > self.switch_time
-        w1 = b.omega
-        w2 = self.factor * b.omega
-        if self.mode == "continuous":
-            arg2 = w1 * self.switch_time + w2 * (tc - self.switch_time) + b.phase
-        else:
-            arg2 = w2 * tc + b.phase
-        arg = np.where(after, arg2, w1 * tc + b.phase)
-        w = np.where(after, w2, w1)
-        s, c = np.sin(arg), np.cos(arg)
-        a = b.amplitude
-        return b.offset + a * s, a * w * c, -a * w * w * s
-
     def to_dict(self) -> dict[str, Any]:
         """``{"kind": "schedule", "base": {...sine...}, "switch_time", "factor", "mode"}``."""
         return {
@@ -414,15 +412,6 @@ class Quintic(_TrajectoryBase):
     def n_joints(self) -> int:
         return int(self.q0.shape[0])
 
-    def _eval(self, t: FloatArray) -> SampleArrays:
-        T = self.t1 - self.t0
-        tau = np.clip((t - self.t0) / T, 0.0, 1.0)[:, None]
-        s = tau**3 * (10.0 - 15.0 * tau + 6.0 * tau * tau)
-        ds = 30.0 * tau**2 * (1.0 - tau) ** 2
-        dds = 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau)
-        d = self.q1 - self.q0
-        return self.q0 + d * s, d * ds / T, d * dds / (T * T)
-
     def to_dict(self) -> dict[str, Any]:
         """``{"kind": "quintic", "q0": [...], "q1": [...], "t0": ..., "t1": ...}``."""
         return {
@@ -452,10 +441,6 @@ class Constant(_TrajectoryBase):
     @property
     def n_joints(self) -> int:
         return int(self.q.shape[0])
-
-    def _eval(self, t: FloatArray) -> SampleArrays:
-        shape = (t.shape[0], self.n_joints)
-        return np.broadcast_to(self.q, shape).copy(), np.zeros(shape), np.zeros(shape)
 
     def to_dict(self) -> dict[str, Any]:
         """``{"kind": "constant", "q": [...]}``."""
@@ -505,7 +490,7 @@ class TimeScaled(_TrajectoryBase):
     def n_joints(self) -> int:
         return int(self.traj.n_joints)
 
-    def _eval(self, t: FloatArray) -> SampleArrays:
+    def _eval_python(self, t: FloatArray) -> SampleArrays:
         f = self.factor
         q, qd, qdd = self.traj.sample_many(f * (t - self.t_offset))
         return np.array(q, dtype=float), f * np.asarray(qd, dtype=float), f * f * np.asarray(qdd, dtype=float)
@@ -549,13 +534,150 @@ class Shifted(_TrajectoryBase):
     def n_joints(self) -> int:
         return int(self.traj.n_joints)
 
-    def _eval(self, t: FloatArray) -> SampleArrays:
+    def _eval_python(self, t: FloatArray) -> SampleArrays:
         q, qd, qdd = self.traj.sample_many(t)
         return np.asarray(q, dtype=float) + self.offset, np.array(qd, dtype=float), np.array(qdd, dtype=float)
 
     def to_dict(self) -> dict[str, Any]:
         """``{"kind": "shifted", "base": {...}, "offset": [...]}``."""
         return {"kind": "shifted", "base": self.traj.to_dict(), "offset": _floats(self.offset)}
+
+
+# --------------------------------------------------------------------------------------------
+# Compiled evaluation
+# --------------------------------------------------------------------------------------------
+class TrajectoryProgram(NamedTuple):
+    """A chain of :class:`TimeScaled` / :class:`Shifted` wrappers around a :class:`Sinusoid`,
+    :class:`SpeedSchedule`, :class:`Constant` or :class:`Quintic`, as :func:`traj_eval` reads it.
+
+    Leaf kinds: 0 sinusoid, 1 phase-continuous schedule, 2 literal schedule (``rows`` = amplitude,
+    omega, phase, offset; ``scalars`` = switch time, factor), 3 constant (``rows[0]`` = q),
+    4 quintic (``rows`` = q0, q1; ``scalars`` = t0, t1).
+    """
+
+    wrap_kind: np.ndarray
+    """(nw,) int64, outermost first: 0 time-scaled, 1 shifted."""
+    wrap_scalars: FloatArray
+    """(nw, 2): factor, t_offset of a time-scaled wrapper."""
+    wrap_offsets: FloatArray
+    """(nw, n): offset of a shifted wrapper."""
+    leaf: int
+    rows: FloatArray
+    scalars: FloatArray
+
+
+def trajectory_program(traj: Any) -> TrajectoryProgram | None:
+    """The :class:`TrajectoryProgram` of a shipped trajectory; None for any other (e.g. a user's)."""
+    kinds: list[int] = []
+    scal: list[tuple[float, float]] = []
+    offs: list[np.ndarray] = []
+    node = traj
+    while True:
+        kind = type(node)
+        if kind is TimeScaled:
+            kinds.append(0)
+            scal.append((float(node.factor), float(node.t_offset)))
+            offs.append(np.zeros(node.n_joints))
+            node = node.traj
+        elif kind is Shifted:
+            kinds.append(1)
+            scal.append((0.0, 0.0))
+            offs.append(np.asarray(node.offset, float))
+            node = node.traj
+        else:
+            break
+    if kind is Sinusoid:
+        leaf, rows, ls = 0, [node.amplitude, node.omega, node.phase, node.offset], (0.0, 0.0)
+    elif kind is SpeedSchedule:
+        b = node.base
+        leaf = 1 if node.mode == "continuous" else 2
+        rows, ls = [b.amplitude, b.omega, b.phase, b.offset], (float(node.switch_time), float(node.factor))
+    elif kind is Constant:
+        leaf, rows, ls = 3, [node.q], (0.0, 0.0)
+    elif kind is Quintic:
+        leaf, rows, ls = 4, [node.q0, node.q1], (float(node.t0), float(node.t1))
+    else:
+        return None
+    n = int(node.n_joints)
+    return TrajectoryProgram(
+        wrap_kind=np.array(kinds, dtype=np.int64),
+        wrap_scalars=np.array(scal, dtype=np.float64).reshape(len(kinds), 2),
+        wrap_offsets=np.array(offs, dtype=np.float64).reshape(len(kinds), n),
+        leaf=leaf,
+        rows=np.ascontiguousarray(np.array(rows, dtype=np.float64).reshape(len(rows), n)),
+        scalars=np.array(ls, dtype=np.float64),
+    )
+
+
+@kernel
+def traj_eval(prog, t, q, qd, qdd):  # pragma: no cover - compiled
+    """Desired q (rad), qd (rad/s), qdd (rad/s^2) at time ``t`` (s), written into the (n,) buffers.
+
+    Sinusoid: q = offset + A sin(w t + phase), qd = A w cos(.), qdd = -A w^2 sin(.); a schedule
+    switches w to ``factor`` w after the switch time (phase-continuous or literal, see
+    :class:`SpeedSchedule`); a quintic is q0 + (q1 - q0)(10 tau^3 - 15 tau^4 + 6 tau^5). A time-scaled
+    wrapper evaluates its inner trajectory at f (t - t_offset) and multiplies qd by f and qdd by
+    f^2; a shifted one adds its offset to q.
+    """
+    n = q.shape[0]
+    nw = prog.wrap_kind.shape[0]
+    lv = prog.rows
+    leaf = prog.leaf
+    tt = t
+    for w in range(nw):
+        if prog.wrap_kind[w] == 0:
+            tt = prog.wrap_scalars[w, 0] * (tt - prog.wrap_scalars[w, 1])
+    if leaf <= 2:
+        ts = prog.scalars[0]
+        fac = prog.scalars[1]
+        for i in range(n):
+            a = lv[0, i]
+            w1 = lv[1, i]
+            ph = lv[2, i]
+            if leaf == 0:
+                arg = tt * w1 + ph
+                w = w1
+            else:
+                w2 = fac * w1
+                if tt > ts:
+                    arg = (w1 * ts + w2 * (tt - ts) + ph) if leaf == 1 else (w2 * tt + ph)
+                    w = w2
+                else:
+                    arg = w1 * tt + ph
+                    w = w1
+            s = np.sin(arg)
+            c = np.cos(arg)
+            q[i] = lv[3, i] + a * s
+            qd[i] = a * w * c
+            qdd[i] = -a * w * w * s
+    elif leaf == 3:
+        for i in range(n):
+            q[i] = lv[0, i]
+            qd[i] = 0.0
+            qdd[i] = 0.0
+    else:
+        t0 = prog.scalars[0]
+        T = prog.scalars[1] - t0
+        tau = (tt - t0) / T
+        tau = 0.0 if tau < 0.0 else (1.0 if tau > 1.0 else tau)
+        s = tau * tau * tau * (10.0 - 15.0 * tau + 6.0 * tau * tau)
+        om = 1.0 - tau
+        ds = 30.0 * (tau * tau) * (om * om)
+        dds = 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau)
+        for i in range(n):
+            d = lv[1, i] - lv[0, i]
+            q[i] = lv[0, i] + d * s
+            qd[i] = d * ds / T
+            qdd[i] = d * dds / (T * T)
+    for w in range(nw - 1, -1, -1):
+        if prog.wrap_kind[w] == 0:
+            f = prog.wrap_scalars[w, 0]
+            for i in range(n):
+                qd[i] = f * qd[i]
+                qdd[i] = f * f * qdd[i]
+        else:
+            for i in range(n):
+                q[i] = q[i] + prog.wrap_offsets[w, i]
 
 
 # --------------------------------------------------------------------------------------------

@@ -36,18 +36,20 @@ Eq. (27), and the reference model is fed forward by default.
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
+from .._jit import kernel
 from .._validation import FloatArray, as_vector, check_choice, check_scalar
-from ..adaptation import LAWS, update_theta
-from ..fuzzy import RuleGrid, fuzzy_basis, normalize_inputs
-from ..reference import REFERENCE_MODES, ReferenceModel
+from ..adaptation import LAW_CODES, LAWS, adapt_column
+from ..fuzzy import BasisParams, RuleGrid, memberships_into, rule_products_into
+from ..reference import REFERENCE_MODES, ReferenceModel, reference_advance, reference_initial_into, reference_output_into
 from .base import ReferenceSample
 
-__all__ = ["MRAFSCParams", "MRAFSC", "FORMS"]
+__all__ = ["MRAFSCParams", "MRAFSC", "FORMS", "KernelParams", "KernelState", "mrafsc_step"]
 
 FORMS = ("mimo", "siso")
 _PER_JOINT = ("beta", "scale", "eta", "mu", "Phi", "theta_max", "output_gain", "voltage_limit")
@@ -67,7 +69,7 @@ class MRAFSCParams:
         rules and is refused above 200,000, see docs/own-arm.md for the step cost).
     form : {'mimo', 'siso'}
         The paper's MIMO controller or the SISO-based one it is compared with.
-    law : {'saturated', 'deadzone', 'gradient', 'printed'}
+    law : {'saturated', 'sign_fix', 'deadzone', 'gradient', 'printed'}
         Adaptive law, see :mod:`mrafsc.adaptation`. ``printed`` is Eq. (27) as printed,
         kept to document the erratum.
     e_modification : bool
@@ -188,6 +190,159 @@ class MRAFSCParams:
         return {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in out.items()}
 
 
+class KernelParams(NamedTuple):
+    """The constants of one MRAFSC as :func:`mrafsc_step` reads them (built by :class:`MRAFSC`)."""
+
+    mimo: bool
+    """One rule base over all n inputs (else one per joint over its own input)."""
+    law: int
+    """Adaptive law, a code of :data:`mrafsc.adaptation.LAW_CODES`."""
+    projection: bool
+    feedforward: bool
+    """Reference-model mode (else ``filter``)."""
+    dt: float
+    """Control period T (s)."""
+    alpha: float
+    """Pole of the derivative filter, exp(-T / tau) (0: no filter)."""
+    beta: FloatArray
+    scale: FloatArray
+    eta: FloatArray
+    mu: FloatArray
+    """e-modification rates (zeros when it is off)."""
+    Phi: FloatArray
+    theta_max: FloatArray
+    output_gain: FloatArray
+    voltage_limit: FloatArray
+    Ad: FloatArray
+    """(n, 2, 2) discretized reference model."""
+    Bd: FloatArray
+    """(n, 2)."""
+    a1: FloatArray
+    basis: BasisParams
+
+
+class KernelState(NamedTuple):
+    """The adaptive state of one MRAFSC, updated in place by :func:`mrafsc_step`.
+
+    Length-1 integer arrays hold the flags and counters so that the kernel can update them.
+    """
+
+    theta: FloatArray
+    """(n, m) consequents, joint-major (``theta[j]`` feeds output j; ``MRAFSC.theta_`` is its transpose)."""
+    w: FloatArray
+    """(m,) MIMO fuzzy basis of the last step (unused in the SISO form)."""
+    mu_in: FloatArray
+    """(n, L) normalized memberships of each input (SISO: row j is joint j's basis)."""
+    z: FloatArray
+    """(n, 2) reference-model state."""
+    e_prev: FloatArray
+    de: FloatArray
+    s: FloatArray
+    e: FloatArray
+    q_m: FloatArray
+    u: FloatArray
+    x: FloatArray
+    """(n,) clipped normalized inputs."""
+    q0: FloatArray
+    has_z: np.ndarray
+    has_e_prev: np.ndarray
+    has_q0: np.ndarray
+    gap: np.ndarray
+    """Control periods since the last valid measurement (the backward difference spans them)."""
+    n_faults: np.ndarray
+    fault: np.ndarray
+    """Whether the last step held its command (a non-finite measurement or reference)."""
+
+
+def new_state(n: int, m: int, n_labels: int) -> KernelState:
+    """A reset :class:`KernelState` (theta = 0) for n joints, m rules per rule base, L labels."""
+    z = np.zeros
+    one = np.ones
+    return KernelState(
+        theta=z((n, m)), w=z(m), mu_in=z((n, n_labels)), z=z((n, 2)), e_prev=z(n), de=z(n), s=z(n), e=z(n),
+        q_m=z(n), u=z(n), x=z(n), q0=z(n), has_z=z(1, np.int64), has_e_prev=z(1, np.int64),
+        has_q0=z(1, np.int64), gap=one(1, np.int64), n_faults=z(1, np.int64), fault=z(1, np.int64),
+    )
+
+
+@kernel
+def mrafsc_step(P, S, q, rq, rqd):  # pragma: no cover - compiled
+    """One MRAFSC control period, in place on the state ``S`` (paper Fig. 1; Eqs. 7, 12, 21, 27, 32-33).
+
+    Parameters
+    ----------
+    P : KernelParams
+    S : KernelState
+    q : (n,) measured angles (rad); rq, rqd : (n,) desired angles (rad) and velocities (rad/s).
+
+    The command (V) is left in ``S.u``. A non-finite measurement or reference holds the previous
+    command, counts a fault and leaves theta untouched (the reference model advances only on a
+    finite reference). Inputs are not validated here (:meth:`MRAFSC.step` does it).
+    """
+    n = q.shape[0]
+    finite = True
+    ref_ok = True
+    for j in range(n):
+        if not math.isfinite(q[j]):
+            finite = False
+        if not (math.isfinite(rq[j]) and math.isfinite(rqd[j])):
+            ref_ok = False
+    # 1. Reference model (Eq. 12): it starts where the arm is (reset's q0, else the first
+    # finite measurement), at rest, and waits for a finite reference.
+    if S.has_z[0] == 0 and ref_ok:
+        if S.has_q0[0] != 0:
+            reference_initial_into(P.feedforward, S.q0, rq, rqd, S.z)
+        elif finite:
+            reference_initial_into(P.feedforward, q, rq, rqd, S.z)
+        else:
+            reference_initial_into(P.feedforward, rq, rq, rqd, S.z)
+        S.has_z[0] = 1
+    if ref_ok:
+        reference_output_into(P.feedforward, S.z, rq, rqd, S.q_m, S.x)  # qd_m is not used: x is scratch
+    if not (finite and ref_ok):
+        S.n_faults[0] += 1
+        S.gap[0] += 1
+        S.fault[0] = 1
+        if ref_ok:
+            reference_advance(P.feedforward, P.Ad, P.Bd, P.a1, S.z, rq)
+        return
+    S.fault[0] = 0
+    # 2.-4. e = q_m - q, its backward difference (optionally filtered), s = de + beta e (Eq. 21),
+    # and the normalized, clipped fuzzy inputs x = clip(s / S, -1, 1) (Sec. 2.1).
+    gap = S.gap[0]
+    first = S.has_e_prev[0] == 0
+    for j in range(n):
+        e = S.q_m[j] - q[j]
+        raw = 0.0 if first else (e - S.e_prev[j]) / (P.dt * gap)
+        S.e_prev[j] = e
+        S.e[j] = e
+        de = P.alpha * S.de[j] + (1.0 - P.alpha) * raw
+        S.de[j] = de
+        s = de + P.beta[j] * e
+        S.s[j] = s
+        v = s / P.scale[j]
+        S.x[j] = -1.0 if v < -1.0 else (1.0 if v > 1.0 else v)
+    S.has_e_prev[0] = 1
+    S.gap[0] = 1
+    # 5. Fuzzy basis (Eqs. 4, 6, 32): memberships per input, then the rule products (MIMO).
+    for i in range(n):
+        memberships_into(P.basis, S.x[i], S.mu_in[i])
+    if P.mimo:
+        rule_products_into(S.mu_in, n, S.w)
+    # 6. Adaptive law (Eqs. 26/27/33/38) and output (Eq. 7): V_j = K_j theta_j^T w_j, limited.
+    for j in range(n):
+        w = S.w if P.mimo else S.mu_in[j]
+        th = S.theta[j]
+        adapt_column(P.law, S.x[j], w, th, P.eta[j], P.mu[j], P.Phi[j], P.dt, P.projection, P.theta_max[j])
+        acc = 0.0
+        for k in range(th.shape[0]):
+            acc += th[k] * w[k]
+        v = P.output_gain[j] * acc
+        vl = P.voltage_limit[j]
+        S.u[j] = -vl if v < -vl else (vl if v > vl else v)
+    reference_advance(P.feedforward, P.Ad, P.Bd, P.a1, S.z, rq)
+
+
 @dataclass
 class MRAFSC:
     """Model-reference adaptive fuzzy sliding-mode controller (Chiou & Huang 2004).
@@ -203,6 +358,8 @@ class MRAFSC:
     ----------
     theta_ : ndarray, shape (m, n)
         Consequents (column j drives joint j). MIMO: m = L**n; SISO-based: m = L.
+    w_ : ndarray, shape (m, n)
+        Basis matrix of the last step (column j feeds output j).
     s_ : ndarray, shape (n,)
         Sliding variables of the last step (rad/s).
     e_ : ndarray, shape (n,)
@@ -212,8 +369,17 @@ class MRAFSC:
     u_ : ndarray, shape (n,)
         Last command (V).
     n_faults_ : int
-        Steps at which the measurement was not finite (the last command was held and theta
-        left untouched).
+        Steps at which the measurement or reference was not finite (the last command was held
+        and theta left untouched).
+    kernel_params, kernel_state : KernelParams, KernelState
+        The constants and the state that the compiled step :func:`mrafsc_step` reads and
+        updates; both engines of :func:`mrafsc.simulation.simulate` run that same step on them.
+
+    Notes
+    -----
+    Every step is one call of the compiled :func:`mrafsc_step`: the controller called from
+    Python and the compiled closed loop compute the same numbers. The attributes above are
+    copies taken on access.
 
     Examples
     --------
@@ -241,9 +407,29 @@ class MRAFSC:
         self.reference_model = ReferenceModel(p.n_joints, self.dt, p.ref_a1, p.ref_a2, p.reference_mode)
         n_in = p.n_joints if p.form == "mimo" else 1
         self.grid = RuleGrid(n_in, p.labels, p.sigma)
-        self._alpha = 0.0 if p.derivative_filter == 0.0 else float(np.exp(-self.dt / p.derivative_filter))
-        self._mu = p.mu if p.e_modification else np.zeros(p.n_joints)
-        self._theta_max = p.theta_max if p.projection else None
+        rm = self.reference_model
+        f64 = lambda a: np.ascontiguousarray(a, dtype=np.float64).copy()  # noqa: E731 - writable copies
+        self.kernel_params = KernelParams(
+            mimo=p.form == "mimo",
+            law=LAW_CODES[p.law],
+            projection=bool(p.projection),
+            feedforward=rm.mode == "feedforward",
+            dt=float(self.dt),
+            alpha=0.0 if p.derivative_filter == 0.0 else float(np.exp(-self.dt / p.derivative_filter)),
+            beta=f64(p.beta),
+            scale=f64(p.scale),
+            eta=f64(p.eta),
+            mu=f64(p.mu) if p.e_modification else np.zeros(p.n_joints),
+            Phi=f64(p.Phi),
+            theta_max=f64(p.theta_max),
+            output_gain=f64(p.output_gain),
+            voltage_limit=f64(p.voltage_limit),
+            Ad=f64(rm.Ad),
+            Bd=f64(rm.Bd),
+            a1=f64(rm.a1),
+            basis=self.grid.kernel_params(),
+        )
+        self.kernel_state = new_state(p.n_joints, self.grid.n_rules, self.grid.n_labels)
         self.reset()
 
     @property
@@ -251,90 +437,96 @@ class MRAFSC:
         """Rules per rule base (MIMO: L**n; SISO-based: L for each joint)."""
         return self.grid.n_rules
 
-    def reset(self, *, seed: int | None = None, q0: FloatArray | None = None) -> None:
-        """theta(0) = 0 (paper Sec. 3) and a fresh reference model. ``seed`` is accepted for the
-        protocol; the MRAFSC draws no random numbers."""
-        n = self.n_joints
-        self.theta_ = np.zeros((self.grid.n_rules, n))
-        self._z: FloatArray | None = None  # built at the first step, when q_d(0) is known
-        self._q0 = None if q0 is None else as_vector(q0, "q0", n, owner="MRAFSC.reset")
-        self._e_prev: FloatArray | None = None
-        self._de = np.zeros(n)
-        self._gap = 1
-        self.s_ = np.zeros(n)
-        self.e_ = np.zeros(n)
-        self.q_m_ = np.zeros(n) if q0 is None else np.array(q0, dtype=float)
-        self.u_ = np.zeros(n)
-        self.w_ = np.zeros((self.grid.n_rules, n))
-        self.n_faults_ = 0
+    def reset(self, *, seed: int | None = None, q0: FloatArray | None = None, theta0: FloatArray | None = None) -> None:
+        """A fresh reference model and theta(0) = 0 (paper Sec. 3), or ``theta0`` (a warm start).
 
-    def _basis(self, x: FloatArray) -> FloatArray:
-        """Basis matrix W (m, n): column j feeds output j (Eqs. 4, 6)."""
-        g = self.grid
-        if self.params.form == "mimo":
-            w = fuzzy_basis(x, g.centers, g.widths)
-            return np.repeat(w[:, None], self.n_joints, axis=1)
-        # SISO-based: joint j's own one-input rule base over x_j
-        return np.column_stack([fuzzy_basis(x[j : j + 1], g.centers, g.widths) for j in range(self.n_joints)])
-
-    def _check_reference(self, reference: ReferenceSample) -> bool:
-        """Shapes of the reference sample (ValueError); returns whether q and qd are finite."""
-        n = self.n_joints
-        for name in ("q", "qd"):
-            v = getattr(reference, name)
-            if np.shape(v) != (n,):
+        Parameters
+        ----------
+        seed : int, optional
+            Accepted for the protocol; the MRAFSC draws no random numbers.
+        q0 : ndarray, shape (n,), optional
+            Where the reference model starts (default: the first finite measurement).
+        theta0 : ndarray, shape (m, n), optional
+            Initial consequents, e.g. ``theta_`` of an earlier run; each must lie in
+            [-theta_max_j, theta_max_j] when projection is on.
+        """
+        n, m = self.n_joints, self.grid.n_rules
+        S = self.kernel_state
+        for a in S:
+            a[...] = 0
+        S.gap[0] = 1
+        if q0 is not None:
+            S.q0[:] = as_vector(q0, "q0", n, owner="MRAFSC.reset")
+            S.q_m[:] = S.q0
+            S.has_q0[0] = 1
+        if theta0 is not None:
+            th = np.asarray(theta0, dtype=np.float64)
+            if th.shape != (m, n):
                 raise ValueError(
-                    f"The 'reference.{name}' parameter of MRAFSC.step must have shape ({n},). "
-                    f"Got shape {np.shape(v)} instead."
+                    f"The 'theta0' parameter of MRAFSC.reset must have shape ({m}, {n}) (rules x joints). "
+                    f"Got shape {th.shape} instead."
                 )
-        return bool(np.all(np.isfinite(reference.q)) and np.all(np.isfinite(reference.qd)))
+            if not np.all(np.isfinite(th)):
+                raise ValueError("The 'theta0' parameter of MRAFSC.reset must be finite.")
+            tmax = self.params.theta_max
+            if self.params.projection and np.any(np.abs(th) > tmax[None, :] + 1e-12):
+                raise ValueError(
+                    f"The 'theta0' parameter of MRAFSC.reset must lie within +-theta_max = {tmax.tolist()} "
+                    f"(projection is on). Got max |theta0| = {float(np.max(np.abs(th))):.6g} instead."
+                )
+            S.theta[:] = th.T
+
+    def _check(self, value: Any, name: str) -> FloatArray:
+        v = np.asarray(value, dtype=np.float64)
+        if v.shape != (self.n_joints,):
+            raise ValueError(
+                f"The '{name}' parameter of MRAFSC.step must have shape ({self.n_joints},). "
+                f"Got shape {v.shape} instead."
+            )
+        return v
 
     def step(self, t: float, q_measured: FloatArray, reference: ReferenceSample) -> FloatArray:
-        """One control period; returns the drive command (V), shape (n,).
+        """One control period (:func:`mrafsc_step`); returns the drive command (V), shape (n,).
 
         A non-finite measurement or reference never reaches theta: the last command is held,
         ``n_faults_`` counts the step, and ``s_``/``e_`` keep the last valid step's values.
         """
-        p = self.params
-        q = np.asarray(q_measured, dtype=np.float64)
-        if q.shape != (self.n_joints,):
-            raise ValueError(
-                f"The 'q_measured' parameter of MRAFSC.step must have shape ({self.n_joints},). "
-                f"Got shape {q.shape} instead."
-            )
-        ref_ok = self._check_reference(reference)
-        rm = self.reference_model
-        if self._z is None:  # the model starts where the arm is (reset's q0, else the measurement), at rest
-            q0 = self._q0 if self._q0 is not None else (q if np.all(np.isfinite(q)) else reference.q)
-            if ref_ok:
-                self._z = rm.initial_state(q0, reference.q, reference.qd)
-        if not ref_ok or not np.all(np.isfinite(q)):
-            # A non-finite measurement or reference never reaches theta: hold the last command.
-            self.n_faults_ += 1
-            self._gap += 1
-            if ref_ok:
-                self.q_m_, _ = rm.output(self._z, reference.q, reference.qd)
-                self._z = rm.advance(self._z, reference.q)
-            return self.u_.copy()
-        q_m, qd_m = rm.output(self._z, reference.q, reference.qd)
-        self.q_m_ = q_m
-        e = q_m - q
-        if self._e_prev is None:
-            raw = np.zeros_like(e)
-        else:
-            raw = (e - self._e_prev) / (self.dt * self._gap)
-        self._e_prev = e
-        self._gap = 1
-        self._de = self._alpha * self._de + (1.0 - self._alpha) * raw
-        s = self._de + p.beta * e
-        x = normalize_inputs(s, p.scale)  # clip(s / S, -1, 1), Sec. 2.1
-        W = self._basis(x)
-        self.theta_ = update_theta(p.law, x, W, self.theta_, p.eta, self._mu, p.Phi, self.dt, self._theta_max)
-        u = p.output_gain * np.sum(self.theta_ * W, axis=0)
-        u = np.clip(u, -p.voltage_limit, p.voltage_limit)
-        self.e_, self.s_, self.w_, self.u_ = e, s, W, u
-        self._z = rm.advance(self._z, reference.q)
-        return u.copy()
+        q = self._check(q_measured, "q_measured")
+        rq = self._check(reference.q, "reference.q")
+        rqd = self._check(reference.qd, "reference.qd")
+        mrafsc_step(self.kernel_params, self.kernel_state, q, rq, rqd)
+        return self.kernel_state.u.copy()
+
+    @property
+    def theta_(self) -> FloatArray:
+        return self.kernel_state.theta.T.copy()
+
+    @property
+    def w_(self) -> FloatArray:
+        S = self.kernel_state
+        if self.params.form == "mimo":
+            return np.repeat(S.w[:, None], self.n_joints, axis=1)
+        return S.mu_in.T.copy()
+
+    @property
+    def s_(self) -> FloatArray:
+        return self.kernel_state.s.copy()
+
+    @property
+    def e_(self) -> FloatArray:
+        return self.kernel_state.e.copy()
+
+    @property
+    def q_m_(self) -> FloatArray:
+        return self.kernel_state.q_m.copy()
+
+    @property
+    def u_(self) -> FloatArray:
+        return self.kernel_state.u.copy()
+
+    @property
+    def n_faults_(self) -> int:
+        return int(self.kernel_state.n_faults[0])
 
     def diagnostics(self) -> dict[str, FloatArray]:
         """Signals of the last step: q_m (rad), e (rad), s (rad/s), theta (m, n), u (V)."""

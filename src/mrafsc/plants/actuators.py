@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from .._jit import kernel
 from .._validation import FloatArray, as_matrix, as_vector, check_choice, check_scalar, fmt_value
 
 __all__ = [
@@ -47,28 +48,13 @@ RK4_REAL_STABILITY_LIMIT = 2.785293563405282
 
 _OWNER = "Drives"
 
-try:  # numba is a dependency of mrafsc; the pure-Python fallback only keeps the module importable
-    import numba as _numba
-
-    _njit = _numba.njit(cache=True, nogil=True)
-    # No reference counting for a kernel that allocates nothing: the compiled closed loop calls it
-    # four times per RK4 step, and each call would otherwise pay atomic increments and decrements.
-    _njit_no_nrt = _numba.njit(cache=True, nogil=True, _nrt=False)
-except ImportError:  # pragma: no cover
-
-    def _njit(f):  # type: ignore[no-redef]
-        return f
-
-    _njit_no_nrt = _njit
-
-
-@_njit_no_nrt
+@kernel
 def drive_torque_into(volts, x, P, out):  # pragma: no cover - compiled
     """Hot-path kernel: saturated drive torque - backlash deadzone - friction, written into ``out``.
 
     ``P`` has shape (7, n), rows: gain, V_max, B G^2, c1, c2, 1/v, w^2 (see Drives; the friction
     rows are zero when friction is disabled, ``w^2 = 0`` means no backlash). ``x = [q, qd]``.
-    Also called from the compiled closed loop (:mod:`mrafsc.fast.kernels`).
+    The arm's dynamics (:mod:`mrafsc.plants.arm`) call it in both engines.
     """
     n = volts.shape[0]
     for i in range(n):
@@ -88,7 +74,7 @@ def drive_torque_into(volts, x, P, out):  # pragma: no cover - compiled
         out[i] = tau - (P[2, i] * qd + s * (P[3, i] + P[4, i] * s))
 
 
-@_njit
+@kernel(nrt=True)
 def _net_drive_torque(volts, x, P):  # pragma: no cover - compiled
     """:func:`drive_torque_into` into a new array of shape (n,)."""
     out = np.empty(volts.shape[0])

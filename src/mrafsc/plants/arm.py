@@ -16,22 +16,107 @@ import copy
 import math
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
+from .._jit import kernel
 from .._validation import FloatArray, as_vector, check_scalar, fmt_value
-from .actuators import Drives, _net_drive_torque
+from .actuators import Drives, _net_drive_torque, drive_torque_into
+from .dynamics import ChainData, FrameData, aba_ws, extract_chain, extract_frame, fk_position, work_shape
 from .rigid_body import PointMass, URDFRigidBody, urdf_effort_limits
 from .robots import resolve_urdf_path
 from .sensors import Encoder
 
-__all__ = ["Arm", "load_urdf_arm", "default_drives", "build_urdf_rigid_body", "scale_friction", "Disturbance"]
+__all__ = ["Arm", "ArmKernel", "arm_derivatives_into", "arm_rk4", "load_urdf_arm", "default_drives", "build_urdf_rigid_body", "scale_friction", "Disturbance"]
 
 Disturbance = Callable[[float, FloatArray], FloatArray]
 
 _OWNER = "Arm"
 _KEEP: Any = object()  # "leave unchanged" in Arm.with_changes
+
+
+class ArmKernel(NamedTuple):
+    """An :class:`Arm` as its compiled dynamics read it (:attr:`Arm.kernel`)."""
+
+    bare: ChainData
+    """The rigid body without the payload."""
+    loaded: ChainData
+    """With the payload (the same arrays as ``bare`` without one)."""
+    loaded_from: float
+    """The payload is carried for ``loaded_from <= t < loaded_until`` (s)."""
+    loaded_until: float
+    drive: FloatArray
+    """(7, n) drive and friction constants of :func:`mrafsc.plants.actuators.drive_torque_into`."""
+    frame: FrameData
+    """The end-effector frame."""
+
+
+@kernel(inline=True)
+def arm_derivatives_into(K, t, x, volts, tau_d, out, tau, work):  # pragma: no cover - compiled
+    """dx/dt = [qd, qdd] of Eq. (8) into ``out`` (2n,): M(q) qdd = tau_drive(V) - F(qd) - tau_d - N(q, qd).
+
+    ``tau`` (n,) and ``work`` (``work_shape(n)``) are scratch; ``tau_d`` (n,) is the disturbance
+    torque (zeros for none). The articulated-body algorithm runs on the loaded chain while the
+    payload is carried.
+    """
+    n = volts.shape[0]
+    drive_torque_into(volts, x, K.drive, tau)
+    for i in range(n):
+        tau[i] -= tau_d[i]
+    ch = K.loaded if K.loaded_from <= t < K.loaded_until else K.bare
+    aba_ws(ch, x[:n], x[n:], tau, out[n:], work)
+    for i in range(n):
+        out[i] = x[n + i]
+
+
+@kernel(nrt=True)
+def arm_derivatives(K, t, x, volts, tau_d, out):  # pragma: no cover - compiled
+    """:func:`arm_derivatives_into` with its own scratch buffers (called from Python)."""
+    n = volts.shape[0]
+    arm_derivatives_into(K, t, x, volts, tau_d, out, np.empty(n), np.empty(work_shape(n)))
+
+
+@kernel
+def arm_rk4(K, t, h, substeps, x, volts, buf, work):  # pragma: no cover - compiled
+    """``substeps`` classical RK4 steps of h (s) from t with the command held (zero-order hold), x in place.
+
+    ``buf`` is a (7, 2n) scratch array, ``work`` ``work_shape(n)``. Stage times t + i h, + h/2,
+    + h/2, + h; stage states x, x + (h/2) k1, x + (h/2) k2, x + h k3; no disturbance.
+    """
+    n2 = x.shape[0]
+    n = n2 // 2
+    xs = buf[4]
+    tau = buf[5, :n]
+    zero = buf[6, :n]
+    for r in range(n):
+        zero[r] = 0.0
+    for i in range(substeps):
+        ti = t + i * h
+        for stage in range(4):
+            if stage == 0:
+                ts = ti
+                for r in range(n2):
+                    xs[r] = x[r]
+            elif stage == 3:
+                ts = ti + h
+                for r in range(n2):
+                    xs[r] = x[r] + h * buf[2, r]
+            else:
+                ts = ti + 0.5 * h
+                for r in range(n2):
+                    xs[r] = x[r] + (0.5 * h) * buf[stage - 1, r]
+            arm_derivatives_into(K, ts, xs, volts, zero, buf[stage], tau, work)
+        for r in range(n2):
+            x[r] = x[r] + (h / 6.0) * (buf[0, r] + 2.0 * buf[1, r] + 2.0 * buf[2, r] + buf[3, r])
+
+
+@kernel
+def arm_positions(K, Q, out):  # pragma: no cover - compiled
+    """End-effector positions (m) of the unloaded chain for every row of ``Q``, into ``out`` (N, 3)."""
+    fr = K.frame
+    for k in range(Q.shape[0]):
+        fk_position(K.bare, Q[k], fr.joint, fr.R, fr.p, out[k])
 
 
 class Arm:
@@ -144,9 +229,24 @@ class Arm:
         # Everything derivatives() needs, as plain attributes (no property or lookup chains).
         self._n = self.n_joints
         self._P = self.drives._kernel_params
+        self._has_payload = self.payload is not None
+        self._zero = np.zeros(self.n_joints)
+        try:
+            bare = extract_chain(self.rigid_body.model)
+            self.kernel: ArmKernel | None = ArmKernel(
+                bare=bare,
+                loaded=extract_chain(self.loaded_body.model) if self._has_payload else bare,
+                loaded_from=float(self.payload_attach_time) if self._has_payload else math.inf,
+                loaded_until=float(self.payload_detach_time) if self._has_payload else math.inf,
+                drive=np.array(self._P, dtype=np.float64, order="C"),
+                frame=extract_frame(self.rigid_body.model, self.rigid_body.ee_frame),
+            )
+            self.kernel_reason = ""
+        except ValueError as exc:  # not a serial revolute chain: Pinocchio's ABA serves derivatives()
+            self.kernel = None
+            self.kernel_reason = f"the arm's rigid body has no compiled form ({exc})"
         self._bare_aba = self.rigid_body._aba
         self._loaded_aba = self.loaded_body._aba
-        self._has_payload = self.payload is not None
 
     def __repr__(self) -> str:
         return (
@@ -217,9 +317,16 @@ class Arm:
         Notes
         -----
         Hot path (called four times per RK4 step): inputs are not validated; use
-        :meth:`checked_derivatives` when in doubt.
+        :meth:`checked_derivatives` when in doubt. The compiled :func:`arm_derivatives` (the
+        kernel the compiled engine integrates) serves every serial revolute chain; Pinocchio's
+        articulated-body algorithm any other.
         """
         n = self._n
+        if self.kernel is not None:
+            out = np.empty(2 * n)
+            tau_d = self._zero if self.disturbance is None else np.asarray(self.disturbance(t, x), dtype=float)
+            arm_derivatives(self.kernel, float(t), x, volts, tau_d, out)
+            return out
         tau = _net_drive_torque(volts, x, self._P)
         if self.disturbance is not None:
             tau = tau - self.disturbance(t, x)

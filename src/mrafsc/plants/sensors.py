@@ -11,9 +11,10 @@ from typing import Any
 
 import numpy as np
 
+from .._jit import kernel
 from .._validation import FloatArray, as_vector, check_scalar, fmt_value
 
-__all__ = ["Encoder"]
+__all__ = ["Encoder", "quantize_into"]
 
 _OWNER = "Encoder"
 
@@ -77,7 +78,7 @@ class Encoder:
         res = 2.0 * np.pi / (self.counts_per_rev * np.abs(G))
         res.setflags(write=False)
         self.resolution: FloatArray = res
-        self._noisy = bool(np.any(self.noise_std > 0.0))
+        self.noisy = bool(np.any(self.noise_std > 0.0))
         self._line: deque[FloatArray] = deque()
 
     def __repr__(self) -> str:
@@ -93,7 +94,10 @@ class Encoder:
     def quantize(self, q: Any) -> FloatArray:
         """Round joint angles to the nearest encoder count (rad), shape (n,); no noise, no delay."""
         v = as_vector(q, "q", self.n_joints, owner=_OWNER)
-        return self.resolution * np.round(v / self.resolution)
+        out = np.empty(self.n_joints)
+        quantize_into(v, self.resolution, out)
+        return out
+
 
     def measure(self, q: Any, rng: np.random.Generator | None = None) -> FloatArray:
         """Take one sample of the joint angles.
@@ -111,14 +115,15 @@ class Encoder:
             Measured angles (rad): a multiple of :attr:`resolution` per joint.
         """
         v = as_vector(q, "q", self.n_joints, owner=_OWNER)
-        if self._noisy:
+        if self.noisy:
             if not isinstance(rng, np.random.Generator):
                 raise TypeError(
                     f"The 'rng' parameter of {_OWNER}.measure must be a numpy.random.Generator when "
                     f"noise_std > 0. Got {fmt_value(rng)} instead."
                 )
             v = v + self.noise_std * rng.standard_normal(self.n_joints)
-        y = self.resolution * np.round(v / self.resolution)
+        y = np.empty(self.n_joints)
+        quantize_into(v, self.resolution, y)
         if self.delay_samples == 0:
             return y
         line = self._line
@@ -126,3 +131,10 @@ class Encoder:
             line.extend([y] * self.delay_samples)
         line.append(y)
         return line.popleft().copy()
+
+
+@kernel(inline=True)
+def quantize_into(q, resolution, out):  # pragma: no cover - compiled
+    """Round angles to the nearest encoder count: out = res * rint(q / res) (rad), ties to even."""
+    for i in range(q.shape[0]):
+        out[i] = resolution[i] * np.rint(q[i] / resolution[i])

@@ -1,0 +1,106 @@
+"""The one decorator of every compiled (numba) function of mrafsc, and a cache that cannot go stale.
+
+numba caches a compiled function on disk and checks only the time stamp of *that function's own
+source file* before reusing it. mrafsc's kernels call (and inline) kernels of other modules: the
+closed loop composes the reference model, the fuzzy basis, the adaptive law, the drives, the
+rigid-body dynamics and the encoder. With numba's own check, editing the drive model would leave the
+loop running the old drive model from the cache.
+
+:func:`kernel` therefore puts every mrafsc kernel's cache in a folder named after a digest of the
+source of *every* module that holds kernels (the modules that import this one), of this file and of
+the numba version: any edit of any of them, or another numba, selects a fresh folder and everything
+is compiled again; going back to a previous source finds its folder again. The folder is
+``$MRAFSC_CACHE_DIR``, else ``$XDG_CACHE_HOME/mrafsc``, else ``~/.cache/mrafsc``, then
+``numba-<digest>``; when it cannot be created the kernels are compiled without a disk cache.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import re
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numba
+
+__all__ = ["kernel", "source_digest", "cache_dir"]
+
+_PACKAGE = Path(__file__).resolve().parent
+_USES = re.compile(r"^\s*from\s+[.\w]*_jit\s+import\s", re.MULTILINE)
+
+
+def source_digest(package: str | Path = _PACKAGE) -> str:
+    """SHA-256 (hex, 16 digits) of the sources that compiled code is built from.
+
+    Covers every ``.py`` file under ``package`` that imports this module (``from ..._jit import``),
+    this module itself and the numba version.
+    """
+    root = Path(package)
+    h = hashlib.sha256(f"numba {numba.__version__}\n".encode())
+    h.update(Path(__file__).read_bytes())
+    for path in sorted(root.rglob("*.py")):
+        data = path.read_bytes()
+        if _USES.search(data.decode("utf-8", errors="replace")):
+            h.update(str(path.relative_to(root)).encode() + b"\0" + data + b"\0")
+    return h.hexdigest()[:16]
+
+
+def cache_dir(package: str | Path = _PACKAGE) -> Path:
+    """The disk-cache folder of the kernels of ``package`` for their current source."""
+    base = os.environ.get("MRAFSC_CACHE_DIR")
+    if not base:
+        xdg = os.environ.get("XDG_CACHE_HOME")
+        base = str(Path(xdg) / "mrafsc") if xdg else str(Path.home() / ".cache" / "mrafsc")
+    return Path(base) / f"numba-{source_digest(package)}"
+
+
+_DIRS: dict[Path, str | None] = {}
+
+
+def _cache_dir_for(fn: Callable[..., Any]) -> str | None:
+    src = Path(fn.__code__.co_filename).resolve()
+    root = src.parent
+    while (root.parent / "__init__.py").is_file():  # the top-level package holding the function
+        root = root.parent
+    if root not in _DIRS:
+        try:
+            d = cache_dir(root)
+            d.mkdir(parents=True, exist_ok=True)
+            _DIRS[root] = str(d) if os.access(d, os.W_OK | os.X_OK) else None
+        except OSError:
+            _DIRS[root] = None
+    return _DIRS[root]
+
+
+def kernel(fn: Callable[..., Any] | None = None, *, inline: bool = False, nrt: bool = False) -> Any:
+    """Compile ``fn`` with numba (``nopython``, ``nogil``, NumPy error model, no fast-math), cached.
+
+    Parameters
+    ----------
+    inline : bool
+        Inline the function into its compiled callers (small helpers of a hot loop).
+    nrt : bool
+        Keep numba's reference counting. Kernels that allocate nothing are compiled without it:
+        with it every call between compiled functions pays atomic increments and decrements on
+        each array argument.
+    """
+
+    def wrap(f: Callable[..., Any]) -> Any:
+        opts: dict[str, Any] = {"nogil": True, "fastmath": False, "error_model": "numpy"}
+        if inline:
+            opts["inline"] = "always"
+        if not nrt:
+            opts["_nrt"] = False
+        where = _cache_dir_for(f)
+        if where is None:
+            return numba.njit(cache=False, **opts)(f)
+        old = numba.config.CACHE_DIR
+        numba.config.CACHE_DIR = where  # read once, when the dispatcher sets up its cache
+        try:
+            return numba.njit(cache=True, **opts)(f)
+        finally:
+            numba.config.CACHE_DIR = old
+
+    return wrap if fn is None else wrap(fn)

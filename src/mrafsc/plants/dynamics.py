@@ -1,0 +1,634 @@
+"""Compiled rigid-body dynamics of serial revolute arms, extracted from a Pinocchio model.
+
+The forward dynamics (articulated-body algorithm) and forward kinematics of a *serial* chain of
+*revolute* joints (``JointModelRX/RY/RZ`` and ``JointModelRevoluteUnaligned``, e.g. a URDF arm or a
+``pin.buildReducedModel`` of one), joint armature and gravity included, as compiled functions of
+float64 arrays: :meth:`mrafsc.plants.Arm.derivatives` and the compiled closed loop call the same
+kernels. Pinocchio reads the model and is the independent reference of the tests
+(``pin.aba``, ``pin.crba``, ``pin.framesForwardKinematics``).
+
+Conventions (those of Pinocchio, Carpentier et al., IEEE/SICE SII 2019):
+
+* Joint ``i`` (0-based here, Pinocchio joint id ``i + 1``) has the placement ``(R[i], p[i])`` in
+  the frame of joint ``i - 1`` (the world for ``i = 0``) and rotates by ``q[i]`` about the unit
+  axis ``axis[i]`` of its own frame: ``parent_M_i(q) = (R[i] @ rot(axis[i], q[i]), p[i])``.
+* Link ``i`` carries the rigid body of mass ``mass[i]``, centre of mass ``com[i]`` and rotational
+  inertia about that centre ``inertia[i]``, all in the frame of joint ``i``.
+* ``M(q) qdd + b(q, qd) = tau`` (paper Eq. 8) with ``M`` including ``diag(armature)`` and ``b`` the
+  Coriolis, centrifugal and gravity torques.
+
+Kernels (``chain`` a :class:`ChainData`, ``work = np.empty(work_shape(n))``)::
+
+    aba_ws(chain, q, qd, tau, out_qdd, work)     out_qdd = M(q)^-1 (tau - b(q, qd))
+    fk_position(chain, q, frame_joint, frame_R, frame_p, out_p)   world position of a frame
+
+Outputs are written in place and must not alias inputs; inputs are not validated here (the plant
+classes do it).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from .._jit import kernel
+
+__all__ = ["ChainData", "FrameData", "extract_chain", "extract_frame", "work_shape", "aba_ws", "fk_position"]
+
+FloatArray = NDArray[np.float64]
+
+_AXES = {
+    "JointModelRX": (1.0, 0.0, 0.0),
+    "JointModelRY": (0.0, 1.0, 0.0),
+    "JointModelRZ": (0.0, 0.0, 1.0),
+}
+_SUPPORTED = "JointModelRX, JointModelRY, JointModelRZ, JointModelRevoluteUnaligned"
+
+
+class ChainData(NamedTuple):
+    """The arrays of a serial revolute chain, in the order the kernels take them.
+
+    ``n`` is the number of joints; index ``i`` is Pinocchio joint id ``i + 1``. All arrays are
+    fresh C-contiguous float64 copies (writable, so that numba dispatches fast; treat them as
+    constants). ``kernel(*chain, q, ...)`` passes them in the right order.
+    """
+
+    R: FloatArray
+    """(n, 3, 3) rotation of joint i's placement in the frame of joint i - 1 (``jointPlacements``)."""
+    p: FloatArray
+    """(n, 3) translation of joint i's placement in the frame of joint i - 1 (m)."""
+    axis: FloatArray
+    """(n, 3) unit rotation axis of joint i in its own frame."""
+    mass: FloatArray
+    """(n,) mass of link i (kg)."""
+    com: FloatArray
+    """(n, 3) centre of mass of link i in the frame of joint i (m)."""
+    inertia: FloatArray
+    """(n, 3, 3) rotational inertia of link i about its centre of mass, joint-i axes (kg m^2)."""
+    armature: FloatArray
+    """(n,) armature (reflected rotor inertia) of joint i, added to the diagonal of M (kg m^2)."""
+    gravity: FloatArray
+    """(3,) gravity acceleration in the world frame (m/s^2), ``model.gravity.linear``."""
+
+
+class FrameData(NamedTuple):
+    """A frame fixed to a link, in the order the FK kernels take it."""
+
+    joint: int
+    """0-based index of the joint carrying the frame (Pinocchio ``parentJoint - 1``); -1 = world."""
+    R: FloatArray
+    """(3, 3) rotation of the frame in the frame of that joint."""
+    p: FloatArray
+    """(3,) position of the frame in the frame of that joint (m)."""
+
+
+def _f64(a: object, shape: tuple[int, ...]) -> FloatArray:
+    # Writable on purpose: numba dispatches a call with read-only arrays about 1 us slower from
+    # Python, and every kernel would be compiled twice if both kinds of arrays were passed.
+    return np.ascontiguousarray(np.array(a, dtype=np.float64, copy=True).reshape(shape))
+
+
+def extract_chain(model: pin.Model) -> ChainData:
+    """Extract the kinematic and inertial arrays of a serial chain of revolute joints.
+
+    Parameters
+    ----------
+    model : pinocchio.Model
+        A model whose joints are all revolute (``JointModelRX/RY/RZ`` or
+        ``JointModelRevoluteUnaligned``), each the child of the previous one
+        (``model.parents[i] == i - 1``). A ``pin.buildReducedModel`` of a URDF arm with locked
+        joints qualifies. The model's current ``armature`` and ``gravity`` are copied.
+
+    Raises
+    ------
+    TypeError
+        If ``model`` is not a ``pinocchio.Model``.
+    ValueError
+        If the model has no joint, a joint that is not a supported revolute joint (naming it and
+        its type; continuous URDF joints, ``JointModelRUB*``, use a (cos, sin) configuration and
+        are refused), or is not a serial chain (naming the joint and its parent).
+    """
+    if not isinstance(model, pin.Model):
+        raise TypeError(
+            f"The 'model' parameter of extract_chain must be a pinocchio.Model. Got {type(model).__name__}."
+        )
+    n = model.njoints - 1
+    if n < 1:
+        raise ValueError(
+            "The 'model' parameter of extract_chain has no joint; a serial arm needs at least one."
+        )
+    names = list(model.names)
+    axes = np.empty((n, 3))
+    for i in range(1, model.njoints):
+        joint = model.joints[i]
+        kind = joint.shortname()
+        if kind in _AXES:
+            axes[i - 1] = _AXES[kind]
+        elif kind == "JointModelRevoluteUnaligned":
+            axes[i - 1] = joint.extract().axis
+        else:
+            raise ValueError(
+                f"Joint {names[i]!r} (id {i}) of the model is of type {kind} (nq={joint.nq}, nv={joint.nv}); "
+                f"only revolute joints ({_SUPPORTED}) are supported."
+            )
+        norm = float(np.linalg.norm(axes[i - 1]))
+        if abs(norm - 1.0) > 1e-9:
+            raise ValueError(
+                f"Joint {names[i]!r} (id {i}) has a non-unit axis {axes[i - 1]} (norm {norm!r})."
+            )
+        parent = int(model.parents[i])
+        if parent != i - 1:
+            raise ValueError(
+                f"Joint {names[i]!r} (id {i}) has parent {names[parent]!r} (id {parent}), not the previous "
+                f"joint {names[i - 1]!r} (id {i - 1}); only serial chains (parents[i] == i - 1) are "
+                "supported."
+            )
+        if joint.idx_q != i - 1 or joint.idx_v != i - 1:
+            raise ValueError(
+                f"Joint {names[i]!r} (id {i}) has idx_q={joint.idx_q}, idx_v={joint.idx_v}; expected {i - 1}."
+            )
+    if model.nq != n or model.nv != n:
+        raise ValueError(
+            f"The model has nq={model.nq}, nv={model.nv} for {n} joints; expected nq == nv == {n}."
+        )
+    placements = [model.jointPlacements[i] for i in range(1, model.njoints)]
+    inertias = [model.inertias[i] for i in range(1, model.njoints)]
+    return ChainData(
+        R=_f64([m.rotation for m in placements], (n, 3, 3)),
+        p=_f64([m.translation for m in placements], (n, 3)),
+        axis=axes,
+        mass=_f64([y.mass for y in inertias], (n,)),
+        com=_f64([y.lever for y in inertias], (n, 3)),
+        inertia=_f64([y.inertia for y in inertias], (n, 3, 3)),
+        armature=_f64(model.armature, (n,)),
+        gravity=_f64(model.gravity.linear, (3,)),
+    )
+
+
+def extract_frame(model: pin.Model, frame_name: str) -> FrameData:
+    """The parent joint (0-based chain index, -1 for the world) and placement of a named frame.
+
+    Raises
+    ------
+    ValueError
+        If the model has no frame of that name.
+    """
+    if not isinstance(frame_name, str) or not model.existFrame(frame_name):
+        available = [f.name for f in model.frames]
+        shown = ", ".join(repr(s) for s in available[:12]) + (", ..." if len(available) > 12 else "")
+        raise ValueError(f"The model has no frame {frame_name!r}. Frames: {shown}.")
+    frame = model.frames[model.getFrameId(frame_name)]
+    return FrameData(
+        joint=int(frame.parentJoint) - 1,
+        R=_f64(frame.placement.rotation, (3, 3)),
+        p=_f64(frame.placement.translation, (3,)),
+    )
+
+
+
+# --------------------------------------------------------------------------------------------
+# Kernels
+# --------------------------------------------------------------------------------------------
+#
+# Everything is computed in world axes about the world origin (the "world convention" of
+# Pinocchio 3): spatial velocities, accelerations and forces of successive links then simply add,
+# and no 6x6 transform between link frames is ever needed. Spatial vectors are (linear, angular).
+#
+# Work buffer: one row of _W floats per joint.
+# Row i:
+#   [0:9)   oR_i, world rotation of joint frame i (row-major)        all kernels
+#   [9:12)  op_i, world position of joint frame i
+#   [12:18) S_i = (op_i x s_i, s_i), joint motion subspace, s_i = world joint axis
+#   [18:21) h_i = m_i oc_i, first mass moment of body i (oc_i = world centre of mass)
+#   [21:27) I_i, rotational inertia of body i about the world origin (xx, xy, xz, yy, yz, zz)
+#   [27:33) rnea: spatial force f_i of body i.   aba: bias acceleration c_i = v_i x S_i qd_i
+#   [33:39) aba: articulated bias force pA_i
+#   [39:60) aba: articulated inertia IA_i = [[A, B], [B^T, C]]: A (6, symmetric), B (9), C (6)
+#   [60:66) aba: U_i = IA_i S_i
+#   [66]    aba: 1 / D_i, D_i = S_i^T U_i + armature_i
+#   [67]    aba: u_i = tau_i - S_i^T pA_i
+
+_W = 68
+
+
+
+
+@kernel
+def work_shape(n):
+    """Shape ``(n, 68)`` of the work buffer of the kernels for ``n`` joints."""
+    return (n, _W)
+
+
+
+
+@kernel
+def _mm(a, b):
+    """a @ b for 3x3 matrices as row-major 9-tuples."""
+    return (
+        a[0] * b[0] + a[1] * b[3] + a[2] * b[6],
+        a[0] * b[1] + a[1] * b[4] + a[2] * b[7],
+        a[0] * b[2] + a[1] * b[5] + a[2] * b[8],
+        a[3] * b[0] + a[4] * b[3] + a[5] * b[6],
+        a[3] * b[1] + a[4] * b[4] + a[5] * b[7],
+        a[3] * b[2] + a[4] * b[5] + a[5] * b[8],
+        a[6] * b[0] + a[7] * b[3] + a[8] * b[6],
+        a[6] * b[1] + a[7] * b[4] + a[8] * b[7],
+        a[6] * b[2] + a[7] * b[5] + a[8] * b[8],
+    )
+
+
+
+
+@kernel(inline=True)
+def _joint_rotate(b, ax, ay, az, qi):
+    """``b @ rot(axis, qi)`` (Rodrigues) and the axis in ``b``'s parent axes, ``b @ axis``.
+
+    ``b`` is a row-major 9-tuple. (A sparse path for RX/RY/RZ saves ~5 % of a kernel's time but
+    costs ~50 % more compilation; not worth it.)
+    """
+    return _joint_rotate_sc(b, ax, ay, az, np.sin(qi), np.cos(qi))
+
+
+
+
+@kernel(inline=True)
+def _joint_rotate_sc(b, ax, ay, az, s, c):
+    """:func:`_joint_rotate` given ``s = sin(qi)`` and ``c = cos(qi)``."""
+    t = 1.0 - c
+    tx = t * ax
+    ty = t * ay
+    tz = t * az
+    j = (
+        c + tx * ax,
+        tx * ay - s * az,
+        tx * az + s * ay,
+        tx * ay + s * az,
+        c + ty * ay,
+        ty * az - s * ax,
+        tx * az - s * ay,
+        ty * az + s * ax,
+        c + tz * az,
+    )
+    return (
+        _mm(b, j),
+        b[0] * ax + b[1] * ay + b[2] * az,
+        b[3] * ax + b[4] * ay + b[5] * az,
+        b[6] * ax + b[7] * ay + b[8] * az,
+    )
+
+
+
+
+@kernel(inline=True)
+def _placement(R, i):
+    return (
+        R[i, 0, 0],
+        R[i, 0, 1],
+        R[i, 0, 2],
+        R[i, 1, 0],
+        R[i, 1, 1],
+        R[i, 1, 2],
+        R[i, 2, 0],
+        R[i, 2, 1],
+        R[i, 2, 2],
+    )
+
+
+
+
+@kernel(inline=True)
+def _kinematics(R, p, axis, mass, com, inertia, q, work):
+    """Fill work[:, 0:27]: world placement, motion subspace and body inertia of every link."""
+    n = q.shape[0]
+    o = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+    px = 0.0
+    py = 0.0
+    pz = 0.0
+    for i in range(n):
+        tx = p[i, 0]
+        ty = p[i, 1]
+        tz = p[i, 2]
+        px += o[0] * tx + o[1] * ty + o[2] * tz
+        py += o[3] * tx + o[4] * ty + o[5] * tz
+        pz += o[6] * tx + o[7] * ty + o[8] * tz
+        o, sx, sy, sz = _joint_rotate(_mm(o, _placement(R, i)), axis[i, 0], axis[i, 1], axis[i, 2], q[i])
+        for k in range(9):
+            work[i, k] = o[k]
+        work[i, 9] = px
+        work[i, 10] = py
+        work[i, 11] = pz
+        work[i, 12] = py * sz - pz * sy
+        work[i, 13] = pz * sx - px * sz
+        work[i, 14] = px * sy - py * sx
+        work[i, 15] = sx
+        work[i, 16] = sy
+        work[i, 17] = sz
+        # h = m oc,  I = oR Ic oR^T + m (|oc|^2 1 - oc oc^T)
+        m = mass[i]
+        lx = com[i, 0]
+        ly = com[i, 1]
+        lz = com[i, 2]
+        cx = px + o[0] * lx + o[1] * ly + o[2] * lz
+        cy = py + o[3] * lx + o[4] * ly + o[5] * lz
+        cz = pz + o[6] * lx + o[7] * ly + o[8] * lz
+        work[i, 18] = m * cx
+        work[i, 19] = m * cy
+        work[i, 20] = m * cz
+        k00 = inertia[i, 0, 0]
+        k01 = inertia[i, 0, 1]
+        k02 = inertia[i, 0, 2]
+        k11 = inertia[i, 1, 1]
+        k12 = inertia[i, 1, 2]
+        k22 = inertia[i, 2, 2]
+        t00 = o[0] * k00 + o[1] * k01 + o[2] * k02
+        t01 = o[0] * k01 + o[1] * k11 + o[2] * k12
+        t02 = o[0] * k02 + o[1] * k12 + o[2] * k22
+        t10 = o[3] * k00 + o[4] * k01 + o[5] * k02
+        t11 = o[3] * k01 + o[4] * k11 + o[5] * k12
+        t12 = o[3] * k02 + o[4] * k12 + o[5] * k22
+        t20 = o[6] * k00 + o[7] * k01 + o[8] * k02
+        t21 = o[6] * k01 + o[7] * k11 + o[8] * k12
+        t22 = o[6] * k02 + o[7] * k12 + o[8] * k22
+        cc = cx * cx + cy * cy + cz * cz
+        work[i, 21] = t00 * o[0] + t01 * o[1] + t02 * o[2] + m * (cc - cx * cx)
+        work[i, 22] = t00 * o[3] + t01 * o[4] + t02 * o[5] - m * cx * cy
+        work[i, 23] = t00 * o[6] + t01 * o[7] + t02 * o[8] - m * cx * cz
+        work[i, 24] = t10 * o[3] + t11 * o[4] + t12 * o[5] + m * (cc - cy * cy)
+        work[i, 25] = t10 * o[6] + t11 * o[7] + t12 * o[8] - m * cy * cz
+        work[i, 26] = t20 * o[6] + t21 * o[7] + t22 * o[8] + m * (cc - cz * cz)
+
+
+
+
+@kernel(inline=True)
+def _aba_core(mass, armature, gravity, qd, tau, out_qdd, work):
+    """Articulated-body algorithm on the kinematics in work[:, 0:27]."""
+    n = qd.shape[0]
+    # Pass 1, base to tip: velocities, c_i = v_i x S_i qd_i, IA_i = I_i, pA_i = v_i x* I_i v_i.
+    vx = 0.0
+    vy = 0.0
+    vz = 0.0
+    wx = 0.0
+    wy = 0.0
+    wz = 0.0
+    for i in range(n):
+        jlx = work[i, 12] * qd[i]
+        jly = work[i, 13] * qd[i]
+        jlz = work[i, 14] * qd[i]
+        jx = work[i, 15] * qd[i]
+        jy = work[i, 16] * qd[i]
+        jz = work[i, 17] * qd[i]
+        vx += jlx
+        vy += jly
+        vz += jlz
+        wx += jx
+        wy += jy
+        wz += jz
+        work[i, 27] = (wy * jlz - wz * jly) + (vy * jz - vz * jy)
+        work[i, 28] = (wz * jlx - wx * jlz) + (vz * jx - vx * jz)
+        work[i, 29] = (wx * jly - wy * jlx) + (vx * jy - vy * jx)
+        work[i, 30] = wy * jz - wz * jy
+        work[i, 31] = wz * jx - wx * jz
+        work[i, 32] = wx * jy - wy * jx
+        m = mass[i]
+        hx = work[i, 18]
+        hy = work[i, 19]
+        hz = work[i, 20]
+        i00 = work[i, 21]
+        i01 = work[i, 22]
+        i02 = work[i, 23]
+        i11 = work[i, 24]
+        i12 = work[i, 25]
+        i22 = work[i, 26]
+        plx = m * vx - (hy * wz - hz * wy)
+        ply = m * vy - (hz * wx - hx * wz)
+        plz = m * vz - (hx * wy - hy * wx)
+        pax = (hy * vz - hz * vy) + i00 * wx + i01 * wy + i02 * wz
+        pay = (hz * vx - hx * vz) + i01 * wx + i11 * wy + i12 * wz
+        paz = (hx * vy - hy * vx) + i02 * wx + i12 * wy + i22 * wz
+        work[i, 33] = wy * plz - wz * ply
+        work[i, 34] = wz * plx - wx * plz
+        work[i, 35] = wx * ply - wy * plx
+        work[i, 36] = (wy * paz - wz * pay) + (vy * plz - vz * ply)
+        work[i, 37] = (wz * pax - wx * paz) + (vz * plx - vx * plz)
+        work[i, 38] = (wx * pay - wy * pax) + (vx * ply - vy * plx)
+        # IA = [[m 1, -[h]x], [[h]x, I]]:  A = m 1,  B = -[h]x,  C = I.
+        work[i, 39] = m
+        work[i, 40] = 0.0
+        work[i, 41] = 0.0
+        work[i, 42] = m
+        work[i, 43] = 0.0
+        work[i, 44] = m
+        work[i, 45] = 0.0
+        work[i, 46] = hz
+        work[i, 47] = -hy
+        work[i, 48] = -hz
+        work[i, 49] = 0.0
+        work[i, 50] = hx
+        work[i, 51] = hy
+        work[i, 52] = -hx
+        work[i, 53] = 0.0
+        for k in range(6):
+            work[i, 54 + k] = work[i, 21 + k]
+    # Pass 2, tip to base: U, D, u; hand Ia = IA - U U^T / D and pa = pA + Ia c + U u / D to the parent.
+    for i in range(n - 1, -1, -1):
+        a00 = work[i, 39]
+        a01 = work[i, 40]
+        a02 = work[i, 41]
+        a11 = work[i, 42]
+        a12 = work[i, 43]
+        a22 = work[i, 44]
+        b00 = work[i, 45]
+        b01 = work[i, 46]
+        b02 = work[i, 47]
+        b10 = work[i, 48]
+        b11 = work[i, 49]
+        b12 = work[i, 50]
+        b20 = work[i, 51]
+        b21 = work[i, 52]
+        b22 = work[i, 53]
+        c00 = work[i, 54]
+        c01 = work[i, 55]
+        c02 = work[i, 56]
+        c11 = work[i, 57]
+        c12 = work[i, 58]
+        c22 = work[i, 59]
+        slx = work[i, 12]
+        sly = work[i, 13]
+        slz = work[i, 14]
+        sx = work[i, 15]
+        sy = work[i, 16]
+        sz = work[i, 17]
+        # U = IA S = (A sl + B s, B^T sl + C s)
+        ulx = a00 * slx + a01 * sly + a02 * slz + b00 * sx + b01 * sy + b02 * sz
+        uly = a01 * slx + a11 * sly + a12 * slz + b10 * sx + b11 * sy + b12 * sz
+        ulz = a02 * slx + a12 * sly + a22 * slz + b20 * sx + b21 * sy + b22 * sz
+        uax = b00 * slx + b10 * sly + b20 * slz + c00 * sx + c01 * sy + c02 * sz
+        uay = b01 * slx + b11 * sly + b21 * slz + c01 * sx + c11 * sy + c12 * sz
+        uaz = b02 * slx + b12 * sly + b22 * slz + c02 * sx + c12 * sy + c22 * sz
+        d = slx * ulx + sly * uly + slz * ulz + sx * uax + sy * uay + sz * uaz + armature[i]
+        dinv = 1.0 / d
+        u = tau[i] - (
+            slx * work[i, 33]
+            + sly * work[i, 34]
+            + slz * work[i, 35]
+            + sx * work[i, 36]
+            + sy * work[i, 37]
+            + sz * work[i, 38]
+        )
+        work[i, 60] = ulx
+        work[i, 61] = uly
+        work[i, 62] = ulz
+        work[i, 63] = uax
+        work[i, 64] = uay
+        work[i, 65] = uaz
+        work[i, 66] = dinv
+        work[i, 67] = u
+        if i == 0:
+            break
+        # Ia = IA - U (U / D)^T
+        vlx = ulx * dinv
+        vly = uly * dinv
+        vlz = ulz * dinv
+        vax = uax * dinv
+        vay = uay * dinv
+        vaz = uaz * dinv
+        a00 -= ulx * vlx
+        a01 -= ulx * vly
+        a02 -= ulx * vlz
+        a11 -= uly * vly
+        a12 -= uly * vlz
+        a22 -= ulz * vlz
+        b00 -= ulx * vax
+        b01 -= ulx * vay
+        b02 -= ulx * vaz
+        b10 -= uly * vax
+        b11 -= uly * vay
+        b12 -= uly * vaz
+        b20 -= ulz * vax
+        b21 -= ulz * vay
+        b22 -= ulz * vaz
+        c00 -= uax * vax
+        c01 -= uax * vay
+        c02 -= uax * vaz
+        c11 -= uay * vay
+        c12 -= uay * vaz
+        c22 -= uaz * vaz
+        # pa = pA + Ia c + (U / D) u
+        clx = work[i, 27]
+        cly = work[i, 28]
+        clz = work[i, 29]
+        cax = work[i, 30]
+        cay = work[i, 31]
+        caz = work[i, 32]
+        j = i - 1
+        work[j, 33] += (
+            work[i, 33] + a00 * clx + a01 * cly + a02 * clz + b00 * cax + b01 * cay + b02 * caz + vlx * u
+        )
+        work[j, 34] += (
+            work[i, 34] + a01 * clx + a11 * cly + a12 * clz + b10 * cax + b11 * cay + b12 * caz + vly * u
+        )
+        work[j, 35] += (
+            work[i, 35] + a02 * clx + a12 * cly + a22 * clz + b20 * cax + b21 * cay + b22 * caz + vlz * u
+        )
+        work[j, 36] += (
+            work[i, 36] + b00 * clx + b10 * cly + b20 * clz + c00 * cax + c01 * cay + c02 * caz + vax * u
+        )
+        work[j, 37] += (
+            work[i, 37] + b01 * clx + b11 * cly + b21 * clz + c01 * cax + c11 * cay + c12 * caz + vay * u
+        )
+        work[j, 38] += (
+            work[i, 38] + b02 * clx + b12 * cly + b22 * clz + c02 * cax + c12 * cay + c22 * caz + vaz * u
+        )
+        work[j, 39] += a00
+        work[j, 40] += a01
+        work[j, 41] += a02
+        work[j, 42] += a11
+        work[j, 43] += a12
+        work[j, 44] += a22
+        work[j, 45] += b00
+        work[j, 46] += b01
+        work[j, 47] += b02
+        work[j, 48] += b10
+        work[j, 49] += b11
+        work[j, 50] += b12
+        work[j, 51] += b20
+        work[j, 52] += b21
+        work[j, 53] += b22
+        work[j, 54] += c00
+        work[j, 55] += c01
+        work[j, 56] += c02
+        work[j, 57] += c11
+        work[j, 58] += c12
+        work[j, 59] += c22
+    # Pass 3, base to tip: a_i = a_{i-1} + c_i, qdd_i = (u_i - U_i^T a_i) / D_i, a_i += S_i qdd_i.
+    alx = -gravity[0]
+    aly = -gravity[1]
+    alz = -gravity[2]
+    awx = 0.0
+    awy = 0.0
+    awz = 0.0
+    for i in range(n):
+        alx += work[i, 27]
+        aly += work[i, 28]
+        alz += work[i, 29]
+        awx += work[i, 30]
+        awy += work[i, 31]
+        awz += work[i, 32]
+        ua = work[i, 60] * alx + work[i, 61] * aly + work[i, 62] * alz
+        ua += work[i, 63] * awx + work[i, 64] * awy + work[i, 65] * awz
+        qddi = (work[i, 67] - ua) * work[i, 66]
+        out_qdd[i] = qddi
+        alx += work[i, 12] * qddi
+        aly += work[i, 13] * qddi
+        alz += work[i, 14] * qddi
+        awx += work[i, 15] * qddi
+        awy += work[i, 16] * qddi
+        awz += work[i, 17] * qddi
+
+
+
+
+@kernel
+def aba_ws(chain, q, qd, tau, out_qdd, work):
+    """Forward dynamics by the articulated-body algorithm with a caller's work buffer (``chain``: :class:`ChainData`)."""
+    R, p, axis, mass, com, inertia, armature, gravity = chain
+    _kinematics(R, p, axis, mass, com, inertia, q, work)
+    _aba_core(mass, armature, gravity, qd, tau, out_qdd, work)
+
+
+
+
+@kernel(inline=True)
+def _fk_core(R, p, axis, q, frame_joint):
+    """World rotation (row-major 9-tuple) and position of joint frame ``frame_joint`` (-1: world)."""
+    o = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+    px = 0.0
+    py = 0.0
+    pz = 0.0
+    for i in range(frame_joint + 1):
+        tx = p[i, 0]
+        ty = p[i, 1]
+        tz = p[i, 2]
+        px += o[0] * tx + o[1] * ty + o[2] * tz
+        py += o[3] * tx + o[4] * ty + o[5] * tz
+        pz += o[6] * tx + o[7] * ty + o[8] * tz
+        o, _, _, _ = _joint_rotate(_mm(o, _placement(R, i)), axis[i, 0], axis[i, 1], axis[i, 2], q[i])
+    return o, px, py, pz
+
+
+
+
+@kernel
+def fk_position(chain, q, frame_joint, frame_R, frame_p, out_p):
+    """World position of a frame at ``frame_p`` in the frame of joint ``frame_joint`` (-1: world)."""
+    o, px, py, pz = _fk_core(chain.R, chain.p, chain.axis, q, frame_joint)
+    fx = frame_p[0]
+    fy = frame_p[1]
+    fz = frame_p[2]
+    out_p[0] = px + o[0] * fx + o[1] * fy + o[2] * fz
+    out_p[1] = py + o[3] * fx + o[4] * fy + o[5] * fz
+    out_p[2] = pz + o[6] * fx + o[7] * fy + o[8] * fz

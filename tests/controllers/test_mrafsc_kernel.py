@@ -1,0 +1,71 @@
+"""The compiled MRAFSC step against the plain NumPy restatement of the paper's equations (tests/oracles.py)."""
+
+from __future__ import annotations
+
+import zlib
+
+import numpy as np
+import pytest
+from oracles import OracleMRAFSC
+
+from mrafsc.adaptation import LAWS
+from mrafsc.controllers import MRAFSC, MRAFSCParams
+from mrafsc.controllers.base import ReferenceSample
+
+
+def _run(params: MRAFSCParams, seed: int, steps: int = 60, q0=None) -> None:
+    rng = np.random.default_rng(seed)
+    ctrl, oracle = MRAFSC(params, dt=0.005), OracleMRAFSC(params, dt=0.005)
+    ctrl.reset(q0=q0)
+    oracle.reset(q0=q0)
+    n = params.n_joints
+    nan_at, ref_nan_at = {0, 20, 21, 37}, {3, 29}
+    for k in range(steps):
+        q = rng.normal(size=n) * rng.choice([1e-4, 0.03, 1.0])
+        if k in nan_at:
+            q[rng.integers(n)] = rng.choice([np.nan, np.inf])
+        ref = ReferenceSample(q=rng.normal(size=n) * 0.2, qd=rng.normal(size=n), qdd=np.zeros(n))
+        if k in ref_nan_at:  # a non-finite reference is a fault too
+            getattr(ref, ("q", "qd")[k % 2])[rng.integers(n)] = rng.choice([np.nan, -np.inf])
+        u, v = ctrl.step(k * 0.005, q, ref), oracle.step(k * 0.005, q, ref)
+        np.testing.assert_allclose(u, v, rtol=1e-12, atol=1e-12, err_msg=f"u at step {k}")
+        for name in ("theta_", "s_", "e_", "q_m_"):
+            np.testing.assert_allclose(getattr(ctrl, name), getattr(oracle, name), rtol=1e-12, atol=1e-12,
+                                       err_msg=f"{name} at step {k}")
+    assert ctrl.n_faults_ == oracle.n_faults_ == len(nan_at | ref_nan_at)
+
+
+@pytest.mark.parametrize("law", LAWS)
+@pytest.mark.parametrize("form", ["mimo", "siso"])
+@pytest.mark.parametrize("flags", [(True, True), (False, True), (True, False)])
+def test_step_equals_the_numpy_oracle(form: str, law: str, flags: tuple[bool, bool]) -> None:
+    emod, proj = flags
+    params = MRAFSCParams(form=form, law=law, e_modification=emod, projection=proj, eta=[1000.0, 300.0, 50.0],
+                          Phi=0.3, theta_max=[2.0, 1.0, 0.5])
+    _run(params, zlib.crc32(f"{form}-{law}-{flags}".encode()))
+
+
+@pytest.mark.parametrize("n", [1, 2, 4, 6])
+def test_other_sizes_filter_mode_and_q0(n: int) -> None:
+    params = MRAFSCParams(n_joints=n, reference_mode="filter", derivative_filter=0.01, eta=500.0)
+    _run(params, n, q0=np.full(n, 0.1))
+
+
+@pytest.mark.parametrize(("labels", "sigma"), [((-1.0, 0.0, 1.0), 1.0), ((-1.0, 1.0), 0.1),
+                                               ((-1.0, -0.3, 0.2, 1.0), 0.5), ((-1.0, -0.5, 0.0, 0.5, 1.0), 0.3)])
+def test_label_sets(labels: tuple[float, ...], sigma: float) -> None:
+    _run(MRAFSCParams(labels=labels, sigma=sigma), int(1000 * sigma) + len(labels))
+
+
+def test_warm_start_theta0_and_its_checks() -> None:
+    p = MRAFSCParams()
+    ctrl = MRAFSC(p, dt=0.005)
+    theta0 = np.random.default_rng(0).uniform(-1.0, 1.0, (27, 3))
+    ctrl.reset(theta0=theta0)
+    np.testing.assert_array_equal(ctrl.theta_, theta0)
+    with pytest.raises(ValueError, match=r"'theta0'.*shape \(27, 3\).*\(3, 27\)"):
+        ctrl.reset(theta0=theta0.T)
+    with pytest.raises(ValueError, match="theta_max"):
+        ctrl.reset(theta0=3.0 * np.ones((27, 3)))
+    ctrl.reset()
+    assert not ctrl.theta_.any()
