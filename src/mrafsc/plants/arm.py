@@ -23,7 +23,7 @@ import numpy as np
 from .._jit import kernel
 from .._validation import FloatArray, as_vector, check_scalar, fmt_value
 from .actuators import Drives, _net_drive_torque, drive_torque_into
-from .dynamics import ChainData, FrameData, aba_ws, extract_chain, extract_frame, fk_position, work_shape
+from .dynamics import ChainData, FrameData, aba_inline, extract_chain, extract_frame, fk_position, work_shape
 from .rigid_body import PointMass, URDFRigidBody, urdf_effort_limits
 from .robots import resolve_urdf_path
 from .sensors import Encoder
@@ -65,7 +65,7 @@ def arm_derivatives_into(K, t, x, volts, tau_d, out, tau, work):  # pragma: no c
     for i in range(n):
         tau[i] -= tau_d[i]
     ch = K.loaded if K.loaded_from <= t < K.loaded_until else K.bare
-    aba_ws(ch, x[:n], x[n:], tau, out[n:], work)
+    aba_inline(ch, x[:n], x[n:], tau, out[n:], work)
     for i in range(n):
         out[i] = x[n + i]
 

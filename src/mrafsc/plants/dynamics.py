@@ -28,6 +28,7 @@ classes do it).
 
 from __future__ import annotations
 
+import types
 from typing import NamedTuple
 
 import numpy as np
@@ -36,7 +37,7 @@ from numpy.typing import NDArray
 
 from .._jit import kernel
 
-__all__ = ["ChainData", "FrameData", "extract_chain", "extract_frame", "work_shape", "aba_ws", "fk_position"]
+__all__ = ["ChainData", "FrameData", "extract_chain", "extract_frame", "work_shape", "aba_ws", "aba_inline", "fk_position"]
 
 FloatArray = NDArray[np.float64]
 
@@ -592,12 +593,26 @@ def _aba_core(mass, armature, gravity, qd, tau, out_qdd, work):
 
 
 
-@kernel
-def aba_ws(chain, q, qd, tau, out_qdd, work):
+def _aba(chain, q, qd, tau, out_qdd, work):
     """Forward dynamics by the articulated-body algorithm with a caller's work buffer (``chain``: :class:`ChainData`)."""
     R, p, axis, mass, com, inertia, armature, gravity = chain
     _kinematics(R, p, axis, mass, com, inertia, q, work)
     _aba_core(mass, armature, gravity, qd, tau, out_qdd, work)
+
+
+def _renamed(f: types.FunctionType, name: str) -> types.FunctionType:
+    """``f`` under another name (a second dispatcher of one function gets its own cache entry)."""
+    g = types.FunctionType(f.__code__, f.__globals__, name)
+    g.__qualname__ = name
+    g.__doc__ = f.__doc__
+    return g
+
+
+#: Forward dynamics by the articulated-body algorithm (``_aba``), called from Python or a kernel.
+aba_ws = kernel(_aba)
+#: The same function inlined into its compiled caller (the RK4 stages of the closed loop: it saves
+#: passing the chain's eight arrays on each of a 12 s run's 48,000 calls).
+aba_inline = kernel(inline=True)(_renamed(_aba, "aba_inline"))
 
 
 
