@@ -1,8 +1,10 @@
-"""Voltage-input joint drives: amplifier saturation, gear friction and optional backlash.
+"""Joint drives: amplifier saturation, gear friction and optional backlash; voltage or torque input.
 
 The paper's arm has voltage-input servo drives (Chiou & Huang 2004, Sec. 3): the controller's
-output is a voltage ``V`` per joint. :class:`Drives` maps it to the torque the drive delivers
-at the joint and adds the friction of the motor and gears, referred through the gear ratio
+output is a voltage ``V`` per joint. Most research arms and other toolboxes' plants take a joint
+torque instead: ``Drives(input="torque")`` is the same drive with the command in N m (gain 1,
+command limit = torque limit), so that the compiled loop runs it unchanged. :class:`Drives`
+maps the command to the torque the drive delivers at the joint and adds the friction of the motor and gears, referred through the gear ratio
 the way Corke's Robotics Toolbox does (P. Corke, *Robotics, Vision and Control*, 2nd ed.,
 Sec. 9.1.2; ``roboticstoolbox.robot.Link.friction``).
 
@@ -28,6 +30,7 @@ from .._validation import FloatArray, as_matrix, as_vector, check_choice, check_
 
 __all__ = [
     "Drives",
+    "INPUTS",
     "DEFAULT_COULOMB_VELOCITY",
     "BACKLASH_CLOSING_TIME",
     "RK4_REAL_STABILITY_LIMIT",
@@ -47,6 +50,9 @@ BACKLASH_CLOSING_TIME = 5e-3
 RK4_REAL_STABILITY_LIMIT = 2.785293563405282
 
 _OWNER = "Drives"
+
+#: What a drive's command is: volts into a torque-mode amplifier, or the joint torque (N m).
+INPUTS = ("voltage", "torque")
 
 @kernel
 def drive_torque_into(volts, x, P, out):  # pragma: no cover - compiled
@@ -84,7 +90,7 @@ def _net_drive_torque(volts, x, P):  # pragma: no cover - compiled
 
 @dataclass(frozen=True, eq=False)
 class Drives:
-    """Per-joint voltage-input drives in torque mode, with gear friction.
+    """Per-joint drives (voltage-input amplifiers in torque mode, or torque input), with gear friction.
 
     All fields are per-joint arrays of shape (n,); the optional ones may be given as a scalar,
     which is repeated for every joint (and only those: ``gear_ratio``, ``motor_inertia`` and
@@ -100,8 +106,9 @@ class Drives:
         armature (:attr:`armature`) of the rigid body.
     torque_limit : array_like, shape (n,)
         Joint-side torque at full command (N m, > 0).
-    voltage_limit : float or array_like, shape (n,)
-        Command saturation V_max (V, > 0), default 10 V.
+    voltage_limit : float or array_like, shape (n,), optional
+        Command saturation V_max (> 0), in the command's units: volts for ``input="voltage"``
+        (default 10 V); for ``input="torque"`` it is the torque limit (N m) and may be left out.
     viscous : float or array_like, shape (n,)
         Motor-side viscous friction B (N m s/rad, >= 0), default 0.
     coulomb_pos, coulomb_neg : float or array_like, shape (n,)
@@ -120,6 +127,11 @@ class Drives:
         case depends on the sign of the joint velocity, not the motor velocity"), which is
         how its PUMA 560 parameters are defined. ``"motor"`` selects by the motor velocity
         G qd (Tc+ when the motor turns positively).
+    input : {"voltage", "torque"}
+        What the command is. ``"voltage"`` (default): volts into a torque-mode amplifier,
+        ``tau = torque_limit / voltage_limit * clip(V)``. ``"torque"``: the joint torque itself
+        (N m), saturated at ``torque_limit`` (gain 1, ``voltage_limit = torque_limit``); friction,
+        gears and backlash act as for a voltage drive.
 
     Notes
     -----
@@ -168,7 +180,7 @@ class Drives:
     gear_ratio: FloatArray
     motor_inertia: FloatArray
     torque_limit: FloatArray
-    voltage_limit: Any = 10.0
+    voltage_limit: Any = None
     viscous: Any = 0.0
     coulomb_pos: Any = 0.0
     coulomb_neg: Any = 0.0
@@ -176,6 +188,7 @@ class Drives:
     backlash: Any = 0.0
     enabled_friction: bool = True
     coulomb_sign: str = "joint"
+    input: str = "voltage"
 
     def __post_init__(self) -> None:
         G = as_vector(self.gear_ratio, "gear_ratio", owner=_OWNER)
@@ -192,11 +205,22 @@ class Drives:
             "torque_limit",
             as_vector(self.torque_limit, "torque_limit", n, owner=_OWNER, low=0.0, low_inclusive=False),
         )
+        check_choice(self.input, "input", INPUTS, owner=_OWNER)
+        if self.input == "torque":
+            if self.voltage_limit is not None:
+                vl = as_vector(self.voltage_limit, "voltage_limit", n, owner=_OWNER, broadcast=True)
+                if not np.array_equal(vl, self.torque_limit):
+                    raise ValueError(
+                        f"The 'voltage_limit' parameter of {_OWNER} must be left out (or equal torque_limit) with "
+                        f"input='torque': the command is the torque (N m), limited at torque_limit "
+                        f"{fmt_value(self.torque_limit)}. Got {fmt_value(vl)} instead."
+                    )
+            put(self, "voltage_limit", self.torque_limit)
         put(
             self,
             "voltage_limit",
             as_vector(
-                self.voltage_limit,
+                10.0 if self.voltage_limit is None else self.voltage_limit,
                 "voltage_limit",
                 n,
                 owner=_OWNER,
@@ -294,7 +318,7 @@ class Drives:
 
     @property
     def torque_constant(self) -> FloatArray:
-        """Drive gain torque_limit / voltage_limit (N m/V), shape (n,)."""
+        """Drive gain torque_limit / voltage_limit (N m/V; 1 for ``input="torque"``), shape (n,)."""
         return np.array(self._gain)
 
     @property
@@ -303,7 +327,12 @@ class Drives:
         return 2.0 * self.backlash * self.armature / BACKLASH_CLOSING_TIME**2
 
     def replace(self, **changes: Any) -> Drives:
-        """A copy with some fields changed (validated again)."""
+        """A copy with some fields changed (validated again).
+
+        A torque-input drive's command limit follows its (possibly changed) torque limit.
+        """
+        if self.input == "torque" and changes.get("input", "torque") == "torque":
+            changes.setdefault("voltage_limit", None)
         return dataclasses.replace(self, **changes)
 
     def scaled_friction(self, k: float) -> Drives:

@@ -120,7 +120,10 @@ def arm_positions(K, Q, out):  # pragma: no cover - compiled
 
 
 class Arm:
-    """A voltage-driven arm, paper Eq. (8); implements :class:`~mrafsc.plants.base.Plant`.
+    """A driven arm, paper Eq. (8); implements :class:`~mrafsc.plants.base.Plant`.
+
+    The command is volts (``drives.input == "voltage"``, the paper's drives) or joint torques in
+    N m (``"torque"``); both run on the compiled engine (a torque drive is a drive of gain 1).
 
     Parameters
     ----------
@@ -149,8 +152,10 @@ class Arm:
     ----------
     n_joints : int
     joint_names : tuple of str
+    input : {"voltage", "torque"}
+        What the command is (:attr:`Drives.input`).
     voltage_limit : ndarray, shape (n,)
-        V.
+        Largest command, in the command's units: V, or N m for torque input.
     torque_limit : ndarray, shape (n,)
         Drive torque at full command (N m).
     q_lower, q_upper : ndarray, shape (n,)
@@ -213,6 +218,7 @@ class Arm:
         self.disturbance = disturbance
         self.n_joints = n
         self.joint_names = rigid_body.joint_names
+        self.input = drives.input
         self.voltage_limit = drives.voltage_limit
         self.torque_limit = drives.torque_limit
         self.q_lower = rigid_body.q_lower
@@ -541,6 +547,7 @@ _DRIVE_FIELDS = (
     "voltage_limit",
     "coulomb_velocity",
     "backlash",
+    "input",
 )
 
 
@@ -595,7 +602,9 @@ def load_urdf_arm(
         Fields of :class:`~mrafsc.plants.actuators.Drives` overriding the defaults when
         ``drives`` is None: ``torque_limit``, ``gear_ratio``, ``motor_inertia``, ``viscous``,
         ``coulomb_pos``, ``coulomb_neg``, ``voltage_limit``, ``coulomb_velocity``,
-        ``backlash``. Friction is enabled when a viscous or Coulomb coefficient is given.
+        ``backlash``, ``input`` (``"torque"``: the command is the joint torque in N m, limited at
+        ``torque_limit``; default ``"voltage"``, 10 V). Friction is enabled when a viscous or
+        Coulomb coefficient is given.
 
     Returns
     -------
@@ -617,7 +626,7 @@ def load_urdf_arm(
             "gear_ratio": np.ones(n),
             "motor_inertia": np.zeros(n),
             "torque_limit": base.torque_limit if base is not None else None,
-            "voltage_limit": 10.0,
+            "voltage_limit": None,
             "enabled_friction": False,
         }
         kw.update({k: v for k, v in drive_fields.items() if v is not None})

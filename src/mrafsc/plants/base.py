@@ -47,7 +47,7 @@ class RigidBody(Protocol):
 
 @runtime_checkable
 class Plant(Protocol):
-    """A voltage-driven arm as the simulator sees it.
+    """A driven arm as the simulator sees it.
 
     Attributes
     ----------
@@ -55,8 +55,17 @@ class Plant(Protocol):
         Number of controlled joints n.
     joint_names : tuple of str
         Names of the controlled joints, in order.
+    input : {"voltage", "torque"}, optional
+        What the command ``volts`` below is: ``"voltage"`` (V into the drives' amplifiers, the
+        paper's arm; assumed when the attribute is missing) or ``"torque"`` (the joint torque in
+        N m). The controller's output gain is then in V, or N m, per unit of fuzzy output.
     voltage_limit : ndarray, shape (n,)
-        Largest drive command |V| per joint (V). The drive saturates beyond it.
+        Largest command |u| per joint, in the command's units (V, or N m for torque input).
+        The drive saturates beyond it.
+    torque_limit : ndarray, shape (n,), optional
+        Joint torque at full command (N m). The derived gains
+        (:func:`mrafsc.controllers.gains.derive_gains`) need it; the torque per command unit is
+        ``torque_limit / voltage_limit`` (1 for torque input).
     q_lower, q_upper : ndarray, shape (n,)
         Joint limits (rad); a run that leaves them is flagged, not stopped.
     """
@@ -65,7 +74,7 @@ class Plant(Protocol):
     joint_names: tuple[str, ...]
 
     def derivatives(self, t: float, x: FloatArray, volts: FloatArray) -> FloatArray:
-        """State derivative dx/dt = [qd, qdd] for the held drive command ``volts`` (V), shape (2n,)."""
+        """State derivative dx/dt = [qd, qdd] for the held command ``volts`` (V, or N m), shape (2n,)."""
         ...
 
     def joint_torque(self, t: float, x: FloatArray, volts: FloatArray) -> FloatArray:

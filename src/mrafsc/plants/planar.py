@@ -38,7 +38,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import FloatArray, as_vector, check_scalar
+from .._validation import FloatArray, as_vector, check_choice, check_scalar
 
 __all__ = ["TwoLinkArm"]
 
@@ -65,8 +65,12 @@ class TwoLinkArm:
         g0 (m/s^2), along -y. Default 9.81; 0 puts the arm in a horizontal plane.
     torque_limit : array_like, shape (2,)
         Joint torque at full command (N m), > 0. Default (40, 15).
-    voltage_limit : float or array_like, shape (2,)
-        Amplifier input saturation (V), > 0. Default 10.
+    voltage_limit : float or array_like, shape (2,), optional
+        Amplifier input saturation (V), > 0. Default 10. Left out for ``input="torque"``.
+    input : {"voltage", "torque"}
+        ``"voltage"`` (default): the command is volts, torque ``k_t sat(V)``. ``"torque"``: the
+        command is the joint torque (N m), saturated at ``torque_limit`` (k_t = 1,
+        ``voltage_limit = torque_limit``), as most research arms and other toolboxes' plants.
     gear_ratio : array_like, shape (2,)
         Motor/joint angle, > 0 (used for the encoder resolution and the armature). Default 50.
     motor_inertia : array_like, shape (2,)
@@ -94,7 +98,8 @@ class TwoLinkArm:
     inertias: Any = None
     gravity: float = 9.81
     torque_limit: Any = (40.0, 15.0)
-    voltage_limit: Any = 10.0
+    voltage_limit: Any = None
+    input: str = "voltage"
     gear_ratio: Any = (50.0, 50.0)
     motor_inertia: Any = (2e-5, 2e-5)
     viscous: Any = (0.2, 0.2)
@@ -113,6 +118,18 @@ class TwoLinkArm:
             if self.inertias is None
             else as_vector(self.inertias, "inertias", 2, owner=o, low=0.0)
         )
+        check_choice(self.input, "input", ("voltage", "torque"), owner=o)
+        tau_max = as_vector(self.torque_limit, "torque_limit", 2, owner=o, low=0.0, low_inclusive=False)
+        vlim = self.voltage_limit
+        if self.input == "torque":
+            if vlim is not None and not np.array_equal(
+                as_vector(vlim, "voltage_limit", 2, owner=o, broadcast=True), tau_max
+            ):
+                raise ValueError(
+                    f"The 'voltage_limit' parameter of {o} must be left out with input='torque' (the command "
+                    f"is the torque, limited at torque_limit {tau_max.tolist()}). Got {vlim!r} instead."
+                )
+            vlim = tau_max
         vals = {
             "masses": m,
             "lengths": ln,
@@ -123,7 +140,8 @@ class TwoLinkArm:
                 self.torque_limit, "torque_limit", 2, owner=o, low=0.0, low_inclusive=False
             ),
             "voltage_limit": as_vector(
-                self.voltage_limit, "voltage_limit", 2, owner=o, low=0.0, low_inclusive=False, broadcast=True
+                10.0 if vlim is None else vlim, "voltage_limit", 2, owner=o, low=0.0, low_inclusive=False,
+                broadcast=True,
             ),
             "gear_ratio": as_vector(self.gear_ratio, "gear_ratio", 2, owner=o, low=0.0, low_inclusive=False),
             "motor_inertia": as_vector(self.motor_inertia, "motor_inertia", 2, owner=o, low=0.0),
