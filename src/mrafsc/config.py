@@ -99,7 +99,7 @@ class Scenario:
             self.simulation,
             encoder=self.encoder,
             faults=self.faults,
-            meta={"scenario": self.name, "config": self.source},
+            meta={"scenario": self.name, "config": self.source, **getattr(self.controller, "info", {})},
             engine=engine,
         )
 
@@ -153,7 +153,9 @@ def scenario_from_dict(
     from .trajectories import trajectory_from_config
 
     trajectory = trajectory_from_config(_table(data, "trajectory"), n)
-    controller = build_controller(_table(data, "controller"), plant, sim.dt)
+    controller = build_controller(
+        _table(data, "controller"), plant, sim.dt, trajectory=trajectory, duration=sim.duration, base_dir=base_dir
+    )
     encoder = build_encoder(_table(data, "sensor"), plant)
     faults = build_faults(_table(data, "faults"), n, plant)
     return Scenario(
@@ -194,6 +196,7 @@ _URDF_KEYS = (
     "coulomb_pos",
     "coulomb_neg",
     "voltage_limit",
+    "input",
     "coulomb_velocity",
     "payload_mass",
     "payload_offset",
@@ -257,26 +260,18 @@ def build_disturbance(d: Any, n: int) -> Any:
     return tau_d
 
 
-def build_controller(t: dict[str, Any], plant: Any, dt: float) -> Any:
+def build_controller(
+    t: dict[str, Any], plant: Any, dt: float, *, trajectory: Any = None, duration: float | None = None,
+    base_dir: Path | None = None,
+) -> Any:
     kind = t.get("kind", "mrafsc")
     check_choice(kind, "kind", CONTROLLER_KINDS, owner="[controller]")
     kw = {k: v for k, v in t.items() if k != "kind"}
-    n = plant.n_joints
     if kind in ("mrafsc", "siso"):
-        from .controllers.mrafsc import MRAFSC, MRAFSCParams
+        # keys, derived gains (derive, rho) and warm start (theta0): mrafsc.controllers.setup
+        from .controllers.setup import mrafsc_from_table
 
-        allowed = [f.name for f in fields(MRAFSCParams) if f.name not in ("n_joints",)]
-        reject_unknown(kw, allowed + ["kind"], "controller")
-        if kind == "siso":
-            if kw.get("form", "siso") != "siso":
-                raise ValueError("[controller] kind = 'siso' means form = 'siso'; remove the 'form' key.")
-            kw["form"] = "siso"
-        if "labels" in kw:
-            kw["labels"] = tuple(kw["labels"])
-        # the controller's command range defaults to the plant's drive range
-        kw.setdefault("voltage_limit", np.asarray(plant.voltage_limit, dtype=float).tolist())
-        params = _keyed("controller", MRAFSCParams, n_joints=n, **kw)
-        return MRAFSC(params, dt=dt)
+        return mrafsc_from_table(t, plant, dt, trajectory=trajectory, duration=duration, base_dir=base_dir)
     from .controllers import baselines_from_config
 
     return baselines_from_config(kind, kw, plant, dt)
