@@ -353,6 +353,14 @@ class MRAFSC:
         Validated parameters; the defaults are mrafsc's tuned values for the PUMA 560.
     dt : float
         Control period T (s); the paper's PC ran at 200 Hz.
+    theta0 : ndarray, shape (m, n), optional
+        Initial consequents used by every :meth:`reset` that is not given its own (a warm start
+        that survives the reset at the start of :func:`mrafsc.simulation.simulate`): ``theta_``
+        of an earlier run, or :func:`mrafsc.controllers.state.load_theta0` of a saved state or
+        result. Default None: theta(0) = 0 (paper Sec. 3).
+    info : dict, optional
+        JSON-able provenance of the parameters (e.g. the report of
+        :func:`mrafsc.controllers.gains.derive_gains`); a scenario copies it into ``result.meta``.
 
     Attributes
     ----------
@@ -395,6 +403,8 @@ class MRAFSC:
 
     params: MRAFSCParams = field(default_factory=MRAFSCParams)
     dt: float = 0.005
+    theta0: Any = None
+    info: dict[str, Any] = field(default_factory=dict, repr=False)
 
     def __post_init__(self) -> None:
         if not isinstance(self.params, MRAFSCParams):
@@ -430,6 +440,8 @@ class MRAFSC:
             basis=self.grid.kernel_params(),
         )
         self.kernel_state = new_state(p.n_joints, self.grid.n_rules, self.grid.n_labels)
+        if self.theta0 is not None:
+            self.theta0 = self._check_theta0(self.theta0, "MRAFSC")
         self.reset()
 
     @property
@@ -439,6 +451,8 @@ class MRAFSC:
 
     def reset(self, *, seed: int | None = None, q0: FloatArray | None = None, theta0: FloatArray | None = None) -> None:
         """A fresh reference model and theta(0) = 0 (paper Sec. 3), or ``theta0`` (a warm start).
+
+        Without ``theta0`` the controller's own :attr:`theta0` (if set) is used.
 
         Parameters
         ----------
@@ -450,7 +464,7 @@ class MRAFSC:
             Initial consequents, e.g. ``theta_`` of an earlier run; each must lie in
             [-theta_max_j, theta_max_j] when projection is on.
         """
-        n, m = self.n_joints, self.grid.n_rules
+        n = self.n_joints
         S = self.kernel_state
         for a in S:
             a[...] = 0
@@ -460,21 +474,45 @@ class MRAFSC:
             S.q_m[:] = S.q0
             S.has_q0[0] = 1
         if theta0 is not None:
-            th = np.asarray(theta0, dtype=np.float64)
-            if th.shape != (m, n):
-                raise ValueError(
-                    f"The 'theta0' parameter of MRAFSC.reset must have shape ({m}, {n}) (rules x joints). "
-                    f"Got shape {th.shape} instead."
-                )
-            if not np.all(np.isfinite(th)):
-                raise ValueError("The 'theta0' parameter of MRAFSC.reset must be finite.")
-            tmax = self.params.theta_max
-            if self.params.projection and np.any(np.abs(th) > tmax[None, :] + 1e-12):
-                raise ValueError(
-                    f"The 'theta0' parameter of MRAFSC.reset must lie within +-theta_max = {tmax.tolist()} "
-                    f"(projection is on). Got max |theta0| = {float(np.max(np.abs(th))):.6g} instead."
-                )
-            S.theta[:] = th.T
+            S.theta[:] = self._check_theta0(theta0, "MRAFSC.reset").T
+        elif self.theta0 is not None:
+            S.theta[:] = self.theta0.T
+
+    def _check_theta0(self, theta0: Any, owner: str) -> FloatArray:
+        n, m = self.n_joints, self.grid.n_rules
+        th = np.array(theta0, dtype=np.float64)
+        if th.shape != (m, n):
+            raise ValueError(
+                f"The 'theta0' parameter of {owner} must have shape ({m}, {n}) (rules x joints). "
+                f"Got shape {th.shape} instead."
+            )
+        if not np.all(np.isfinite(th)):
+            raise ValueError(f"The 'theta0' parameter of {owner} must be finite.")
+        tmax = self.params.theta_max
+        if self.params.projection and np.any(np.abs(th) > tmax[None, :] + 1e-12):
+            raise ValueError(
+                f"The 'theta0' parameter of {owner} must lie within +-theta_max = {tmax.tolist()} "
+                f"(projection is on). Got max |theta0| = {float(np.max(np.abs(th))):.6g} instead."
+            )
+        th.setflags(write=False)
+        return th
+
+    def save_state(self, path: Any) -> Any:
+        """Write the learned consequents and the parameters to ``path`` (.npz, atomically).
+
+        See :func:`mrafsc.controllers.state.save_state`; :meth:`load_state` reads it back.
+        """
+        from .state import save_state
+
+        return save_state(self, path)
+
+    @classmethod
+    def load_state(cls, path: Any) -> MRAFSC:
+        """A controller with the parameters and the consequents of a file written by :meth:`save_state`,
+        warm-started (``theta0`` = the saved consequents)."""
+        from .state import load_state
+
+        return load_state(path)
 
     def _check(self, value: Any, name: str) -> FloatArray:
         v = np.asarray(value, dtype=np.float64)

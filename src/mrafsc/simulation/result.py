@@ -51,6 +51,8 @@ class SimulationResult:
     volts : (N, n) drive commands (V); torque : (N, n) net joint torque from the drives (N m)
     theta_norm, theta_max_abs : (N,) Frobenius norm and largest |theta_kj|
     theta : (N, m, n) or None
+    theta_final : (m, n) or None, the controller's consequents at the end of the run (a warm
+        start for the next one: ``[controller] theta0 = "result.npz"``)
     ee, ee_d : (N, 3) actual and desired end-effector positions (m)
     meta : dict, the run's settings (JSON-able)
     """
@@ -78,6 +80,7 @@ class SimulationResult:
     n_faults: int = 0
     theta: FloatArray | None = None
     meta: dict[str, Any] = field(default_factory=dict)
+    theta_final: FloatArray | None = None
 
     @property
     def n_joints(self) -> int:
@@ -204,6 +207,8 @@ class SimulationResult:
         out = {k: getattr(self, k) for k in names}
         if self.theta is not None:
             out["theta"] = self.theta
+        if self.theta_final is not None:
+            out["theta_final"] = self.theta_final
         return out
 
     def save(self, path: str | Path) -> Path:
@@ -326,6 +331,7 @@ def assemble_result(
         n_faults=int(getattr(controller, "n_faults_", 0)),
         theta=theta if config.record_theta else None,
         meta=info,
+        theta_final=np.asarray(controller.theta_, dtype=float) if hasattr(controller, "theta_") else None,
     )
 
 
