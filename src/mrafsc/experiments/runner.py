@@ -74,6 +74,8 @@ def run_scenario_to_dir(path: str | Path, out: Path, *, quick: bool = False,
     metrics = result.metrics()
     metrics["engine"] = result.meta["engine"]
     metrics["engine_reason"] = result.meta["engine_reason"]
+    if "derived_gains" in result.meta:  # which MRAFSC gains were derived from the plant, and from what
+        metrics["derived_gains"] = result.meta["derived_gains"]
     metrics.update(feasibility_of(scenario))
     metrics["scenario"] = scenario.name
     result.save(out / "result.npz")
