@@ -19,7 +19,7 @@ Layers, lowest first. A module may import modules of its own layer or of lower l
 3. the sampled-data loop: ``simulation``;
 4. scenarios: ``config`` (builds a Scenario from TOML and runs it with the loop);
 5. the compiled engine: ``fast`` (``simulate_fast`` and ``run_fast`` take a Scenario);
-6. studies: ``experiments``, ``sweep``;
+6. studies: ``experiments``, ``sweep``, ``tune``;
 7. the command line: ``cli``.
 
 A layer entry names a top-level module or package; a package's submodules share its layer.
@@ -50,7 +50,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("simulation", ("simulation",)),
     ("scenarios", ("config",)),
     ("engine", ("fast",)),
-    ("studies", ("experiments", "sweep")),
+    ("studies", ("experiments", "sweep", "tune")),
     ("command line", ("cli",)),
 )
 

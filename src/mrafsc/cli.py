@@ -5,6 +5,7 @@
     mrafsc cases
     mrafsc reproduce --out DIR [--quick]
     mrafsc sweep --config SWEEP.toml --out DIR
+    mrafsc tune --config FILE.toml --out DIR [--trials N] [--workers K]
 
 Bad input (a malformed file, an unknown key, a value out of range, a folder that cannot be
 written) exits with code 2 and one line on stderr naming what was wrong; ``--debug`` shows
@@ -85,6 +86,30 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     )
 
 
+def _cmd_tune(args: argparse.Namespace) -> int:
+    from .tune import TuneSettings, run_tune
+
+    settings = TuneSettings(args.config, args.out, trials=args.trials, workers=args.workers,
+                            duration=args.duration, seed=args.seed)
+    settings.out = prepare_out_dir(args.out)
+    try:
+        rep = run_tune(settings, progress=not args.no_progress)
+    except KeyboardInterrupt:
+        print(f"mrafsc tune: interrupted; the finished trials are in {settings.out / 'study.db'}, "
+              "rerun the same command to resume", file=sys.stderr)
+        return 130
+    ch = rep["chosen"]["evaluation"]
+    de = rep["defaults"]["evaluation"]
+    print(
+        f"tune: {rep['n_trials']} trials ({rep['trials_this_run']} this run) in {rep['wall_time_s']:.0f} s; "
+        f"chosen worst RMS {ch['rms']:.4f} deg, {100 * ch['hf']:.2f} % above 20 Hz "
+        f"(defaults {de['rms']:.4f} deg, {100 * de['hf']:.2f} %); "
+        f"chattering margin x{rep['chattering_margin']['factor']:.2f} on rho"
+    )
+    print(f"wrote {settings.out / 'best_controller.toml'}, pareto.png, tune.json (study: study.db)")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``mrafsc`` command."""
     from . import __version__
@@ -127,6 +152,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=None, help="local worker processes (default: cores)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_sweep)
+
+    p = sub.add_parser("tune", help="search the MRAFSC gains (Optuna; robust to mass and friction -30/+30 %%)")
+    p.add_argument("--config", required=True, help="scenario TOML file (an MRAFSC [controller])")
+    p.add_argument("--out", required=True, help="output folder (study.db: rerun to resume)")
+    p.add_argument("--trials", type=int, default=40, help="finished trials the study should hold (default 40)")
+    p.add_argument("--workers", type=int, default=1, help="local worker processes sharing the study (default 1)")
+    p.add_argument("--duration", type=float, default=None, help="simulated time per run (s; default the scenario's)")
+    p.add_argument("--seed", type=int, default=0, help="sampler seed (default 0)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_tune)
     return parser
 
 
