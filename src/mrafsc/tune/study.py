@@ -168,6 +168,8 @@ def _worker(settings: TuneSettings, worker: int) -> None:
         base = _base_table(settings.data)
         centre = _centre(ev, base)
         study = _open_study(settings.out, settings.seed, worker)
+        # a trial cut by Ctrl-C is marked failed; the parent prints the one line that says so
+        optuna.logging.set_verbosity(optuna.logging.ERROR)
         n = ev.n_joints
 
         def objective(trial: Any) -> tuple[float, float]:
