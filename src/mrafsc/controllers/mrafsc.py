@@ -510,9 +510,10 @@ class MRAFSC:
     def load_state(cls, path: Any) -> MRAFSC:
         """A controller with the parameters and the consequents of a file written by :meth:`save_state`,
         warm-started (``theta0`` = the saved consequents)."""
-        from .state import load_state
+        from .state import read_state
 
-        return load_state(path)
+        kw, dt, theta = read_state(path)
+        return cls(MRAFSCParams(**kw), dt=dt, theta0=theta)
 
     def _check(self, value: Any, name: str) -> FloatArray:
         v = np.asarray(value, dtype=np.float64)

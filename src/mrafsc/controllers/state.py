@@ -5,7 +5,7 @@ final consequents of an earlier run. Two files hold them:
 
 * a **controller state** written by :func:`save_state` (``MRAFSC.save_state``): an .npz with
   ``theta`` (m, n), ``dt`` and the parameters as JSON (``params_json``), so
-  :func:`load_state` rebuilds the same controller;
+  ``MRAFSC.load_state`` rebuilds the same controller (from :func:`read_state`);
 * a **result** written by :meth:`mrafsc.simulation.SimulationResult.save` (``result.npz`` of
   ``mrafsc run``): its ``theta_final`` (m, n), the consequents at the end of the run.
 
@@ -25,7 +25,7 @@ import numpy as np
 from .._validation import FloatArray
 from ..io import atomic_write_bytes
 
-__all__ = ["save_state", "load_state", "load_theta0"]
+__all__ = ["save_state", "read_state", "load_theta0"]
 
 _FORMAT = "mrafsc-controller-state-1"
 
@@ -36,6 +36,7 @@ def save_state(controller: Any, path: str | Path) -> Path:
     Parameters
     ----------
     controller : MRAFSC
+        Anything with ``theta_`` (m, n), ``dt`` and ``params.to_dict()``.
     path : str or Path
         The suffix .npz is added when missing.
 
@@ -44,9 +45,7 @@ def save_state(controller: Any, path: str | Path) -> Path:
     Path
         The file written.
     """
-    from .mrafsc import MRAFSC
-
-    if not isinstance(controller, MRAFSC):
+    if not all(hasattr(controller, a) for a in ("theta_", "dt", "params")):
         raise TypeError(f"The 'controller' parameter of save_state must be an MRAFSC. Got {controller!r} instead.")
     path = Path(path)
     if path.suffix != ".npz":
@@ -73,17 +72,15 @@ def _read(path: str | Path, owner: str) -> dict[str, np.ndarray]:
         raise ValueError(f"The {owner} file {str(p)!r} is not an .npz file: {exc}.") from None
 
 
-def load_state(path: str | Path) -> Any:
-    """The MRAFSC saved by :func:`save_state`, with ``theta0`` = the saved consequents."""
-    from .mrafsc import MRAFSC, MRAFSCParams
-
+def read_state(path: str | Path) -> tuple[dict[str, Any], float, FloatArray]:
+    """The parameters (keyword arguments of ``MRAFSCParams``), the period (s) and the consequents
+    (m, n) of a file written by :func:`save_state`."""
     arrs = _read(path, "controller state")
     if str(arrs.get("format", "")) != _FORMAT:
         raise ValueError(f"{str(path)!r} is not a controller state written by save_state.")
     kw = json.loads(str(arrs["params_json"]))
     kw["labels"] = tuple(kw["labels"])
-    params = MRAFSCParams(**kw)
-    return MRAFSC(params, dt=float(arrs["dt"]), theta0=arrs["theta"])
+    return kw, float(arrs["dt"]), np.asarray(arrs["theta"], dtype=float)
 
 
 def load_theta0(path: str | Path, *, n_rules: int | None = None, n_joints: int | None = None) -> FloatArray:
