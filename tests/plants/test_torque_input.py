@@ -36,7 +36,8 @@ def test_torque_driven_two_link_matches_its_urdf_arm(tmp_path):
         x = rng.uniform(-1.0, 1.0, 4)
         u = rng.uniform(-60.0, 60.0, 2)  # N m, partly beyond the limits (40, 15)
         np.testing.assert_allclose(arm.derivatives(0.0, x, u), closed.derivatives(0.0, x, u), rtol=1e-9, atol=1e-9)
-        np.testing.assert_allclose(closed.joint_torque(0.0, x, u), np.clip(u, -closed.torque_limit, closed.torque_limit))
+        tau = np.clip(u, -closed.torque_limit, closed.torque_limit)
+        np.testing.assert_allclose(closed.joint_torque(0.0, x, u), tau)
 
 
 def test_torque_driven_arm_runs_compiled_with_derived_gains():

@@ -71,7 +71,8 @@ class TuneSettings:
         for name, v, lo in (("--trials", trials, 1), ("--workers", workers, 1)):
             if isinstance(v, bool) or not isinstance(v, int) or v < lo:
                 raise ValueError(f"The {name} option must be an integer >= {lo}. Got {v!r} instead.")
-        if duration is not None and not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration > 0):
+        ok = isinstance(duration, (int, float)) and math.isfinite(duration) and duration > 0
+        if duration is not None and not ok:
             raise ValueError(f"The --duration option must be a positive number of seconds. Got {duration!r} instead.")
         self.config = path
         self.out = Path(out)
