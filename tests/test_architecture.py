@@ -44,12 +44,11 @@ SRC = Path(__file__).resolve().parents[1] / "src"
 PACKAGE = "mrafsc"
 
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
-    ("foundation", (PACKAGE, "_validation", "io", "metrics")),
+    ("foundation", (PACKAGE, "_validation", "_jit", "io", "metrics")),
     ("equations", ("fuzzy", "reference", "adaptation", "theory")),
     ("components", ("plants", "controllers", "trajectories", "faults")),
     ("simulation", ("simulation",)),
     ("scenarios", ("config",)),
-    ("engine", ("fast",)),
     ("studies", ("experiments", "sweep")),
     ("command line", ("cli",)),
 )

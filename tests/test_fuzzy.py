@@ -8,7 +8,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mrafsc.fuzzy import RuleGrid, firing_strengths, fuzzy_basis, normalize_inputs
+from mrafsc.fuzzy import RuleGrid, normalize_inputs
+from oracles import firing_strengths, fuzzy_basis
 
 
 def test_paper_grid_has_27_rules_in_lexicographic_order():
@@ -95,11 +96,12 @@ def test_matches_simpful_sugeno_inference():
     st.floats(0.05, 5.0),
 )
 def test_basis_sums_to_one_and_is_positive_for_any_input(s, sigma):
+    # The compiled basis (RuleGrid.basis) and the NumPy oracle alike.
     g = RuleGrid(3, sigma=sigma)
-    w = fuzzy_basis(np.array(s), g.centers, g.widths)
-    assert np.all(np.isfinite(w))
-    assert np.all(w >= 0)
-    assert w.sum() == pytest.approx(1.0, abs=1e-12)
+    for w in (g.basis(np.array(s)), fuzzy_basis(np.array(s), g.centers, g.widths)):
+        assert np.all(np.isfinite(w))
+        assert np.all(w >= 0)
+        assert w.sum() == pytest.approx(1.0, abs=1e-12)
 
 
 def test_normalize_divides_and_clips():
@@ -130,3 +132,73 @@ def test_basis_rejects_wrong_shape():
         ValueError, match=r"'s' parameter of RuleGrid.basis must have shape \(3,\). Got shape \(2,\)"
     ):
         RuleGrid(3).basis(np.zeros(2))
+
+
+# ------------------------------------------------- the compiled basis against the NumPy oracle
+# RuleGrid.basis runs the compiled kernels (memberships per input, then the rule products, in
+# one exponential per input for equally spaced labels); tests/oracles.py's fuzzy_basis is the
+# textbook Eq. (6) over all L**n rules. Both are in [0, 1] and sum to 1, so the comparison is
+# absolute: 1e-14.
+BASIS_TOL = 1e-14
+
+
+def _label_sets(L):
+    rng = np.random.default_rng(100 + L)
+    uneven = np.sort(rng.uniform(-1.5, 1.5, L))
+    while np.min(np.diff(uneven)) < 0.1:  # distinct labels, not nearly coincident
+        uneven = np.sort(rng.uniform(-1.5, 1.5, L))
+    return {"equal": tuple(np.linspace(-1.0, 1.0, L)), "uneven": tuple(uneven)}
+
+
+@pytest.mark.parametrize("spacing", ["equal", "uneven"])
+@pytest.mark.parametrize("L", [2, 3, 4, 5])
+@pytest.mark.parametrize("n", [1, 2, 3, 4, 5, 6])
+def test_compiled_basis_equals_the_oracle(n, L, spacing):
+    labels = _label_sets(L)[spacing]
+    rng = np.random.default_rng(10 * n + L)
+    samples = 4 if L**n > 5000 else 25
+    for sigma in (1.0, 0.45, 2.5):
+        g = RuleGrid(n, labels, sigma)
+        # both paths of the kernel are exercised: one exponential per input for equal spacing
+        # (two labels are always equally spaced)
+        assert g.kernel_params().one_exp == (spacing == "equal" or L == 2)
+        inputs = [rng.uniform(-1.0, 1.0, n) for _ in range(samples)]
+        inputs += [np.full(n, 1.0), np.full(n, -1.0), np.zeros(n), np.resize(np.array(g.labels), n)]
+        for s in inputs:
+            w = g.basis(s)
+            ref = fuzzy_basis(s, g.centers, g.widths)
+            assert w.shape == (L**n,)
+            np.testing.assert_allclose(w, ref, rtol=0.0, atol=BASIS_TOL, err_msg=f"sigma={sigma}, s={s}")
+
+
+@pytest.mark.parametrize("x", [1.5, -1.5, 3.0, -3.0, 50.0, -50.0, 400.0, -400.0, 1e8, -1e8])
+@pytest.mark.parametrize("spacing", ["equal", "uneven"])
+def test_compiled_basis_equals_the_oracle_outside_the_normalized_range(x, spacing):
+    # RuleGrid.basis accepts any finite input (the controller clips, a user need not). Far out,
+    # the log-strengths -|s - c_k|^2 / sigma^2 are large and any evaluation of Eq. (6), the
+    # oracle's included, carries a relative error of about eps times them: the tolerance scales
+    # with the largest one (it is BASIS_TOL inside the range, where they are O(1)).
+    labels = _label_sets(3)[spacing]
+    for sigma in (1.0, 0.45):
+        g = RuleGrid(3, labels, sigma)
+        s = np.array([x, 0.2, -x / 3.0])
+        w = g.basis(s)
+        assert np.all(np.isfinite(w)) and np.all(w >= 0.0), (sigma, s, w)
+        assert abs(w.sum() - 1.0) <= 1e-12
+        exponent = float(np.max(np.sum((g.centers - s) ** 2, axis=1))) / sigma**2
+        np.testing.assert_allclose(
+            w, fuzzy_basis(s, g.centers, g.widths), rtol=0.0, atol=BASIS_TOL * max(1.0, exponent)
+        )
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.integers(1, 4),
+    st.lists(st.floats(-1.0, 1.0, allow_nan=False), min_size=4, max_size=4),
+    st.sampled_from([(-1.0, 0.0, 1.0), (-1.0, 1.0), (-1.0, -0.5, 0.0, 0.5, 1.0), (-1.2, -0.1, 0.3, 0.9)]),
+    st.floats(0.3, 3.0),
+)
+def test_compiled_basis_equals_the_oracle_for_any_clipped_input(n, xs, labels, sigma):
+    g = RuleGrid(n, labels, sigma)
+    s = np.array(xs[:n])
+    np.testing.assert_allclose(g.basis(s), fuzzy_basis(s, g.centers, g.widths), rtol=0.0, atol=BASIS_TOL)

@@ -111,7 +111,7 @@ def test_result_round_trips(tmp_path, result):
 
 def test_save_interrupted_between_the_two_files_is_detected_and_a_rerun_repairs_it(tmp_path, monkeypatch,
                                                                                    result):
-    import mrafsc.simulation as sim
+    import mrafsc.simulation.result as sim
 
     old = short_run(simulation={"duration": 1.0, "seed": 1})
     path = old.save(tmp_path / "result.npz")

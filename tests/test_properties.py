@@ -13,11 +13,12 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from mrafsc import faults as F
-from mrafsc.adaptation import LAWS, sat, update_theta
+from mrafsc.adaptation import LAW_CODES, LAWS, adapt_column, sat
 from mrafsc.controllers.base import ReferenceSample
 from mrafsc.controllers.mrafsc import FORMS, MRAFSC, MRAFSCParams
 from mrafsc.fuzzy import RuleGrid
 from mrafsc.reference import ReferenceModel
+from oracles import fuzzy_basis, update_theta
 
 SETTINGS = settings(max_examples=60, deadline=None)
 
@@ -48,9 +49,20 @@ def test_basis_sums_to_one_for_any_n_labels_sigma_and_input(n, labs, sigma, data
 def test_siso_basis_of_the_controller_sums_to_one_per_joint(n, sigma, data):
     ctrl = MRAFSC(MRAFSCParams(n_joints=n, form="siso", sigma=sigma), dt=0.005)
     x = data.draw(arrays(np.float64, n, elements=st.floats(-1, 1)))
-    W = ctrl._basis(x)
+    # One step whose normalized input is x: the model starts at q0 (feedforward: q_m = q0) and
+    # the arm is at 0, so e = q0, s = beta e (first step, no derivative) and s / scale = x.
+    p = ctrl.params
+    ctrl.reset(q0=x * p.scale / p.beta)
+    zero = np.zeros(n)
+    ctrl.step(0.0, zero, ReferenceSample(q=zero, qd=zero, qdd=zero))
+    xk = ctrl.kernel_state.x.copy()
+    np.testing.assert_allclose(xk, x, rtol=0, atol=1e-12)
+    W = ctrl.w_
     assert W.shape == (3, n)
     assert np.all(W >= 0) and np.allclose(W.sum(axis=0), 1.0, atol=1e-12)
+    for j in range(n):  # column j is the one-input basis of joint j's own input
+        ref = fuzzy_basis(xk[j : j + 1], ctrl.grid.centers, ctrl.grid.widths)
+        np.testing.assert_allclose(W[:, j], ref, rtol=0, atol=1e-12)
 
 
 # ------------------------------------------------------------------ projection
@@ -76,6 +88,13 @@ def test_projection_holds_from_any_state(n, m, law, dt, data):
     assert np.all(np.isfinite(new))
     assert np.all(np.abs(new) <= tmax[None, :])
     assert not np.shares_memory(new, theta)
+    # the compiled law (in place, one column at a time, as the controller runs it)
+    rows = np.ascontiguousarray(theta.T)
+    Wt = np.ascontiguousarray(W.T)
+    for j in range(n):
+        adapt_column(LAW_CODES[law], s[j], Wt[j], rows[j], eta[j], mu[j], Phi[j], dt, True, tmax[j])
+    assert np.all(np.isfinite(rows))
+    assert np.all(np.abs(rows) <= tmax[:, None])
 
 
 # ------------------------------------------------------------------ sat

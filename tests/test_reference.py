@@ -59,3 +59,30 @@ def test_bad_mode_and_period():
         ReferenceModel(3, -0.005)
     with pytest.raises(ValueError, match=r"'a1' parameter of ReferenceModel must have shape \(3,\)"):
         ReferenceModel(3, 0.005, a1=[400.0, 400.0])
+
+
+@pytest.mark.parametrize("mode", ["feedforward", "filter"])
+def test_compiled_model_equals_the_matrix_form(mode):
+    # initial_state, output and advance run compiled kernels; the oracle is the textbook form:
+    # z = [q0 - q_d, -qd_d] or [q0, 0], q_m = q_d + z or z, z+ = Ad z (+ Bd a1 q_d when filtering).
+    rng = np.random.default_rng(4)
+    n = 4
+    rm = ReferenceModel(n, 0.005, a1=rng.uniform(50, 900, n), a2=rng.uniform(10, 80, n), mode=mode)
+    ff = mode == "feedforward"
+    for _ in range(20):
+        q0, q_d, qd_d = rng.uniform(-2, 2, n), rng.uniform(-2, 2, n), rng.uniform(-5, 5, n)
+        z = rm.initial_state(q0, q_d, qd_d)
+        ref = np.column_stack([q0 - q_d, -qd_d]) if ff else np.column_stack([q0, np.zeros(n)])
+        np.testing.assert_array_equal(z, ref)
+        z = rng.uniform(-1, 1, (n, 2))
+        z_before = z.copy()
+        q_m, qd_m = rm.output(z, q_d, qd_d)
+        np.testing.assert_array_equal(q_m, q_d + z[:, 0] if ff else z[:, 0])
+        np.testing.assert_array_equal(qd_m, qd_d + z[:, 1] if ff else z[:, 1])
+        q_m[:] = np.nan  # the outputs are new arrays
+        z_next = rm.advance(z, q_d)
+        ref = np.einsum("jab,jb->ja", rm.Ad, z)
+        if not ff:
+            ref = ref + rm.Bd * (rm.a1 * q_d)[:, None]
+        np.testing.assert_allclose(z_next, ref, rtol=1e-15, atol=1e-15)
+        np.testing.assert_array_equal(z, z_before)  # advance returns a new state

@@ -71,7 +71,7 @@ def test_model_without_the_payload_leaves_a_steady_error(perfect):
     res, e = run(NO_PAYLOAD)
     mk = res.mask
     assert np.max(np.abs(e[mk])) > 20 * np.max(np.abs(e_ok[mk]))
-    quasi_static = PLANT.gravity_torque(res.q[:, 0]) / (PLANT.inertia * KP)
+    quasi_static = PLANT.gravity(res.q[:, 0]) / (PLANT.inertia * KP)
     assert np.max(np.abs(e[mk] - quasi_static[mk])) < 0.1 * np.max(np.abs(quasi_static[mk]))
 
 

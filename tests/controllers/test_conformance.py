@@ -84,9 +84,9 @@ class Good:
 
     def step(self, t, q_measured, reference):
         q = self._check(q_measured)
-        self.q_m = np.array(reference.q)
-        if not np.all(np.isfinite(q)):
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(reference.q))):
             return self.u.copy()
+        self.q_m = np.array(reference.q)
         e = reference.q - q
         self.z = self.z + self.dt * e
         self.u = np.clip(20.0 * e + 5.0 * self.z, -self.voltage_limit, self.voltage_limit)
@@ -126,6 +126,17 @@ class ForgetfulReset(Good):
     def reset(self, *, seed=None, q0=None):  # keeps the integrator across resets
         if not hasattr(self, "z"):
             super().reset()
+
+
+class ChasesABadReference(Good):
+    def step(self, t, q_measured, reference):
+        q = self._check(q_measured)
+        if not np.all(np.isfinite(q)):
+            return self.u.copy()
+        r = np.nan_to_num(np.asarray(reference.q, dtype=float))  # reads NaN as 0: chases a made-up reference
+        self.q_m = r
+        self.u = np.clip(20.0 * (r - q), -self.voltage_limit, self.voltage_limit)
+        return self.u.copy()
 
 
 class PassesNaN(Good):
@@ -199,6 +210,7 @@ def test_the_good_fake_passes():
         (Unseeded, r"'reset'.*differ"),
         (ForgetfulReset, r"'reset'.*differ"),
         (PassesNaN, r"'faults'.*non-finite command"),
+        (ChasesABadReference, r"'reference_fault'.*must hold the last command"),
         (CrashesOnNaN, r"'faults'.*raised FloatingPointError"),
         (NoShapeCheck, r"'shape'.*was accepted"),
         (VagueShapeError, r"'shape'.*without naming 'q_measured'"),

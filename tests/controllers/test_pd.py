@@ -30,7 +30,7 @@ class PendulumGravity:
         self.n_joints = 1
 
     def gravity(self, q: np.ndarray) -> np.ndarray:
-        return self.plant.gravity_torque(q)
+        return self.plant.gravity(q)
 
 
 def ref(q: float, qd: float = 0.0) -> ReferenceSample:
@@ -97,7 +97,7 @@ def test_steady_error_under_gravity_and_gravity_compensation():
     params = PDParams.from_bandwidth(n_joints=1, bandwidth=20.0, inertia=J, torque_constant=10.0, damping=B)
     cfg = SimulationConfig(duration=0.8, control_rate=500.0, substeps=2, transient=0.3)
     plain = simulate(plant, PD(params, dt=cfg.dt), Constant(qd), cfg)
-    mgl = plant.mass * plant.gravity * plant.length
+    mgl = plant.mass * plant.g * plant.length
     q_ss = brentq(lambda q: 10.0 * params.kp[0] * (qd - q) - mgl * np.sin(q), 0.0, qd)
     assert plain.q[-1, 0] == pytest.approx(q_ss, abs=1e-6)
     comp = simulate(plant, PD(params, dt=cfg.dt, gravity_model=PendulumGravity(plant)), Constant(qd), cfg)

@@ -57,7 +57,7 @@ def test_reaches_the_layer_in_time_and_ends_within_phi_over_lambda():
     t = res.t
     assert s[0] == pytest.approx(0.6 - LAM * 0.4)  # e(0) = 0.5 - 0.9, de(0) = 0.6: far outside
     assert np.max(np.abs(res.qd)) < 2.0
-    F = PLANT.gravity_torque(np.array([np.pi / 2]))[0] + PLANT.damping * 2.0
+    F = PLANT.gravity(np.array([np.pi / 2]))[0] + PLANT.damping * 2.0
     eta = (PLANT.torque_constant * KS - F) / PLANT.inertia
     t_bound = abs(s[0]) / eta + 5 / RATE
     inside = np.abs(s) <= PHI

@@ -23,7 +23,7 @@ def pin_arm(tmp_path_factory: pytest.TempPathFactory):
         path,
         ["shoulder", "elbow"],
         ee_frame="tip",
-        gravity=(0.0, -ARM.gravity, 0.0),
+        gravity=(0.0, -ARM.g, 0.0),
         gear_ratio=ARM.gear_ratio,
         motor_inertia=ARM.motor_inertia,
     )
@@ -45,7 +45,7 @@ def test_closed_forms_equal_pinocchio(pin_arm):
     for q, qd, qdd in _states():
         np.testing.assert_allclose(ARM.mass_matrix(q), pin_arm.mass_matrix(q), rtol=0, atol=1e-12)
         np.testing.assert_allclose(ARM.bias(q, qd), pin_arm.bias(q, qd), rtol=0, atol=1e-11)
-        np.testing.assert_allclose(ARM.gravity_torque(q), pin_arm.gravity(q), rtol=0, atol=1e-11)
+        np.testing.assert_allclose(ARM.gravity(q), pin_arm.gravity(q), rtol=0, atol=1e-11)
         np.testing.assert_allclose(
             ARM.forward_kinematics(q), pin_arm.forward_kinematics(q), rtol=0, atol=1e-12
         )

@@ -90,3 +90,17 @@ def test_bad_encoder_inputs():
         enc.measure(np.zeros(2))
     with pytest.raises(ValueError, match="'q'.*finite"):
         enc.measure([0.0, np.nan, 0.0])
+
+
+def test_quantization_is_res_times_round_half_to_even():
+    # Encoder.quantize / measure run the compiled quantize_into: res * rint(q / res), the NumPy
+    # res * round(q / res) (both round half to even).
+    enc = Encoder(G)
+    rng = np.random.default_rng(10)
+    res = enc.resolution
+    counts = rng.integers(-100_000, 100_000, (50, 3))
+    qs = np.concatenate([rng.uniform(-4, 4, (200, 3)), counts * res, (counts + 0.5) * res, (counts - 0.5) * res])
+    for q in qs:
+        ref = res * np.round(q / res)
+        np.testing.assert_array_equal(enc.quantize(q), ref)
+        np.testing.assert_array_equal(enc.measure(q), ref)

@@ -174,6 +174,9 @@ def test_a_plant_that_steps_itself_runs_on_the_python_engine() -> None:
         def forward_kinematics(self, q):
             return self.arm.forward_kinematics(q)
 
+        def mass_matrix(self, q):
+            return self.arm.mass_matrix(q)
+
     ref = sc.run(engine="compiled")
     res = simulate(Stepper(sc.plant, 5), sc.controller, sc.trajectory, sc.simulation)
     assert res.meta["engine"] == "python" and "Stepper" in res.meta["engine_reason"]

@@ -24,6 +24,8 @@ the check and what went wrong. The checks:
     A non-finite measurement (NaN in one joint, all NaN, +-inf; also at the very first step)
     neither raises nor yields a non-finite or out-of-range command, and the outputs stay
     finite once finite measurements return.
+``reference_fault``
+    A non-finite reference neither raises nor changes the command: the last one is held.
 ``shape``
     A measurement of the wrong shape raises ``ValueError`` whose message names
     ``q_measured``.
@@ -313,6 +315,20 @@ def check_controller(
 
     reset(ctrl, "faults", seed=0)
     faulty = drive.run(ctrl, "faults", n_steps, corrupt=sensor_fault, diagnostics=True)
+
+    # --- reference faults: a non-finite reference holds the last command (every controller's rule)
+    reset(ctrl, "reference_fault", seed=0)
+    dt = float(ctrl.dt)
+    q_hold = _readonly(0.05 * np.ones(n))
+    u_prev = None
+    for k, r in enumerate(drive.references(dt, 6)):
+        if k == 4:
+            r = ReferenceSample(q=np.full(n, np.nan), qd=np.asarray(r.qd), qdd=np.asarray(r.qdd))
+        u = np.array(drive.call_step(ctrl, "reference_fault", k, k * dt, q_hold, r), dtype=float)
+        if k == 4 and not np.array_equal(u, u_prev):
+            raise drive.fail("reference_fault", f"a non-finite reference changed the command from {u_prev!r} to "
+                                                f"{u!r}; it must hold the last command.")
+        u_prev = u
 
     # --- shape: wrong-shape measurements raise ValueError naming q_measured
     reset(ctrl, "shape", seed=0)

@@ -111,11 +111,6 @@ class _JointSpaceBaseline:
                     f"The 'reference' parameter of {self._owner}.step must have {name} of shape ({n},). "
                     f"Got shape {r.shape} instead."
                 )
-            if not np.all(np.isfinite(r)):
-                raise ValueError(
-                    f"The 'reference' parameter of {self._owner}.step must have finite {name}. "
-                    f"Got {fmt_value(r)} instead."
-                )
             out.append(r)
         return tuple(out)
 
@@ -146,9 +141,10 @@ class _JointSpaceBaseline:
             Time (s).
         q_measured : ndarray, shape (n,)
             Measured joint angles (rad). A non-finite entry is a sensor fault: the last
-            command is held.
+            command is held and ``n_faults_`` counts the step.
         reference : ReferenceSample
-            Desired q (rad), qd (rad/s), qdd (rad/s^2), each of shape (n,).
+            Desired q (rad), qd (rad/s), qdd (rad/s^2), each of shape (n,). A non-finite entry
+            is a fault too, handled the same way (as by every controller of mrafsc).
 
         Returns
         -------
@@ -161,6 +157,8 @@ class _JointSpaceBaseline:
             If ``q_measured`` or the reference has the wrong shape.
         """
         q, q_d, qd_d, qdd_d = self._check_inputs(q_measured, reference)
+        if not (np.all(np.isfinite(q_d)) and np.all(np.isfinite(qd_d)) and np.all(np.isfinite(qdd_d))):
+            return self._fault()  # a non-finite reference: the same rule as the MRAFSC's
         self.q_m_ = q_d.copy()
         if not np.all(np.isfinite(q)):
             return self._fault()

@@ -12,7 +12,7 @@ from typing import Protocol, runtime_checkable
 
 from .._validation import FloatArray
 
-__all__ = ["RigidBody", "Plant"]
+__all__ = ["RigidBody", "Plant", "SteppingPlant"]
 
 
 @runtime_checkable
@@ -63,6 +63,9 @@ class Plant(Protocol):
 
     n_joints: int
     joint_names: tuple[str, ...]
+    voltage_limit: FloatArray
+    q_lower: FloatArray
+    q_upper: FloatArray
 
     def derivatives(self, t: float, x: FloatArray, volts: FloatArray) -> FloatArray:
         """State derivative dx/dt = [qd, qdd] for the held drive command ``volts`` (V), shape (2n,)."""
@@ -71,6 +74,33 @@ class Plant(Protocol):
     def joint_torque(self, t: float, x: FloatArray, volts: FloatArray) -> FloatArray:
         """Net torque the drives apply at the joints (after saturation and friction), shape (n,), N m."""
         ...
+
+    def mass_matrix(self, q: FloatArray) -> FloatArray:
+        """M(q), shape (n, n), symmetric positive definite (kg m^2)."""
+        ...
+
+    def forward_kinematics(self, q: FloatArray) -> FloatArray:
+        """End-effector position (m), shape (3,)."""
+        ...
+
+
+@runtime_checkable
+class SteppingPlant(Protocol):
+    """A plant that advances its own state over one control period (an external physics engine,
+    a real arm), instead of giving ``derivatives``: the simulator still owns the state ``x`` and
+    passes it in; the command is held over the period. Same attributes as :class:`Plant`."""
+
+    n_joints: int
+    joint_names: tuple[str, ...]
+    voltage_limit: FloatArray
+    q_lower: FloatArray
+    q_upper: FloatArray
+
+    def advance(self, t: float, x: FloatArray, volts: FloatArray, period: float) -> FloatArray:
+        """The state ``[q, qd]`` (shape (2n,)) one control period after ``t`` (s)."""
+        ...
+
+    def joint_torque(self, t: float, x: FloatArray, volts: FloatArray) -> FloatArray: ...
 
     def mass_matrix(self, q: FloatArray) -> FloatArray: ...
 

@@ -61,7 +61,7 @@ class TwoLinkArm:
     inertias : array_like, shape (2,)
         Link inertias about the centres of mass, normal to the plane, I1, I2 (kg m^2), >= 0.
         Default: slender rods, m l^2 / 12.
-    gravity : float
+    g : float
         g0 (m/s^2), along -y. Default 9.81; 0 puts the arm in a horizontal plane.
     torque_limit : array_like, shape (2,)
         Joint torque at full command (N m), > 0. Default (40, 15).
@@ -92,7 +92,7 @@ class TwoLinkArm:
     lengths: Any = (0.5, 0.4)
     com: Any = None
     inertias: Any = None
-    gravity: float = 9.81
+    g: float = 9.81
     torque_limit: Any = (40.0, 15.0)
     voltage_limit: Any = 10.0
     gear_ratio: Any = (50.0, 50.0)
@@ -118,7 +118,7 @@ class TwoLinkArm:
             "lengths": ln,
             "com": lc,
             "inertias": inert,
-            "gravity": check_scalar(self.gravity, "gravity", owner=o),
+            "g": check_scalar(self.g, "g", owner=o),
             "torque_limit": as_vector(
                 self.torque_limit, "torque_limit", 2, owner=o, low=0.0, low_inclusive=False
             ),
@@ -148,7 +148,7 @@ class TwoLinkArm:
         object.__setattr__(self, "_a", inert[0] + inert[1] + m1 * lc1**2 + m2 * (l1**2 + lc2**2))
         object.__setattr__(self, "_b", inert[1] + m2 * lc2**2)
         object.__setattr__(self, "_h", m2 * l1 * lc2)
-        g0 = vals["gravity"]
+        g0 = vals["g"]
         object.__setattr__(self, "_g1", g0 * (m1 * lc1 + m2 * l1))
         object.__setattr__(self, "_g2", g0 * m2 * lc2)
 
@@ -164,14 +164,14 @@ class TwoLinkArm:
         hs = self._h * np.sin(q[1])
         return np.array([-hs * qd[1] * (2.0 * qd[0] + qd[1]), hs * qd[0] ** 2])
 
-    def gravity_torque(self, q: FloatArray) -> FloatArray:
+    def gravity(self, q: FloatArray) -> FloatArray:
         """g(q) (N m), shape (2,): the torques that hold the arm at rest."""
         c12 = np.cos(q[0] + q[1])
         return np.array([self._g1 * np.cos(q[0]) + self._g2 * c12, self._g2 * c12])
 
     def bias(self, q: FloatArray, qd: FloatArray) -> FloatArray:
         """N(q, qd) = C(q, qd) qd + g(q) of Eq. (8) (N m), shape (2,)."""
-        return self.coriolis(q, qd) + self.gravity_torque(q)
+        return self.coriolis(q, qd) + self.gravity(q)
 
     def forward_dynamics(self, q: FloatArray, qd: FloatArray, tau: FloatArray) -> FloatArray:
         """qdd = M^-1 (tau - C qd - g) (rad/s^2), shape (2,); the 2x2 inverse in closed form."""
@@ -219,7 +219,7 @@ class TwoLinkArm:
         lc1, lc2 = self.com
         y1 = lc1 * np.sin(q[0])
         y2 = l1 * np.sin(q[0]) + lc2 * np.sin(q[0] + q[1])
-        return float(self.gravity * (m1 * y1 + m2 * y2))
+        return float(self.g * (m1 * y1 + m2 * y2))
 
     def urdf(self) -> str:
         """The same arm as URDF text (joints ``shoulder``, ``elbow``; tip frame ``tip``), for cross-checks.

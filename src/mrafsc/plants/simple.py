@@ -32,8 +32,8 @@ class Pendulum:
         Point mass m (kg) at distance l (m) from the axis; m = 0 gives a linear joint.
     damping : float
         Viscous friction b (N m s / rad), >= 0.
-    gravity : float
-        g (m/s^2).
+    g : float
+        Gravitational acceleration (m/s^2).
     voltage_limit : float
         Drive saturation (V).
     """
@@ -43,7 +43,7 @@ class Pendulum:
     mass: float = 0.0
     length: float = 0.5
     damping: float = 0.0
-    gravity: float = 9.81
+    g: float = 9.81
     voltage_limit: float = 10.0
 
     def __post_init__(self) -> None:
@@ -53,7 +53,7 @@ class Pendulum:
         check_scalar(self.mass, "mass", owner=o, low=0.0)
         check_scalar(self.length, "length", owner=o, low=0.0)
         check_scalar(self.damping, "damping", owner=o, low=0.0)
-        check_scalar(self.gravity, "gravity", owner=o)
+        check_scalar(self.g, "g", owner=o)
         check_scalar(self.voltage_limit, "voltage_limit", owner=o, low=0.0, low_inclusive=False)
 
     n_joints = 1
@@ -77,23 +77,23 @@ class Pendulum:
 
     def derivatives(self, t: float, x: FloatArray, volts: FloatArray) -> FloatArray:
         tau = self.joint_torque(t, x, volts)
-        qdd = (tau - self.mass * self.gravity * self.length * np.sin(x[0:1])) / self.inertia
+        qdd = (tau - self.mass * self.g * self.length * np.sin(x[0:1])) / self.inertia
         return np.concatenate([x[1:2], qdd])
 
     def mass_matrix(self, q: FloatArray) -> FloatArray:
         return np.array([[self.inertia]])
 
-    def gravity_torque(self, q: FloatArray) -> FloatArray:
+    def gravity(self, q: FloatArray) -> FloatArray:
         """g(q) = m g l sin q (N m)."""
-        return self.mass * self.gravity * self.length * np.sin(q)
+        return self.mass * self.g * self.length * np.sin(q)
 
     def bias(self, q: FloatArray, qd: FloatArray) -> FloatArray:
         """N(q, qd) of Eq. (8): gravity only (one joint has no Coriolis term; friction is the drive's)."""
-        return self.gravity_torque(q)
+        return self.gravity(q)
 
     def inverse_dynamics(self, q: FloatArray, qd: FloatArray, qdd: FloatArray, *, t: float | None = None,
                          friction: bool = True) -> FloatArray:
-        tau = self.inertia * qdd + self.gravity_torque(q)
+        tau = self.inertia * qdd + self.gravity(q)
         return tau + (self.damping * qd if friction else 0.0)
 
     def forward_kinematics(self, q: FloatArray) -> FloatArray:

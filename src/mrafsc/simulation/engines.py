@@ -24,9 +24,10 @@ import numpy as np
 from .._validation import FloatArray, as_vector, check_choice
 from ..controllers.base import Controller
 from ..plants.base import Plant
+from ..plants.checks import check_plant
 from .config import ENGINES, SimulationConfig
 from .python_engine import run_python
-from .result import SimulationResult, assemble_result, full_rate_info
+from .result import SimulationResult, allocate_record, assemble_result, full_rate_info
 
 __all__ = ["simulate", "compiled_support", "Fault"]
 
@@ -138,6 +139,8 @@ def simulate(
             f"The controller's period ({controller.dt!r} s) differs from the simulation's control period "
             f"({config.dt!r} s = 1/{config.control_rate:g} Hz)."
         )
+    q_start = trajectory.sample(0.0).q if q0 is None else as_vector(q0, "q0", n, owner="simulate")
+    check_plant(plant, q_start)  # a plant that cannot answer fails here, naming the attribute
     reason = "engine = 'python' was requested"
     if engine != "python":
         reason = compiled_support(plant, controller, trajectory, encoder, faults)
@@ -147,7 +150,6 @@ def simulate(
         if hasattr(flt, "prepare"):
             plant = flt.prepare(plant)
     rng = np.random.default_rng(config.seed)
-    q_start = trajectory.sample(0.0).q if q0 is None else as_vector(q0, "q0", n, owner="simulate")
     x0 = np.concatenate([q_start, np.zeros(n)])
     if encoder is not None:
         encoder.reset()
@@ -196,11 +198,9 @@ def _run_compiled(
             delay=int(encoder.delay_samples),
         )
     e = np.empty
-    rec = Record(
-        t=e(N), q=e((N, n)), qd=e((N, n)), q_meas=e((N, n)), q_d=e((N, n)), q_m=e((N, n)), e=e((N, n)),
-        s=e((N, n)), volts=e((N, n)), torque=e((N, n)), theta_norm=e(N), theta_max_abs=e(N),
-        theta=e((N if config.record_theta else 0, m, n)),
-    )
+    signals, t_rec, th_norm, th_max = allocate_record(config, n)
+    rec = Record(t=t_rec, **signals, theta_norm=th_norm, theta_max_abs=th_max,
+                 theta=e((N if config.record_theta else 0, m, n)))
     scr = Scratch(
         ref=e((3, n)), meas=e((max(N_all, 1), n)), u_prev=np.zeros(n), rk4=e((7, 2 * n)), work=e(work_shape(n)),
         tv_sum=np.zeros(n), tv_span=np.full(2, np.nan),

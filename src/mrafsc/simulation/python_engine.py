@@ -20,7 +20,7 @@ from ..controllers.base import Controller, ReferenceSample
 from ..plants.base import Plant
 from .config import SimulationConfig
 from .kernels import theta_stats
-from .result import SimulationResult, assemble_result, full_rate_info
+from .result import SimulationResult, allocate_record, assemble_result, full_rate_info
 
 __all__ = ["run_python", "rk4_step"]
 
@@ -85,10 +85,7 @@ def run_python(
     stride = config.record_every
     N = (N_all + stride - 1) // stride
     T = config.dt
-    rec = {k: np.empty((N, n)) for k in ("q", "qd", "q_meas", "q_d", "q_m", "e", "s", "volts", "torque")}
-    t_rec = np.empty(N)
-    th_norm = np.empty(N)
-    th_max = np.empty(N)
+    rec, t_rec, th_norm, th_max = allocate_record(config, n)
     theta_hist = None
     step = _plant_step(plant, config)
     x = np.array(x0, dtype=np.float64)

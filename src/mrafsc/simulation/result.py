@@ -17,7 +17,9 @@ from .._validation import FloatArray
 from ..io import atomic_save_npz, atomic_write_json, to_jsonable
 from .config import SimulationConfig
 
-__all__ = ["SimulationResult", "assemble_result", "full_rate_info", "end_effector_positions", "METRIC_KEYS"]
+__all__ = [
+    "SimulationResult", "assemble_result", "allocate_record", "full_rate_info", "end_effector_positions", "METRIC_KEYS"
+]
 
 METRIC_KEYS = (
     "rms_error_deg",
@@ -343,3 +345,22 @@ def end_effector_positions(plant: Any, Q: FloatArray) -> FloatArray:
     for k in range(Q.shape[0]):
         out[k] = plant.forward_kinematics(Q[k])
     return out
+
+
+RECORDED = ("q", "qd", "q_meas", "q_d", "q_m", "e", "s", "volts", "torque")
+
+
+def allocate_record(config: SimulationConfig, n: int) -> tuple[dict[str, FloatArray], FloatArray, FloatArray, FloatArray]:
+    """Empty arrays for a run's record: the (N, n) signals of :data:`RECORDED` by name, then t,
+    theta_norm and theta_max_abs (N,); a MemoryError says how to ask for less."""
+    N = (config.n_steps + config.record_every - 1) // config.record_every
+    try:
+        rec = {k: np.empty((N, n)) for k in RECORDED}
+        return rec, np.empty(N), np.empty(N), np.empty(N)
+    except MemoryError:
+        gib = N * (9 * n + 3) * 8 / 2**30
+        raise MemoryError(
+            f"Recording {N} control steps ({config.duration:g} s at {config.control_rate:g} Hz, "
+            f"record_every = {config.record_every}) needs {gib:.3g} GiB; raise [simulation] record_every or "
+            "shorten the duration."
+        ) from None
