@@ -24,7 +24,7 @@ def test_default_law_tracks_a_sine_into_the_boundary_layer_bound():
     # Inside the layer |s| < Phi S the error obeys de/dt + beta e = s, so |e| <= Phi S / beta
     # once the transient is over (Sec. 2.3, the Phi / beta term of the guaranteed bound).
     bound_deg = np.degrees(p.Phi[0] * p.scale[0] / p.beta[0])
-    assert res.max_error()[0] < bound_deg
+    assert res.max_error_deg()[0] < bound_deg
     m = res.metrics()
     assert m["saturation_fraction"] == 0.0
     assert m["theta_max_abs"] <= p.theta_max[0]
@@ -40,12 +40,12 @@ def test_printed_law_pushes_consequents_one_way_and_the_arm_runs_away():
     # without e-modification: never decreases, ends at +theta_max for every rule
     assert np.all(np.diff(theta, axis=0) >= 0.0)
     assert np.allclose(theta[-1], p.theta_max[0])
-    assert res.max_error()[0] > 30.0  # degrees: no tracking at all
+    assert res.max_error_deg()[0] > 30.0  # degrees: no tracking at all
     # with e-modification (which only pulls towards 0) no consequent ever goes negative
     res, p = _run("printed", duration=4.0, record_theta=True)
     assert np.all(res.theta >= 0.0)
     assert res.theta.max() == p.theta_max[0]
-    assert res.max_error()[0] > 30.0
+    assert res.max_error_deg()[0] > 30.0
 
 
 def test_projection_bounds_theta_that_grows_past_theta_max_without_it():

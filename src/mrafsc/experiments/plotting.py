@@ -12,13 +12,10 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+from matplotlib.figure import Figure  # no pyplot: the user's backend and figures are left alone
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from ..io import atomic_write_bytes  # noqa: E402
+from ..io import atomic_write_bytes
 
 __all__ = ["Series", "plot_panels", "save_figure"]
 
@@ -35,14 +32,13 @@ class Series:
     label: str
 
 
-def save_figure(fig: plt.Figure, out_dir: Path, name: str) -> list[Path]:
+def save_figure(fig: Figure, out_dir: Path, name: str) -> list[Path]:
     """Write ``name``.png (150 dpi) and ``name``.svg atomically; close the figure."""
     paths = []
     for ext, kw in (("png", {"dpi": 150}), ("svg", {})):
         buf = io.BytesIO()
         fig.savefig(buf, format=ext, bbox_inches="tight", **kw)
         paths.append(atomic_write_bytes(out_dir / f"{name}.{ext}", buf.getvalue()))
-    plt.close(fig)
     return paths
 
 
@@ -77,7 +73,8 @@ def plot_panels(
     """
     k = len(panel_labels)
     clipped = False
-    fig, axes = plt.subplots(k, 1, figsize=(7.5, 1.9 * k + 0.9), sharex=True, squeeze=False)
+    fig = Figure(figsize=(7.5, 1.9 * k + 0.9))
+    axes = fig.subplots(k, 1, sharex=True, squeeze=False)
     for i, ax in enumerate(axes[:, 0]):
         for j, s in enumerate(series):
             m = np.ones_like(s.t, dtype=bool)

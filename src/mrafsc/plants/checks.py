@@ -31,6 +31,8 @@ def _vector(plant: Any, name: str, value: Any, n: int, *, positive: bool = False
     except (TypeError, ValueError):
         raise _fail(plant, f"attribute {name!r} must be an array of shape ({n},) of numbers. "
                            f"Got {fmt_value(value)} instead.") from None
+    if arr.ndim == 0 and n == 1:  # a one-joint plant may give a plain number (as the result reads it)
+        arr = arr.reshape(1)
     if arr.shape != (n,):
         raise _fail(plant, f"attribute {name!r} must have shape ({n},) (one value per joint). "
                            f"Got shape {arr.shape} instead.")

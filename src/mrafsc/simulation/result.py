@@ -101,12 +101,20 @@ class SimulationResult:
         return self.ee_d - self.ee
 
     def rms_error(self) -> FloatArray:
-        """RMS of q_d - q after the transient, per joint (deg)."""
-        return np.degrees(_m.rms(self.tracking_error, self.mask))
+        """RMS of q_d - q after the transient, per joint (rad)."""
+        return _m.rms(self.tracking_error, self.mask)
 
     def max_error(self) -> FloatArray:
-        """Largest |q_d - q| after the transient, per joint (deg)."""
-        return np.degrees(_m.max_abs(self.tracking_error, self.mask))
+        """Largest |q_d - q| after the transient, per joint (rad)."""
+        return _m.max_abs(self.tracking_error, self.mask)
+
+    def rms_error_deg(self) -> FloatArray:
+        """:meth:`rms_error` in degrees (for reports; the metrics' ``rms_error_deg``)."""
+        return np.degrees(self.rms_error())
+
+    def max_error_deg(self) -> FloatArray:
+        """:meth:`max_error` in degrees (the metrics' ``max_error_deg``)."""
+        return np.degrees(self.max_error())
 
     def joint_limit_violation(self) -> bool:
         """Whether the true joint angles ever left [q_lower, q_upper]."""
