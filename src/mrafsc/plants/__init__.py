@@ -3,6 +3,8 @@
 The test arm is the first three joints of a PUMA 560 (:class:`Puma560`); any fixed-base URDF
 arm can be loaded with :func:`load_urdf_arm` (package paths such as
 ``"example-robot-data:ur_description/urdf/ur5_robot.urdf"``: :mod:`mrafsc.plants.robots`).
+MJCF files (MuJoCo) load with :func:`load_mjcf_arm` (:class:`MJCFArm`, :mod:`mrafsc.plants.mujoco`;
+the PUMA 560 is packaged as :data:`PUMA560_MJCF`).
 See :mod:`mrafsc.plants.base` for the protocols and :class:`TwoLinkArm` for a hand-written plant.
 """
 
@@ -15,6 +17,7 @@ from .actuators import (
 )
 from .arm import Arm, Disturbance, build_urdf_rigid_body, default_drives, load_urdf_arm, scale_friction
 from .base import Plant, RigidBody
+from .mujoco import PUMA560_MJCF, MJCFArm, load_mjcf_arm, mjcf_torque_limits
 from .planar import TwoLinkArm
 from .puma560 import (
     PUMA560_JOINTS,
@@ -45,8 +48,10 @@ __all__ = [
     "Disturbance",
     "Drives",
     "Encoder",
+    "MJCFArm",
     "PUMA560_JOINTS",
     "PUMA560_LOCKED_JOINTS",
+    "PUMA560_MJCF",
     "PUMA560_MOTORS",
     "PUMA560_URDF",
     "Plant",
@@ -62,7 +67,9 @@ __all__ = [
     "default_drives",
     "example_robot_data_path",
     "friction_step_ratio",
+    "load_mjcf_arm",
     "load_urdf_arm",
+    "mjcf_torque_limits",
     "puma560_drives",
     "resolve_urdf_path",
     "scale_friction",

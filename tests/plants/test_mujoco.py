@@ -1,0 +1,436 @@
+"""MJCFArm: MuJoCo's dynamics against Pinocchio's on the PUMA 560, welding, limits, errors, scenarios.
+
+Reference values come from Pinocchio (``Puma560`` and ``load_urdf_arm`` on the shipped URDF), an
+implementation independent of MuJoCo. The packaged MJCF carries the corrected link 3 inertia
+(``docs/deviations.md``); the accelerations and the case 1 loop are compared with a Pinocchio arm
+carrying the same correction, and with the shipped URDF where the correction cannot matter.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+mujoco = pytest.importorskip("mujoco")
+
+from mrafsc.config import load_scenario, scenario_from_dict  # noqa: E402
+from mrafsc.plants import (  # noqa: E402
+    PUMA560_JOINTS,
+    PUMA560_MJCF,
+    PUMA560_URDF,
+    Drives,
+    MJCFArm,
+    Plant,
+    Puma560,
+    load_mjcf_arm,
+    load_urdf_arm,
+    mjcf_torque_limits,
+    puma560_drives,
+)
+from mrafsc.plants._make_puma560_urdf import physical_inertia  # noqa: E402
+from mrafsc.simulation import rk4_step, simulate  # noqa: E402
+
+CASE1 = Path(__file__).parents[2] / "src" / "mrafsc" / "experiments" / "cases" / "case1.toml"
+LOCKED = {"joint4": 0.0, "joint5": 0.0, "joint6": 0.0}
+LINK3_DATA = '<inertia ixx="0.066" ixy="0" ixz="0" iyy="0.086" iyz="0" izz="0.0125"/>'
+LINK3_FIXED = '<inertia ixx="0.06975" ixy="0" ixz="0" iyy="0.086" iyz="0" izz="0.01625"/>'
+
+
+@pytest.fixture(scope="module")
+def drives():
+    return puma560_drives()
+
+
+@pytest.fixture(scope="module")
+def mjcf_puma(drives):
+    return MJCFArm(PUMA560_MJCF, PUMA560_JOINTS, drives, ee_site="wrist_center")
+
+
+@pytest.fixture(scope="module")
+def pin_fixed(drives, tmp_path_factory):
+    """Pinocchio PUMA 560 with the MJCF's link 3 inertia (link 1's correction is dynamically invisible)."""
+    text = PUMA560_URDF.read_text()
+    assert LINK3_DATA in text
+    path = tmp_path_factory.mktemp("urdf") / "puma560_fixed_inertia.urdf"
+    path.write_text(text.replace(LINK3_DATA, LINK3_FIXED))
+    return load_urdf_arm(path, PUMA560_JOINTS, locked_pose=LOCKED, ee_frame="wrist_center", drives=drives)
+
+
+def _states(arm, seed: int, k: int = 50):
+    """Random states inside the joint ranges (MuJoCo's limit stops inactive), random commands."""
+    rng = np.random.default_rng(seed)
+    for _ in range(k):
+        q = rng.uniform(arm.q_lower + 0.05, arm.q_upper - 0.05)
+        yield np.concatenate([q, rng.uniform(-4.0, 4.0, 3)]), rng.uniform(-12.0, 12.0, 3)
+
+
+# ---------------------------------------------------------------------------- the packaged MJCF
+def test_packaged_mjcf_is_the_generator_output():
+    pytest.importorskip("roboticstoolbox")
+    from mrafsc.plants._make_puma560_urdf import make_mjcf
+
+    text = PUMA560_MJCF.read_text()
+    date = re.search(r"Generated on (\S+) by", text).group(1)
+    assert make_mjcf(date=date) == text
+
+
+def test_packaged_mjcf_differs_from_the_urdf_only_in_the_corrected_links():
+    full = mujoco.MjModel.from_xml_path(str(PUMA560_MJCF))
+    import pinocchio as pin
+
+    ref = pin.buildModelFromUrdf(str(PUMA560_URDF))
+    for i in range(1, 7):  # MuJoCo body i = Pinocchio joint i's link
+        inert = ref.inertias[i]
+        moments = np.sort(np.linalg.eigvalsh(inert.inertia))
+        mj_moments = np.sort(full.body_inertia[i])
+        if i == 1:  # mass 0 -> 1 g on the joint 1 axis; (0, 0.35, 0) -> (0.175, 0.35, 0.175)
+            assert inert.mass == 0.0 and full.body_mass[i] == pytest.approx(1e-3)
+            assert mj_moments == pytest.approx([0.175, 0.175, 0.35])
+        elif i == 3:
+            assert mj_moments == pytest.approx(np.sort([0.06975, 0.086, 0.01625]))
+        else:
+            assert full.body_mass[i] == pytest.approx(inert.mass, abs=1e-15)
+            assert mj_moments == pytest.approx(moments, abs=1e-15)
+    assert full.opt.timestep == 1e-3
+
+
+def test_physical_inertia_keeps_the_largest_moment():
+    assert physical_inertia((0.066, 0.086, 0.0125)) == ((0.06975, 0.086, 0.01625), True)
+    assert physical_inertia((0.0, 0.35, 0.0)) == ((0.175, 0.35, 0.175), True)
+    assert physical_inertia((0.13, 0.524, 0.539)) == ((0.13, 0.524, 0.539), False)
+    with pytest.raises(ValueError, match="'moments'"):
+        physical_inertia((1.0, -1.0, 0.5))
+
+
+# ---------------------------------------------------------------------------- MuJoCo vs Pinocchio
+def test_is_a_plant(mjcf_puma):
+    assert isinstance(mjcf_puma, Plant)
+    assert mjcf_puma.model.nq == 3 and mjcf_puma.model.nu == 0
+    np.testing.assert_allclose(mjcf_puma.torque_limit, [97.6, 186.4, 89.4])
+    np.testing.assert_allclose(mjcf_puma.model_torque_limit, [97.6, 186.4, 89.4])
+
+
+def test_armature_is_the_reflected_rotor_inertia(mjcf_puma, drives):
+    np.testing.assert_allclose(mjcf_puma.model.dof_armature, drives.gear_ratio**2 * drives.motor_inertia, rtol=1e-15)
+
+
+def test_accelerations_equal_pinocchio_with_the_same_inertia(mjcf_puma, pin_fixed):
+    """Drives on: the same voltages, the same friction, the same qdd within 1e-9 rad/s^2."""
+    worst = 0.0
+    for x, v in _states(mjcf_puma, 1):
+        a_mj = mjcf_puma.derivatives(0.0, x, v)
+        a_pin = pin_fixed.derivatives(0.0, x, v)
+        worst = max(worst, float(np.max(np.abs(a_mj - a_pin))))
+    assert worst < 1e-9
+
+
+def test_rigid_body_equals_pinocchio_with_the_same_inertia(mjcf_puma, pin_fixed):
+    """Drives off: torque input, mass matrix, bias, gravity, kinematics."""
+    rng = np.random.default_rng(2)
+    for x, _ in _states(mjcf_puma, 3, k=30):
+        q, qd = x[:3], x[3:]
+        tau = rng.uniform(-50.0, 50.0, 3)
+        np.testing.assert_allclose(
+            mjcf_puma.forward_dynamics(q, qd, tau), pin_fixed.forward_dynamics(q, qd, tau), rtol=0, atol=1e-9
+        )
+        M = mjcf_puma.mass_matrix(q)
+        np.testing.assert_allclose(M, M.T, rtol=0, atol=1e-15)
+        assert np.linalg.eigvalsh(M)[0] > 0.0
+        np.testing.assert_allclose(M, pin_fixed.mass_matrix(q), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(mjcf_puma.bias(q, qd), pin_fixed.bias(q, qd), rtol=0, atol=1e-11)
+        np.testing.assert_allclose(mjcf_puma.gravity(q), pin_fixed.gravity(q), rtol=0, atol=1e-11)
+        np.testing.assert_allclose(mjcf_puma.forward_kinematics(q), pin_fixed.forward_kinematics(q), atol=1e-14)
+        np.testing.assert_allclose(mjcf_puma.jacobian(q), pin_fixed.jacobian(q), atol=1e-13)
+        qdd = rng.uniform(-5.0, 5.0, 3)
+        np.testing.assert_allclose(
+            mjcf_puma.inverse_dynamics(q, qd, qdd), pin_fixed.inverse_dynamics(q, qd, qdd), rtol=0, atol=1e-10
+        )
+
+
+def test_mass_matrix_differs_from_the_shipped_urdf_only_by_the_link3_correction(mjcf_puma):
+    """The correction raises link 3's two moments perpendicular to joint 3 by 0.00375 kg m^2 each; only
+    M11 (joint 1 turns link 3 about an axis in that plane) changes, by exactly 0.00375."""
+    ref = Puma560()
+    for x, _ in _states(mjcf_puma, 4, k=20):
+        dM = mjcf_puma.mass_matrix(x[:3]) - ref.mass_matrix(x[:3])
+        assert dM[0, 0] == pytest.approx(0.00375, abs=1e-12)
+        dM[0, 0] = 0.0
+        np.testing.assert_allclose(dM, 0.0, atol=1e-12)
+        np.testing.assert_allclose(mjcf_puma.bias(x[:3], x[3:])[1:], ref.bias(x[:3], x[3:])[1:], atol=1e-11)
+
+
+def test_advance_rk4_is_mrafsc_rk4_on_the_derivatives(mjcf_puma):
+    for x, v in _states(mjcf_puma, 5, k=5):
+        want = x.copy()
+        for i in range(5):
+            want = rk4_step(mjcf_puma.derivatives, 0.01 + i * 1e-3, want, v, 1e-3)
+        got = mjcf_puma.advance(0.01, x, v, 5e-3)
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("integrator", ["rk4", "mujoco"])
+def test_advance_is_stateless(drives, integrator):
+    arm = MJCFArm(PUMA560_MJCF, PUMA560_JOINTS, drives, integrator=integrator)
+    x, v = next(_states(arm, 6, k=1))
+    first = arm.advance(0.0, x, v, 5e-3)
+    arm.advance(0.0, first, -v, 5e-3)  # something else in between
+    np.testing.assert_array_equal(arm.advance(0.0, x, v, 5e-3), first)
+
+
+# ---------------------------------------------------------------------------- case 1 closed loop
+@pytest.fixture(scope="module")
+def case1():
+    return load_scenario(CASE1)
+
+
+def _run(sc, plant):
+    return simulate(plant, sc.controller, sc.trajectory, sc.simulation, encoder=sc.encoder, engine="python")
+
+
+@pytest.fixture(scope="module")
+def case1_runs(case1, drives, pin_fixed):
+    mj = MJCFArm(PUMA560_MJCF, PUMA560_JOINTS, drives, ee_site="wrist_center")
+    return {"mjcf": _run(case1, mj), "urdf_fixed": _run(case1, pin_fixed), "urdf": _run(case1, case1.plant)}
+
+
+def test_case1_rms_equals_pinocchio_with_the_same_inertia(case1_runs):
+    mj, pin_ = case1_runs["mjcf"], case1_runs["urdf_fixed"]
+    assert mj.meta["engine"] == "python"
+    np.testing.assert_allclose(mj.rms_error(), pin_.rms_error(), rtol=0.02)
+    assert np.max(np.abs(mj.q - pin_.q)) < 1e-3  # rad: the same motion, not only the same statistics
+
+
+def test_case1_rms_of_joints_2_3_equal_the_shipped_urdf(case1_runs):
+    """Joint 1's RMS error moves by 2-6 % under any change of link 3's inertia from 1e-7 kg m^2 up
+    (docs/deviations.md), so against the uncorrected URDF only joints 2 and 3 are compared."""
+    np.testing.assert_allclose(case1_runs["mjcf"].rms_error()[1:], case1_runs["urdf"].rms_error()[1:], rtol=0.02)
+
+
+def test_case1_with_mujocos_integrator_follows_the_same_motion(case1, drives, case1_runs):
+    mj = MJCFArm(PUMA560_MJCF, PUMA560_JOINTS, drives, ee_site="wrist_center", integrator="mujoco")
+    r = _run(case1, mj)
+    assert np.max(np.abs(r.q - case1_runs["mjcf"].q)) < 1e-2
+    np.testing.assert_allclose(r.rms_error()[1:], case1_runs["mjcf"].rms_error()[1:], rtol=0.02)
+
+
+def test_compiled_engine_refuses_and_auto_falls_back(case1, mjcf_puma):
+    with pytest.raises(ValueError, match="MJCFArm"):
+        simulate(mjcf_puma, case1.controller, case1.trajectory, case1.simulation, engine="compiled")
+
+
+# ---------------------------------------------------------------------------- any MJCF arm
+ARM4 = """<mujoco model="arm4">
+  <compiler angle="degree"/>
+  <option timestep="0.001"/>
+  <worldbody>
+    <body name="base" pos="0 0 0.1" euler="0 0 20">
+      <joint name="yaw" axis="0 0 1" range="-170 170" armature="0.01" damping="0.2"/>
+      <geom type="capsule" fromto="0 0 0 0 0 0.3" size="0.05" mass="3"/>
+      <body name="upper" pos="0 0 0.3">
+        <joint name="shoulder" axis="0 1 0" pos="0 0 0.02" ref="10" range="-90 90"/>
+        <geom type="capsule" fromto="0 0 0 0.4 0 0" size="0.04" mass="2"/>
+        <body name="fore" pos="0.4 0 0" quat="0.9 0.1 0.3 0">
+          <joint name="elbow" axis="0 1 0" pos="0.03 0.01 0" range="-150 150"/>
+          <geom type="capsule" fromto="0 0 0 0.35 0 0" size="0.03" mass="1"/>
+          <body name="hand" pos="0.35 0 0">
+            <joint name="wrist" axis="1 0.2 0" pos="0 0.02 0.01"/>
+            <joint name="roll" axis="0 0 1" pos="0.01 0 0" ref="-5"/>
+            <geom type="box" size="0.03 0.05 0.02" mass="0.3" pos="0.02 0.01 0"/>
+            <body name="tip" pos="0.06 0 0.01">
+              <joint name="slide" type="slide" axis="1 0.5 0"/>
+              <geom type="box" size="0.01 0.01 0.01" mass="0.1"/>
+              <site name="tool" pos="0.02 0 0"/>
+            </body>
+          </body>
+        </body>
+      </body>
+    </body>
+    <body name="ball_body" pos="1 0 0"><joint name="ball" type="ball"/><geom size="0.05" mass="1"/></body>
+  </worldbody>
+  <actuator>
+    <motor joint="yaw" ctrlrange="-1 1" gear="60"/>
+    <motor joint="shoulder" forcerange="-80 80"/>
+    <position joint="elbow" kp="100" forcerange="-40 40"/>
+    <position joint="wrist" kp="20"/>
+  </actuator>
+  <keyframe><key name="home" qpos="0 0.3 -0.6 0 0 0 1 0 0 0"/></keyframe>
+</mujoco>
+"""
+
+
+@pytest.fixture()
+def arm4(tmp_path):
+    p = tmp_path / "arm4.xml"
+    p.write_text(ARM4)
+    return p
+
+
+def _drives(n, **kw):
+    return Drives(gear_ratio=np.full(n, 50.0), motor_inertia=np.full(n, 1e-4), torque_limit=np.full(n, 50.0), **kw)
+
+
+def test_welded_joints_equal_the_full_model_at_that_pose(arm4):
+    """Welding two hinges of one body (offset anchors, a ref) at a pose gives the full model's M block,
+    bias rows and kinematics there; a welded slide moves the tool along its axis."""
+    pose = {"wrist": 0.4, "roll": 0.3, "slide": 0.05}
+    welded = MJCFArm(arm4, ["yaw", "shoulder", "elbow"], _drives(3), locked_pose=pose, ee_site="tool")
+    full = MJCFArm(
+        arm4, ["yaw", "shoulder", "elbow", "wrist", "roll"], _drives(5), locked_pose={"slide": 0.05}, ee_site="tool"
+    )
+    rng = np.random.default_rng(7)
+    arm3, arm5 = _drives(3).armature, _drives(5).armature
+    for _ in range(10):
+        q = rng.uniform(-1.0, 1.0, 3)
+        qf = np.concatenate([q, [0.4, 0.3]])
+        qd = rng.uniform(-1.0, 1.0, 3)
+        np.testing.assert_allclose(welded.forward_kinematics(q), full.forward_kinematics(qf), atol=1e-14)
+        Mf = full.mass_matrix(qf)[:3, :3] - np.diag(arm5[:3])
+        np.testing.assert_allclose(welded.mass_matrix(q) - np.diag(arm3), Mf, rtol=0, atol=1e-13)
+        np.testing.assert_allclose(welded.bias(q, qd), full.bias(qf, np.r_[qd, 0.0, 0.0])[:3], atol=1e-12)
+    at0 = MJCFArm(arm4, ["yaw", "shoulder", "elbow"], _drives(3), locked_pose={**pose, "slide": 0.0}, ee_site="tool")
+    q = np.array([0.2, -0.3, 0.4])
+    d = mujoco.MjData(at0.model)
+    d.qpos[:] = q
+    mujoco.mj_kinematics(at0.model, d)
+    tip = mujoco.mj_name2id(at0.model, mujoco.mjtObj.mjOBJ_BODY, "tip")
+    axis = d.xmat[tip].reshape(3, 3) @ (np.array([1.0, 0.5, 0.0]) / np.sqrt(1.25))
+    np.testing.assert_allclose(welded.forward_kinematics(q) - at0.forward_kinematics(q), 0.05 * axis, atol=1e-14)
+
+
+def test_file_armature_is_kept_and_drive_armature_added(arm4):
+    d = _drives(3)
+    arm = MJCFArm(arm4, ["yaw", "shoulder", "elbow"], d)
+    np.testing.assert_allclose(arm.model.dof_armature, [0.01, 0.0, 0.0] + d.armature, rtol=1e-15)
+    assert arm.model.nu == 0 and arm.model.nkey == 0 and arm.model.nq == 3
+
+
+def test_torque_limits_from_the_file(arm4):
+    lim = mjcf_torque_limits(arm4, ["yaw", "shoulder", "elbow", "wrist"])
+    np.testing.assert_allclose(lim[:3], [60.0, 80.0, 40.0])  # gear * ctrlrange, forcerange, forcerange
+    assert np.isnan(lim[3])
+    arm = load_mjcf_arm(arm4, ["yaw", "shoulder", "elbow"])
+    np.testing.assert_allclose(arm.torque_limit, [60.0, 80.0, 40.0])
+    five = ["yaw", "shoulder", "elbow", "wrist", "roll"]
+    with pytest.raises(ValueError, match=r"'drives' parameter of load_mjcf_arm.*'wrist', 'roll'"):
+        load_mjcf_arm(arm4, five)
+    arm = load_mjcf_arm(arm4, five, torque_limit=[60.0, 80.0, 40.0, 5.0, 5.0])
+    np.testing.assert_allclose(arm.torque_limit, [60.0, 80.0, 40.0, 5.0, 5.0])
+
+
+def test_default_end_effector_is_the_chain_tip(arm4):
+    arm = MJCFArm(arm4, ["yaw", "shoulder"], _drives(2))
+    assert (arm.ee_kind, arm.ee_name) == ("body", "tip")
+
+
+def test_a_urdf_that_mujoco_compiles(tmp_path):
+    urdf = """<?xml version="1.0"?>
+<robot name="planar2">
+  <link name="base"/>
+  <joint name="shoulder" type="revolute"><parent link="base"/><child link="upper"/>
+    <origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="50" velocity="5"/></joint>
+  <link name="upper"><inertial><origin xyz="0.35 0 0"/><mass value="3"/>
+    <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/></inertial></link>
+  <joint name="elbow" type="revolute"><parent link="upper"/><child link="fore"/>
+    <origin xyz="0.7 0 0" rpy="0 0 0"/><axis xyz="0 0 1"/>
+    <limit lower="-2.5" upper="2.5" effort="20" velocity="5"/></joint>
+  <link name="fore"><inertial><origin xyz="0.25 0 0"/><mass value="2"/>
+    <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.05" iyz="0" izz="0.05"/></inertial></link>
+</robot>
+"""
+    p = tmp_path / "planar2.urdf"
+    p.write_text(urdf)
+    d = _drives(2)
+    mj = MJCFArm(p, ["shoulder", "elbow"], d)
+    pin_ = load_urdf_arm(p, ["shoulder", "elbow"], ee_frame="fore", drives=d)
+    for q in np.random.default_rng(8).uniform(-1.0, 1.0, (10, 2)):
+        np.testing.assert_allclose(mj.mass_matrix(q), pin_.mass_matrix(q), atol=1e-12)
+
+
+# ---------------------------------------------------------------------------- scenarios
+def test_mjcf_scenario_runs(arm4, tmp_path):
+    data = {
+        "simulation": {"duration": 1.0, "transient": 0.2},
+        "plant": {
+            "model": "mjcf",
+            "path": arm4.name,
+            "joints": ["yaw", "shoulder", "elbow"],
+            "locked_pose": {"wrist": 0.2},
+            "ee_site": "tool",
+            "gear_ratio": [50.0, 50.0, 50.0],
+            "motor_inertia": [1e-4, 1e-4, 1e-4],
+            "viscous": 1e-4,
+        },
+        "controller": {"kind": "mrafsc"},
+        "trajectory": {"kind": "sine", "amplitude": [0.3, 0.3, 0.3], "omega": [2.0, 2.0, 2.0]},
+    }
+    sc = scenario_from_dict(data, base_dir=arm4.parent)
+    assert isinstance(sc.plant, MJCFArm) and sc.plant.drives.enabled_friction
+    r = sc.run()
+    assert r.meta["engine"] == "python" and "MJCFArm" in r.meta["engine_reason"]
+    assert np.all(np.isfinite(r.rms_error())) and r.ee.shape == (200, 3)
+
+
+def test_mjcf_scenario_errors(arm4):
+    base = {
+        "simulation": {"duration": 1.0, "transient": 0.2},
+        "controller": {"kind": "mrafsc"},
+        "trajectory": {"kind": "sine", "amplitude": [0.3, 0.3], "omega": [2.0, 2.0]},
+    }
+    with pytest.raises(ValueError, match="needs the keys 'path' and 'joints'"):
+        scenario_from_dict({**base, "plant": {"model": "mjcf", "path": str(arm4)}})
+    with pytest.raises(ValueError, match="Unknown key 'ee_frame' in \\[plant\\]"):
+        scenario_from_dict({**base, "plant": {"model": "mjcf", "path": str(arm4), "joints": ["yaw"], "ee_frame": "x"}})
+    with pytest.raises(FileNotFoundError, match=r"\[plant\].*'path'"):
+        scenario_from_dict({**base, "plant": {"model": "mjcf", "path": "nowhere.xml", "joints": ["yaw"]}})
+    with pytest.raises(ValueError, match=r"\[plant\].*Its joints are: yaw, shoulder"):
+        scenario_from_dict({**base, "plant": {"model": "mjcf", "path": str(arm4), "joints": ["yaw", "knee"]}})
+
+
+# ---------------------------------------------------------------------------- bad inputs
+def test_errors_name_the_parameter(arm4, tmp_path):
+    d2 = _drives(2)
+    with pytest.raises(FileNotFoundError, match="'path' parameter of MJCFArm"):
+        MJCFArm(tmp_path / "missing.xml", ["yaw", "shoulder"], d2)
+    bad = tmp_path / "bad.xml"
+    bad.write_text("<mujoco><worldbody><body><joint/></body></worldbody>")
+    with pytest.raises(ValueError, match="'path' parameter of MJCFArm: MuJoCo cannot load"):
+        MJCFArm(bad, ["j"], _drives(1))
+    valid = "Its joints are: yaw, shoulder, elbow, wrist, roll, slide, ball"
+    with pytest.raises(ValueError, match=rf"'joints' parameter.*'knee'.*{valid}"):
+        MJCFArm(arm4, ["yaw", "knee"], d2)
+    with pytest.raises(ValueError, match=r"hinge.*'slide' \(slide\)"):
+        MJCFArm(arm4, ["yaw", "slide"], d2)
+    with pytest.raises(ValueError, match=r"hinge.*'ball' \(ball\)"):
+        MJCFArm(arm4, ["yaw", "ball"], d2)
+    with pytest.raises(ValueError, match=r"model's order: \['yaw', 'shoulder'\]"):
+        MJCFArm(arm4, ["shoulder", "yaw"], d2)
+    with pytest.raises(TypeError, match="'joints' parameter of MJCFArm must be a sequence of str"):
+        MJCFArm(arm4, "yaw", _drives(1))
+    with pytest.raises(ValueError, match="'drives' parameter of MJCFArm must describe 2 joints"):
+        MJCFArm(arm4, ["yaw", "shoulder"], _drives(3))
+    with pytest.raises(TypeError, match="'drives' parameter of MJCFArm must be a Drives"):
+        MJCFArm(arm4, ["yaw", "shoulder"], None)
+    with pytest.raises(ValueError, match="'integrator' parameter"):
+        MJCFArm(arm4, ["yaw", "shoulder"], d2, integrator="euler")
+    with pytest.raises(ValueError, match="'ee_site' parameter.*Its sites are: tool"):
+        MJCFArm(arm4, ["yaw", "shoulder"], d2, ee_site="flange")
+    with pytest.raises(ValueError, match="either 'ee_site' or 'ee_body'"):
+        MJCFArm(arm4, ["yaw", "shoulder"], d2, ee_site="tool", ee_body="hand")
+    with pytest.raises(ValueError, match="'locked_pose' parameter.*'knee'"):
+        MJCFArm(arm4, ["yaw", "shoulder"], d2, locked_pose={"knee": 0.1})
+    with pytest.raises(ValueError, match="'locked_pose' parameter.*controlled joint 'yaw'"):
+        MJCFArm(arm4, ["yaw", "shoulder"], d2, locked_pose={"yaw": 0.1})
+    with pytest.raises(ValueError, match="'locked_pose' parameter.*'ball'.*ball or free"):
+        MJCFArm(arm4, ["yaw", "shoulder"], d2, locked_pose={"ball": 0.1})
+    with pytest.raises(ValueError, match="some but not all of the joints 'wrist', 'roll'"):
+        MJCFArm(arm4, ["yaw", "shoulder", "elbow", "wrist"], _drives(4))
+    with pytest.raises(ValueError, match="'timestep' parameter"):
+        MJCFArm(arm4, ["yaw", "shoulder"], d2, timestep=-1e-3)
+    arm = MJCFArm(arm4, ["yaw", "shoulder"], d2, timestep=2e-3)
+    with pytest.raises(ValueError, match=r"Control timestep \(0.005 s\) must be an integer multiple"):
+        arm.advance(0.0, np.zeros(4), np.zeros(2), 5e-3)
+    with pytest.raises(TypeError, match="unexpected keyword argument"):
+        load_mjcf_arm(arm4, ["yaw"], ee_frame="tool")
