@@ -2,7 +2,7 @@
 
 ```toml
 [simulation]   # duration (s), control_rate (Hz), substeps, seed, transient (s)
-[plant]        # model = "puma560" | "urdf", payload_mass (kg), payload_attach_time (s), ...
+[plant]        # model = "puma560" | "urdf" | "mjcf", payload_mass (kg), payload_attach_time (s), ...
 [sensor]       # counts_per_rev, noise_std (rad), delay_samples
 [controller]   # kind = "mrafsc" | "siso" | "pd" | "computed_torque" | "smc", its parameters
 [trajectory]   # kind = "sine" | "paper" | "schedule" | "quintic" | ..., see mrafsc.trajectories
@@ -40,7 +40,7 @@ __all__ = [
 
 SECTIONS = ("simulation", "plant", "sensor", "controller", "trajectory", "faults", "meta", "variants")
 CONTROLLER_KINDS = ("mrafsc", "siso", "pd", "computed_torque", "smc")
-PLANT_MODELS = ("puma560", "urdf")
+PLANT_MODELS = ("puma560", "urdf", "mjcf")
 
 
 def reject_unknown(
@@ -203,6 +203,28 @@ _URDF_KEYS = (
     "disturbance",
 )
 
+_MJCF_KEYS = (
+    "model",
+    "path",
+    "joints",
+    "locked_pose",
+    "ee_site",
+    "ee_body",
+    "integrator",
+    "timestep",
+    "torque_limit",
+    "gear_ratio",
+    "motor_inertia",
+    "viscous",
+    "coulomb_pos",
+    "coulomb_neg",
+    "voltage_limit",
+    "coulomb_velocity",
+    "backlash",
+    "friction_scale",
+    "disturbance",
+)
+
 
 def build_plant(t: dict[str, Any], *, base_dir: Path | None = None) -> Any:
     model = t.get("model", "puma560")
@@ -219,6 +241,8 @@ def build_plant(t: dict[str, Any], *, base_dir: Path | None = None) -> Any:
         if "disturbance" in t:
             kw["disturbance"] = build_disturbance(t["disturbance"], 3)
         return _keyed("plant", Puma560, **kw)
+    if model == "mjcf":
+        return _build_mjcf_plant(t, base_dir)
     reject_unknown(t, _URDF_KEYS, "plant")
     from .plants import load_urdf_arm
 
@@ -235,6 +259,27 @@ def build_plant(t: dict[str, Any], *, base_dir: Path | None = None) -> Any:
     if "disturbance" in t:
         arm = arm.with_changes(disturbance=build_disturbance(t["disturbance"], arm.n_joints))
     return arm
+
+
+def _build_mjcf_plant(t: dict[str, Any], base_dir: Path | None) -> Any:
+    """A MuJoCo arm (:func:`mrafsc.plants.mujoco.load_mjcf_arm`) from a ``[plant] model = "mjcf"`` table."""
+    reject_unknown(t, _MJCF_KEYS, "plant")
+    if "path" not in t or "joints" not in t:
+        raise ValueError("A [plant] with model = 'mjcf' needs the keys 'path' and 'joints'.")
+    from .plants.mujoco import load_mjcf_arm
+    from .plants.robots import resolve_urdf_path
+
+    try:  # "mrafsc:puma560.xml" or an ordinary path (relative to the scenario file)
+        path = resolve_urdf_path(t["path"], base_dir=base_dir)
+    except (TypeError, FileNotFoundError) as exc:
+        raise type(exc)(f"[plant] 'path': {exc}") from exc
+    kw = {k: v for k, v in t.items() if k not in ("model", "path", "joints", "disturbance")}
+    if "disturbance" in t and isinstance(t["joints"], list):  # a bad 'joints' is reported by the loader
+        kw["disturbance"] = build_disturbance(t["disturbance"], len(t["joints"]))
+    try:
+        return _keyed("plant", load_mjcf_arm, path=str(path), joints=t["joints"], **kw)
+    except FileNotFoundError as exc:
+        raise FileNotFoundError(f"[plant] {exc}") from exc
 
 
 def build_disturbance(d: Any, n: int) -> Any:
