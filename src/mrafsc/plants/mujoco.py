@@ -22,6 +22,7 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+import numba
 import numpy as np
 
 from .._validation import FloatArray, as_vector, check_choice, check_scalar, fmt_value
@@ -438,6 +439,10 @@ class MJCFArm:
         self._query = mj.MjData(model)  # mass_matrix, bias, kinematics
         self._P = drives._kernel_params
         self._tau = np.empty(n)
+        self._K = np.empty((4, 2 * n))  # RK4 stage derivatives
+        self._xs = np.empty(2 * n)  # RK4 stage state
+        d = self._data
+        self._qpos, self._qvel, self._qacc, self._qfrc = d.qpos, d.qvel, d.qacc, d.qfrc_applied
         self._forward = mj.mj_forward
         self._step = mj.mj_step
 
@@ -523,23 +528,28 @@ class MJCFArm:
         n = self.n_joints
         x = np.array(x, dtype=float)
         if self.integrator == "rk4":
-            f = self._accel
+            K, xs, fwd, m, d = self._K, self._xs, self._forward, self.model, self._data
+            qpos, qvel, qacc, qfrc = self._qpos, self._qvel, self._qacc, self._qfrc
+            tau, P, dist = self._tau, self._P, self.disturbance
+            out = np.empty(2 * n)
             for i in range(k):
                 ti = t + i * h
-                q, v = x[:n], x[n:]
-                a1 = f(ti, x, volts).copy()
-                x2 = np.concatenate((q + 0.5 * h * v, v + 0.5 * h * a1))
-                a2 = f(ti + 0.5 * h, x2, volts).copy()
-                v2 = x2[n:]
-                x3 = np.concatenate((q + 0.5 * h * v2, v + 0.5 * h * a2))
-                a3 = f(ti + 0.5 * h, x3, volts).copy()
-                v3 = x3[n:]
-                x4 = np.concatenate((q + h * v3, v + h * a3))
-                a4 = f(ti + h, x4, volts)
-                v4 = x4[n:]
-                x = np.concatenate(
-                    (q + (h / 6.0) * (v + 2.0 * v2 + 2.0 * v3 + v4), v + (h / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4))
-                )
+                for s in range(4):  # stage s at x + c_s h K[s-1]
+                    if s == 0:
+                        xs[:] = x
+                    else:
+                        _rk4_stage(x, K, s, h, xs)
+                    qpos[:] = xs[:n]
+                    qvel[:] = xs[n:]
+                    drive_torque_into(volts, xs, P, tau)
+                    if dist is None:
+                        qfrc[:] = tau
+                    else:
+                        qfrc[:] = tau - dist(ti + (0.0 if s == 0 else h if s == 3 else 0.5 * h), xs)
+                    fwd(m, d)
+                    _rk4_store(K, s, xs, qacc)
+                _rk4_finish(x, K, h, out)
+                x, out = out, x
             return x
         d = self._data
         m = self.model
@@ -662,6 +672,31 @@ class MJCFArm:
             noise_std=noise_std,
             delay_samples=delay_samples,
         )
+
+
+@numba.njit(cache=True, nogil=True)
+def _rk4_stage(x, K, s, h, out):  # pragma: no cover - compiled
+    """RK4 stage state ``out = x + c_s h K[s - 1]``, c = 1/2, 1/2, 1 for s = 1, 2, 3."""
+    c = h if s == 3 else 0.5 * h
+    for i in range(x.shape[0]):
+        out[i] = x[i] + c * K[s - 1, i]
+
+
+@numba.njit(cache=True, nogil=True)
+def _rk4_store(K, s, xs, qacc):  # pragma: no cover - compiled
+    """Stage derivative ``K[s] = [qd_s, qdd_s]``."""
+    n = qacc.shape[0]
+    for i in range(n):
+        K[s, i] = xs[n + i]
+        K[s, n + i] = qacc[i]
+
+
+@numba.njit(cache=True, nogil=True)
+def _rk4_finish(x, K, h, out):  # pragma: no cover - compiled
+    """``out = x + h/6 (K0 + 2 K1 + 2 K2 + K3)``, classical RK4 (as :func:`mrafsc.simulation.rk4_step`)."""
+    c = h / 6.0
+    for i in range(x.shape[0]):
+        out[i] = x[i] + c * (K[0, i] + 2.0 * K[1, i] + 2.0 * K[2, i] + K[3, i])
 
 
 def _descends(model: Any, b: int, root: int) -> bool:
