@@ -2,7 +2,7 @@ r"""Adaptive laws for the fuzzy consequents, paper Eqs. (26), (27), (33) and (38
 
 Every law updates the consequent vector :math:`\theta_j` of output j from that joint's
 augmented error (sliding variable) :math:`s_j` and the basis vector :math:`w` feeding
-output j. Four named variants:
+output j. Five named variants:
 
 ``gradient``
     :math:`\dot\theta_j = \eta_j s_j w` (Eq. 26), the Lyapunov gradient law without

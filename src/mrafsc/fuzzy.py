@@ -59,11 +59,12 @@ def memberships_into(bp, x, out):  # pragma: no cover - compiled
     Eq. (6) for one input: :math:`\mu_l = e_l / \sum_k e_k` with
     :math:`e_l = \exp(-(c_l - x)^2 / \sigma^2)`. For equally spaced labels (spacing D) the
     strengths relative to label 0 follow :math:`e_l = e_{l-1} G \kappa_l` with
-    :math:`G = \exp(2 D (x - c_0) / \sigma^2)`: one exponential per input. Otherwise one
+    :math:`G = \exp(2 D (x - c_0) / \sigma^2)`: one exponential per input (for |x| <= 1, the
+    controller's clipped inputs, where it cannot overflow). Otherwise one
     exponential per label after subtracting the largest log-strength (no 0/0 for narrow widths).
     """
     nl = bp.labels.shape[0]
-    if bp.one_exp:
+    if bp.one_exp and -1.0 <= x <= 1.0:  # the recurrence is safe from overflow only there
         G = math.exp(bp.g_coef * (x - bp.labels[0]))
         r = 1.0
         out[0] = 1.0

@@ -28,7 +28,7 @@ from .rigid_body import PointMass, URDFRigidBody, urdf_effort_limits
 from .robots import resolve_urdf_path
 from .sensors import Encoder
 
-__all__ = ["Arm", "ArmKernel", "arm_derivatives_into", "arm_rk4", "load_urdf_arm", "default_drives", "build_urdf_rigid_body", "scale_friction", "Disturbance"]
+__all__ = ["Arm", "ArmKernel", "arm_derivatives", "arm_derivatives_into", "arm_positions", "arm_rk4", "load_urdf_arm", "default_drives", "build_urdf_rigid_body", "scale_friction", "Disturbance"]
 
 Disturbance = Callable[[float, FloatArray], FloatArray]
 

@@ -54,7 +54,7 @@ class ChainData(NamedTuple):
 
     ``n`` is the number of joints; index ``i`` is Pinocchio joint id ``i + 1``. All arrays are
     fresh C-contiguous float64 copies (writable, so that numba dispatches fast; treat them as
-    constants). ``kernel(*chain, q, ...)`` passes them in the right order.
+    constants). Kernels take the whole tuple (``aba_ws(chain, q, ...)``).
     """
 
     R: FloatArray
@@ -205,7 +205,7 @@ def extract_frame(model: pin.Model, frame_name: str) -> FrameData:
 #   [12:18) S_i = (op_i x s_i, s_i), joint motion subspace, s_i = world joint axis
 #   [18:21) h_i = m_i oc_i, first mass moment of body i (oc_i = world centre of mass)
 #   [21:27) I_i, rotational inertia of body i about the world origin (xx, xy, xz, yy, yz, zz)
-#   [27:33) rnea: spatial force f_i of body i.   aba: bias acceleration c_i = v_i x S_i qd_i
+#   [27:33) bias acceleration c_i = v_i x S_i qd_i
 #   [33:39) aba: articulated bias force pA_i
 #   [39:60) aba: articulated inertia IA_i = [[A, B], [B^T, C]]: A (6, symmetric), B (9), C (6)
 #   [60:66) aba: U_i = IA_i S_i
