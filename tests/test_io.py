@@ -165,3 +165,24 @@ def test_rerunning_one_scenario_object_is_deterministic():
     a, b = sc.run(), sc.run()  # faults and controller are reset by simulate()
     for k, arr in a.arrays().items():
         assert np.array_equal(b.arrays()[k], arr, equal_nan=True), k
+
+
+@pytest.mark.parametrize(("umask", "mode"), [(0o022, 0o644), (0o077, 0o600), (0o002, 0o664)])
+def test_atomic_files_get_the_mode_of_the_umask(tmp_path, umask, mode):
+    """Like a file created by open(): 0666 less the umask (a temporary file would be 0600)."""
+    import stat
+
+    from mrafsc.io import atomic_save_npz, atomic_write_json, atomic_write_text
+
+    old = os.umask(umask)
+    try:
+        paths = [atomic_write_text(tmp_path / "a.txt", "x"), atomic_write_json(tmp_path / "m.json", {"a": 1}),
+                 atomic_save_npz(tmp_path / "r.npz", {"q": np.zeros(3)})]
+        plain = tmp_path / "plain.txt"
+        plain.write_text("x")
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE(plain.stat().st_mode) == mode
+    for p in paths:
+        assert stat.S_IMODE(p.stat().st_mode) == mode, p
+    assert sorted(q.name for q in tmp_path.iterdir()) == ["a.txt", "m.json", "plain.txt", "r.npz"]
