@@ -13,6 +13,7 @@ with ``tau_drive`` the saturated drive torque and ``F`` the gear friction of
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
@@ -407,7 +408,7 @@ def build_urdf_rigid_body(
     drives: Drives,
     *,
     locked_pose: Mapping[str, float] | None = None,
-    ee_frame: str,
+    ee_frame: str | None = None,
     gravity: Any = (0.0, 0.0, -9.81),
 ) -> URDFRigidBody:
     """The :class:`URDFRigidBody` of ``joints`` with the drives' armature ``G^2 J_m``."""
@@ -424,17 +425,9 @@ def build_urdf_rigid_body(
     )
 
 
-_DRIVE_FIELDS = (
-    "torque_limit",
-    "gear_ratio",
-    "motor_inertia",
-    "viscous",
-    "coulomb_pos",
-    "coulomb_neg",
-    "voltage_limit",
-    "coulomb_velocity",
-    "backlash",
-)
+#: Fields of :class:`Drives` that :func:`load_urdf_arm` takes as keywords (``enabled_friction``
+#: follows from which friction coefficients are given).
+DRIVE_FIELDS: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(Drives) if f.name != "enabled_friction")
 
 
 def load_urdf_arm(
@@ -442,7 +435,7 @@ def load_urdf_arm(
     joints: Sequence[str],
     *,
     locked_pose: Mapping[str, float] | None = None,
-    ee_frame: str,
+    ee_frame: str | None = None,
     drives: Drives | None = None,
     payload: PointMass | None = None,
     payload_mass: float = 0.0,
@@ -467,18 +460,29 @@ def load_urdf_arm(
         The n controlled joints, in kinematic-tree order; the others are locked.
     locked_pose : mapping of str to float, optional
         Angles (rad) of the locked joints; default 0.
-    ee_frame : str
-        End-effector frame for :meth:`Arm.forward_kinematics`.
+    ee_frame : str, optional
+        End-effector frame for :meth:`Arm.forward_kinematics`. Default: the tip of the chain,
+        the one link after the last controlled joint that carries no further link (a
+        ValueError names the candidates when the chain has several ends).
     drives : Drives, optional
         The drives. Default: torque limits from the URDF ``<limit effort>``, G = 1, J_m = 0,
         no friction, 10 V voltage limit (:func:`default_drives`), with any of
         ``drive_fields`` overriding those defaults.
     payload : PointMass, optional
         Payload attached from ``payload_attach_time`` on. Alternatively give
-        ``payload_mass`` (kg), ``payload_offset`` (m, shape (3,)) and ``payload_frame``
-        (default ``ee_frame``); not both.
-    payload_attach_time, disturbance, counts_per_rev
-        As for :class:`Arm`.
+        ``payload_mass``, ``payload_offset`` and ``payload_frame``; not both.
+    payload_mass : float
+        Payload point mass (kg, >= 0); 0 (default) means none.
+    payload_offset : array_like, shape (3,)
+        Position of the payload in ``payload_frame`` (m), default the frame's origin.
+    payload_frame : str, optional
+        Frame that carries the payload; default ``ee_frame``.
+    payload_attach_time : float
+        Time (s) from which the payload is carried, default 0.
+    disturbance : callable, optional
+        ``tau_d(t, x)`` of Eq. (8) (N m, shape (n,)), as for :class:`Arm`.
+    counts_per_rev : int
+        Motor encoder counts per revolution (> 0), default 4000, as for :class:`Arm`.
     gravity : array_like, shape (3,)
         m/s^2 in the base frame.
     friction_scale : float
@@ -488,17 +492,18 @@ def load_urdf_arm(
         Fields of :class:`~mrafsc.plants.actuators.Drives` overriding the defaults when
         ``drives`` is None: ``torque_limit``, ``gear_ratio``, ``motor_inertia``, ``viscous``,
         ``coulomb_pos``, ``coulomb_neg``, ``voltage_limit``, ``coulomb_velocity``,
-        ``backlash``. Friction is enabled when a viscous or Coulomb coefficient is given.
+        ``backlash``, ``coulomb_sign`` (:data:`DRIVE_FIELDS`). Friction is enabled when a
+        viscous or Coulomb coefficient is given.
 
     Returns
     -------
     Arm
     """
-    unknown = sorted(set(drive_fields) - set(_DRIVE_FIELDS))
+    unknown = sorted(set(drive_fields) - set(DRIVE_FIELDS))
     if unknown:
         raise TypeError(
             f"load_urdf_arm got unexpected keyword argument(s) {', '.join(map(repr, unknown))}; "
-            f"drive fields are {', '.join(_DRIVE_FIELDS)}."
+            f"drive fields are {', '.join(DRIVE_FIELDS)}."
         )
     joints = _check_joints(joints, "load_urdf_arm")
     if isinstance(path, str):  # "example-robot-data:<file>" or "mrafsc:<file>" (see plants.robots)
@@ -523,10 +528,10 @@ def load_urdf_arm(
             f"{', '.join(sorted(drive_fields))}; put them in the Drives object."
         )
     drives = scale_friction(drives, friction_scale, owner="load_urdf_arm")
-    payload = _payload_from(payload, payload_mass, payload_offset, payload_frame or ee_frame, "load_urdf_arm")
     body = build_urdf_rigid_body(
         path, joints, drives, locked_pose=locked_pose, ee_frame=ee_frame, gravity=gravity
     )
+    payload = _payload_from(payload, payload_mass, payload_offset, payload_frame or body.ee_frame, "load_urdf_arm")
     return Arm(
         body,
         drives,

@@ -13,10 +13,12 @@ torques N m, inertias kg m^2, positions m.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
+import tempfile
 import xml.etree.ElementTree as ET
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -26,7 +28,7 @@ import pinocchio as pin
 
 from .._validation import FloatArray, as_vector, check_scalar, fmt_value
 
-__all__ = ["PointMass", "URDFRigidBody", "urdf_effort_limits"]
+__all__ = ["PointMass", "URDFRigidBody", "urdf_effort_limits", "tip_frame"]
 
 _OWNER = "URDFRigidBody"
 
@@ -71,9 +73,39 @@ def _check_path(path: Any, owner: str) -> Path:
     p = Path(path)
     if not p.is_file():
         raise ValueError(
-            f"The 'path' parameter of {owner} must be an existing URDF file. Got {str(p)!r} instead."
+            f"The 'path' parameter of {owner} must be an existing URDF file. Got {fmt_value(str(p))} instead."
         )
+    try:  # a file that exists but cannot be read (permissions, I/O error) fails here, in one line
+        with p.open("rb") as fh:
+            fh.read(1)
+    except OSError as exc:
+        raise ValueError(
+            f"The 'path' parameter of {owner} must be a readable URDF file. Got {fmt_value(str(p))} "
+            f"({exc.strerror or exc})."
+        ) from None
     return p
+
+
+@contextlib.contextmanager
+def _captured_stderr() -> Iterator[list[str]]:
+    """Collect what C++ code (urdfdom) writes to file descriptor 2 instead of letting it reach
+    the terminal; the lines are in the yielded list after the block."""
+    lines: list[str] = []
+    try:
+        saved = os.dup(2)
+    except OSError:  # no file descriptor 2 (embedded interpreters): nothing to capture
+        yield lines
+        return
+    with tempfile.TemporaryFile() as tmp:
+        try:
+            os.dup2(tmp.fileno(), 2)
+            yield lines
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            tmp.seek(0)
+            text = tmp.read(65536).decode("utf-8", "replace")
+            lines.extend(ln.strip() for ln in text.splitlines() if ln.strip())
 
 
 # Per-process caches of what a URDF file yields (issue 5: a sweep builds the same arm thousands of
@@ -111,9 +143,9 @@ def _effort_table(p: Path) -> dict[str, float]:
         return found
     try:
         root = ET.parse(p).getroot()
-    except ET.ParseError as exc:
+    except (ET.ParseError, OSError) as exc:
         raise ValueError(
-            f"The 'path' parameter of urdf_effort_limits must be valid XML. Got {exc}."
+            f"The 'path' parameter of urdf_effort_limits must be valid XML. Got {fmt_value(str(exc))}."
         ) from None
     found = {}
     for j in root.iter("joint"):
@@ -122,7 +154,13 @@ def _effort_table(p: Path) -> dict[str, float]:
             continue
         lim = j.find("limit")
         eff = lim.get("effort") if lim is not None else None
-        found[name] = float(eff) if eff is not None else math.nan
+        try:
+            found[name] = float(eff) if eff is not None else math.nan
+        except ValueError:
+            raise ValueError(
+                f"The 'path' parameter of urdf_effort_limits names a URDF whose joint {fmt_value(name)} has "
+                f"a <limit effort> that is not a number. Got {fmt_value(eff)}."
+            ) from None
     _remember(_EFFORT_CACHE, key, found)
     return found
 
@@ -160,14 +198,23 @@ def urdf_effort_limits(path: str | Path, joints: Sequence[str]) -> FloatArray:
     return out
 
 
-def _build_reduced(p: Path, joints: Any, locked_pose: Any) -> tuple[Any, tuple[str, ...], FloatArray]:
+def _build_reduced(
+    p: Path, joints: Any, locked_pose: Any
+) -> tuple[Any, tuple[str, ...], FloatArray, tuple[str, ...]]:
     """Parse the URDF, check the joints and the locked pose, build the reduced model:
-    ``(model, joint names, locked configuration of the full model)``."""
-    try:
-        full = pin.buildModelFromUrdf(str(p))
-    except Exception as exc:  # pinocchio raises ValueError/RuntimeError on bad URDF
+    ``(model, joint names, locked configuration of the full model, tip frames)``."""
+    with _captured_stderr() as said:
+        try:
+            full = pin.buildModelFromUrdf(str(p))
+        except Exception as exc:  # pinocchio raises ValueError/RuntimeError on bad URDF
+            err: Exception | None = exc
+        else:
+            err = None
+    if err is not None:
+        why = said[0] if said else str(err)
         raise ValueError(
-            f"The 'path' parameter of {_OWNER} must be a readable URDF file. Got {str(p)!r} ({exc})."
+            f"The 'path' parameter of {_OWNER} must be a readable URDF file. Got {fmt_value(str(p))} "
+            f"({fmt_value(why)})."
         ) from None
 
     if isinstance(joints, str) or not isinstance(joints, Sequence):
@@ -238,14 +285,42 @@ def _build_reduced(p: Path, joints: Any, locked_pose: Any) -> tuple[Any, tuple[s
     model = pin.buildReducedModel(full, lock, q_ref) if lock else pin.Model(full)
     if tuple(model.names[1:]) != names:  # pragma: no cover - guarded by the order check above
         raise RuntimeError(f"reduced model joints {tuple(model.names[1:])} differ from {names}")
-    return model, names, q_ref
+    return model, names, q_ref, _tip_frames(full, ids[-1])
 
 
-def _reduced_model(p: Path, joints: Any, locked_pose: Any) -> tuple[Any, tuple[str, ...], tuple[FloatArray, ...]]:
+def _tip_frames(full: Any, last_joint: int) -> tuple[str, ...]:
+    """Leaf link frames of the subtree of joint ``last_joint`` of the full model: the bodies
+    that carry no further frame, i.e. the ends of the chain after the last controlled joint."""
+    below = {last_joint}
+    for j in range(last_joint + 1, full.njoints):
+        if full.parents[j] in below:
+            below.add(j)
+    parents = {f.parentFrame for i, f in enumerate(full.frames) if f.parentFrame != i}
+    return tuple(
+        f.name
+        for i, f in enumerate(full.frames)
+        if f.type == pin.FrameType.BODY and f.parentJoint in below and i not in parents
+    )
+
+
+def tip_frame(tips: Sequence[str], owner: str = "URDFRigidBody") -> str:
+    """The one end of the chain (the default ``ee_frame``), or a ValueError naming the candidates."""
+    if len(tips) == 1:
+        return tips[0]
+    raise ValueError(
+        f"The 'ee_frame' parameter of {owner} is needed: the chain after the last controlled joint has "
+        f"{len(tips)} ends ({', '.join(map(repr, tips)) or 'none'}); name one of them."
+    )
+
+
+def _reduced_model(
+    p: Path, joints: Any, locked_pose: Any
+) -> tuple[Any, tuple[str, ...], tuple[FloatArray, ...], tuple[str, ...]]:
     """:func:`_build_reduced`, remembered per (file version, joints, locked pose).
 
-    Returns a *copy* of the cached reduced model (the caller may change it), the joint names and
-    the read-only arrays ``(locked_q, q_lower, q_upper, effort_limit)`` (shared: read-only).
+    Returns a *copy* of the cached reduced model (the caller may change it), the joint names,
+    the read-only arrays ``(locked_q, q_lower, q_upper, effort_limit)`` (shared: read-only) and
+    the leaf frames after the last controlled joint (:func:`tip_frame`).
     """
     key = None
     if isinstance(joints, (list, tuple)) and all(type(j) is str for j in joints):
@@ -255,7 +330,7 @@ def _reduced_model(p: Path, joints: Any, locked_pose: Any) -> tuple[Any, tuple[s
             key = (*_file_key(p), tuple(joints), items)
     hit = _REDUCED_CACHE.get(key) if key is not None else None
     if hit is None:
-        model, names, q_ref = _build_reduced(p, joints, locked_pose)
+        model, names, q_ref, tips = _build_reduced(p, joints, locked_pose)
         n = len(names)
         arrays = (
             as_vector(q_ref, "locked_q", q_ref.shape[0], allow_nonfinite=True),
@@ -263,11 +338,11 @@ def _reduced_model(p: Path, joints: Any, locked_pose: Any) -> tuple[Any, tuple[s
             as_vector(model.upperPositionLimit, "q_upper", n, allow_nonfinite=True),
             as_vector(urdf_effort_limits(p, names), "effort_limit", n, allow_nonfinite=True),
         )
-        hit = (model, names, arrays)
+        hit = (model, names, arrays, tips)
         if key is not None:
             _remember(_REDUCED_CACHE, key, hit)
-    model, names, arrays = hit
-    return pin.Model(model), names, arrays
+    model, names, arrays, tips = hit
+    return pin.Model(model), names, arrays, tips
 
 class URDFRigidBody:
     """Rigid-body dynamics of selected joints of a URDF arm (Pinocchio, reduced model).
@@ -286,8 +361,10 @@ class URDFRigidBody:
         Angle (rad, or m for prismatic joints) at which each *other* joint is locked; joints not
         listed are locked at 0 (Pinocchio's neutral configuration for joints other than
         revolute/prismatic/continuous). Locked links keep their mass and inertia.
-    ee_frame : str
+    ee_frame : str, optional
         Frame whose origin :meth:`forward_kinematics` returns (a URDF link or joint name).
+        Default: the tip of the chain, the one link after the last controlled joint that
+        carries no further link (a ValueError names the candidates when there are several).
     armature : array_like, shape (n,), optional
         Reflected rotor inertia per controlled joint, ``G^2 J_m`` (kg m^2, >= 0); default 0.
         It is added to the diagonal of ``M`` (Pinocchio's ``Model.armature``).
@@ -332,14 +409,16 @@ class URDFRigidBody:
         joints: Sequence[str],
         *,
         locked_pose: Mapping[str, float] | None = None,
-        ee_frame: str,
+        ee_frame: str | None = None,
         armature: Any = None,
         payload: PointMass | None = None,
         gravity: Any = (0.0, 0.0, -9.81),
     ) -> None:
         p = _check_path(path, _OWNER)
-        model, names, (locked_q, q_lower, q_upper, effort) = _reduced_model(p, joints, locked_pose)
+        model, names, (locked_q, q_lower, q_upper, effort), tips = _reduced_model(p, joints, locked_pose)
         n = len(names)
+        if ee_frame is None:
+            ee_frame = tip_frame(tips, _OWNER)
 
         if not isinstance(ee_frame, str):
             raise TypeError(f"The 'ee_frame' parameter of {_OWNER} must be a str. Got {fmt_value(ee_frame)}.")
