@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from mrafsc import faults as F
-from mrafsc.config import load_scenario
+from mrafsc.config import faults_from_config, load_scenario
 from mrafsc.experiments.runner import CASES_DIR
 
 CASE1 = CASES_DIR / "case1.toml"
@@ -222,7 +222,7 @@ def test_all_kinds_from_toml_and_back():
         "impulse": {"times": [1.0], "torque": 10.0, "width": 0.01},
         "nan_measurement": {"start": 1.0, "samples": 2},
     }
-    out = F.faults_from_config(table, 3)
+    out = faults_from_config(table, 3)
     assert [type(f) for f in out] == [F.EncoderFreeze, F.Spikes, F.DriveDropout, F.PayloadDrop, F.Impulse,
                                       F.NaNMeasurement]
     assert set(F.FAULT_KINDS) == set(table)

@@ -36,8 +36,9 @@ of tables, ``[[faults.spikes]]``, for several faults of one kind)::
     value = "nan"             # "nan" (default), "inf" or "-inf"
 
 Joints are numbered from 1 in TOML (joint 1 is the base joint); the Python constructors
-take 0-based ``joint_indices`` instead (None = every joint). Every key is validated and an
-unknown key is refused with the nearest valid one suggested.
+take 0-based ``joint_indices`` instead (None = every joint). :mod:`mrafsc.config.faults` reads
+the tables: every key is validated and an unknown key is refused with the nearest valid one
+suggested.
 
 Each fault implements the hooks of :class:`mrafsc.simulation.Fault`: ``prepare(plant)``
 (called once by :func:`~mrafsc.simulation.simulate`, it may return a modified copy of the
@@ -53,7 +54,7 @@ from __future__ import annotations
 
 import bisect
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -68,9 +69,7 @@ __all__ = [
     "Impulse",
     "NaNMeasurement",
     "FAULT_KINDS",
-    "faults_from_config",
-    "fault_from_table",
-    "check_against_plant",
+    "FAULT_CLASSES",
 ]
 
 _EPS_T = 1e-9  # s: tolerance when comparing k T with a fault time
@@ -118,7 +117,6 @@ class _Fault:
 
     kind = "fault"
     joint_indices: tuple[int, ...] | None
-    _section: str | None = None  # the [faults.<kind>] table it came from, if any
 
     def _owner(self) -> str:
         return type(self).__name__
@@ -526,143 +524,11 @@ class NaNMeasurement(_Fault):
         return out
 
 
-# ---------------------------------------------------------------------------- TOML
-# kind -> (class, required keys, optional keys)
-_SPECS: dict[str, tuple[type[_Fault], tuple[str, ...], tuple[str, ...]]] = {
-    "encoder_freeze": (EncoderFreeze, ("start", "samples"), ("joints",)),
-    "spikes": (Spikes, ("magnitude",), ("times", "rate", "sign", "start", "stop", "joints")),
-    "drive_dropout": (DriveDropout, ("start", "duration"), ("mode", "joints")),
-    "payload_drop": (PayloadDrop, ("time",), ("mass",)),
-    "impulse": (Impulse, ("times", "torque", "width"), ("joints",)),
-    "nan_measurement": (NaNMeasurement, ("start", "samples"), ("value", "joints")),
+#: kind -> fault class, for the classes that a scenario's ``[faults]`` table can select
+#: (:mod:`mrafsc.config.faults` reads the tables).
+FAULT_CLASSES: dict[str, type[_Fault]] = {
+    cls.kind: cls for cls in (EncoderFreeze, Spikes, DriveDropout, PayloadDrop, Impulse, NaNMeasurement)
 }
 
 #: Fault kinds selectable in a scenario's ``[faults]`` table.
-FAULT_KINDS: tuple[str, ...] = tuple(_SPECS)
-
-
-def _joints_from_toml(value: Any, n: int, section: str) -> tuple[int, ...]:
-    """1-based TOML joint numbers -> 0-based indices, validated against n."""
-    if isinstance(value, bool) or isinstance(value, int):
-        value = [value]
-    if not isinstance(value, list) or not value:
-        raise TypeError(
-            f"The 'joints' key of [{section}] must be a non-empty list of joint numbers (1-based, 1..{n}). "
-            f"Got {fmt_value(value)} instead."
-        )
-    out = []
-    for j in value:
-        if isinstance(j, bool) or not isinstance(j, int):
-            raise TypeError(
-                f"The 'joints' key of [{section}] must list integer joint numbers (1-based, 1..{n}). "
-                f"Got {fmt_value(j)} ({type(j).__name__}) in {fmt_value(value)}."
-            )
-        if not 1 <= j <= n:
-            raise ValueError(
-                f"The 'joints' key of [{section}] must list joints 1..{n} (numbered from 1; the arm has {n} "
-                f"joints). Got {j} in {value!r}."
-            )
-        out.append(j - 1)
-    if len(set(out)) != len(out):
-        raise ValueError(f"The 'joints' key of [{section}] lists a joint twice. Got {value!r}.")
-    return tuple(out)
-
-
-def fault_from_table(kind: str, table: Mapping[str, Any], n: int, *, section: str | None = None) -> _Fault:
-    """One fault from its TOML table (``kind`` one of :data:`FAULT_KINDS`)."""
-    from .config import reject_unknown
-
-    section = section or f"faults.{kind}"
-    check_choice(kind, "kind", FAULT_KINDS, owner="[faults]")
-    if not isinstance(table, Mapping):
-        raise TypeError(f"[{section}] must be a table. Got {fmt_value(table)} instead.")
-    cls, required, optional = _SPECS[kind]
-    reject_unknown(table, required + optional, section)
-    missing = [k for k in required if k not in table]
-    if missing:
-        raise ValueError(
-            f"The key {missing[0]!r} in [{section}] is required (required keys: {', '.join(required)})."
-        )
-    kw = dict(table)
-    if "joints" in kw:
-        kw["joint_indices"] = _joints_from_toml(kw.pop("joints"), n, section)
-    elif "joints" in optional:  # default: every joint
-        kw["joint_indices"] = tuple(range(n))
-    try:
-        if cls is EncoderFreeze or cls is NaNMeasurement or cls is DriveDropout:
-            pos = [kw.pop(k) for k in required]
-            fault: _Fault = cls(*pos, **kw)
-        elif cls is Impulse:
-            fault = Impulse(kw.pop("times"), kw.pop("torque"), kw.pop("width"), **kw)
-        elif cls is PayloadDrop:
-            fault = PayloadDrop(kw["time"], kw.get("mass"))
-        else:
-            fault = cls(**kw)
-    except (ValueError, TypeError) as exc:
-        raise type(exc)(_in_section(str(exc), cls, section)) from exc
-    fault._section = section
-    return fault
-
-
-def _in_section(message: str, cls: type, section: str) -> str:
-    """A constructor's message with the class name replaced by the TOML table's name."""
-    name = cls.__name__
-    return (message.replace(f"of {name}", f"of [{section}]").replace(f"to {name}", f"to [{section}]")
-            .replace(f"{name} needs", f"[{section}] needs"))
-
-
-def check_against_plant(faults: Sequence[_Fault], plant: Any) -> None:
-    """Check faults against the plant they will run on (joint count, payload, voltage limit):
-    the dry run of their ``prepare`` hook, so that a scenario fails when it is loaded, not
-    when it is run. Errors name the ``[faults.<kind>]`` table of faults built from TOML."""
-    for fault in faults:
-        section = getattr(fault, "_section", None)
-        try:
-            fault.prepare(plant)
-        except (ValueError, TypeError) as exc:
-            if section is None:
-                raise
-            raise type(exc)(_in_section(str(exc), type(fault), section)) from exc
-
-
-def faults_from_config(table: Mapping[str, Any], n: int, *, plant: Any = None) -> tuple[_Fault, ...]:
-    """Build the faults of a scenario's ``[faults]`` table for an arm of ``n`` joints.
-
-    Parameters
-    ----------
-    table : Mapping
-        ``{kind: {key: value}}`` or ``{kind: [{...}, {...}]}`` (TOML ``[[faults.kind]]``);
-        the kinds are :data:`FAULT_KINDS`.
-    n : int
-        Number of joints (the TOML ``joints`` are 1-based, 1..n).
-    plant : optional
-        The scenario's plant: if given, the faults are checked against it
-        (:func:`check_against_plant`), e.g. a ``payload_drop`` needs a payload.
-
-    Returns
-    -------
-    tuple of faults, in the order of the table.
-
-    Raises
-    ------
-    ValueError, TypeError
-        Naming the ``[faults.<kind>]`` table and key, what was expected and what came.
-    """
-    from .config import reject_unknown
-
-    if not isinstance(table, Mapping):
-        raise TypeError(f"[faults] must be a table. Got {fmt_value(table)} instead.")
-    n = int(check_scalar(n, "n", owner="faults_from_config", low=1, integer=True))
-    reject_unknown(table, FAULT_KINDS, "faults")
-    out: list[_Fault] = []
-    for kind, value in table.items():
-        if isinstance(value, list):
-            if not value:
-                raise ValueError(f"[[faults.{kind}]] is an empty list of tables.")
-            for i, entry in enumerate(value):
-                out.append(fault_from_table(kind, entry, n, section=f"faults.{kind}[{i}]"))
-        else:
-            out.append(fault_from_table(kind, value, n))
-    if plant is not None:
-        check_against_plant(out, plant)
-    return tuple(out)
+FAULT_KINDS: tuple[str, ...] = tuple(FAULT_CLASSES)

@@ -50,7 +50,6 @@ import math
 import os
 import sys
 import time
-import tomllib
 import warnings
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -60,7 +59,7 @@ from typing import Any
 
 import numpy as np
 
-from .config import merge, reject_unknown, scenario_from_dict
+from .config import merge, read_toml, reject_unknown, scenario_from_dict, short
 from .io import atomic_save_npz, atomic_write_json, atomic_write_text, to_jsonable
 
 __all__ = [
@@ -309,12 +308,7 @@ def _resolve_config(path: str | Path) -> Path:
 def load_sweep(path: str | Path) -> SweepSpec:
     """Read and validate a sweep TOML file (or a shipped sweep by name); ValueError names the bad key."""
     path = _resolve_config(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"Sweep file {str(path)!r} is not valid TOML: {exc}.") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ValueError(f"Sweep file {str(path)!r} cannot be read: {exc}.") from None
+    data = read_toml(path, what="Sweep file")
     return sweep_from_dict(data, name=path.stem, base_dir=path.parent)
 
 
@@ -332,9 +326,9 @@ def _resolve_base(base: Any, variant: Any, base_dir: Path | None) -> tuple[dict[
     else:
         p = scenario_path(base)
     try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"[sweep] 'base': {str(p)!r} is not valid TOML: {exc}.") from None
+        data = read_toml(p, what="The [sweep] 'base' scenario file")
+    except FileNotFoundError as exc:
+        raise ValueError(str(exc)) from None
     variants = data.pop("variants", {})
     if variant is not None:
         if variant not in variants:

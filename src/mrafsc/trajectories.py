@@ -15,15 +15,14 @@ The paper's motions (Chiou & Huang 2004, Sec. 3; ``equations.md`` Sec. 6):
 Wrappers adapt any trajectory to a particular arm: :class:`TimeScaled` slows a motion down
 into a plant's torque envelope (:func:`scale_to_envelope` finds the factor), :class:`Shifted`
 moves it about a home pose inside the joint limits (:func:`joint_range_ok` checks them).
-:func:`trajectory_from_config` builds any of them from a TOML table, and every trajectory's
-``to_dict()`` is such a table again, so result metadata can rebuild the exact reference.
+:func:`mrafsc.config.trajectory_from_config` builds any of them from a TOML table, and every
+trajectory's ``to_dict()`` is such a table again, so result metadata can rebuild the exact
+reference.
 """
 
 from __future__ import annotations
 
-import difflib
 import math
-from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
 
@@ -48,8 +47,6 @@ __all__ = [
     "feasibility",
     "joint_range_ok",
     "scale_to_envelope",
-    "TRAJECTORY_KINDS",
-    "trajectory_from_config",
 ]
 
 SampleArrays = tuple[FloatArray, FloatArray, FloatArray]
@@ -85,7 +82,8 @@ class Trajectory(Protocol):
         ...
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-able description (``kind`` plus parameters), accepted by :func:`trajectory_from_config`."""
+        """JSON-able description (``kind`` plus parameters), accepted by
+        :func:`mrafsc.config.trajectory_from_config`."""
         ...
 
 
@@ -831,221 +829,3 @@ def scale_to_envelope(
         else:
             hi = mid
     return lo
-
-
-# --------------------------------------------------------------------------------------------
-# Config factory
-# --------------------------------------------------------------------------------------------
-_COMMON_KEYS = ("kind", "time_scale", "home")
-_SINE_KEYS = ("amplitude", "omega", "phase", "offset")
-
-# kind -> (required keys, optional keys)
-_KIND_KEYS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
-    "sine": (("amplitude", "omega"), ("phase", "offset")),
-    "paper": ((), ("omega", "amplitude", "offset")),
-    "schedule": (("switch_time", "factor"), ("mode", "base", *_SINE_KEYS)),
-    "quintic": (("q0", "q1", "t0", "t1"), ()),
-    "constant": (("q",), ()),
-    "time_scaled": (("base", "factor"), ("t_offset",)),
-    "shifted": (("base", "offset"), ()),
-}
-
-TRAJECTORY_KINDS: tuple[str, ...] = tuple(_KIND_KEYS)
-"""Values accepted for ``kind`` by :func:`trajectory_from_config`."""
-
-
-def _suggest(word: str, options: list[str]) -> str:
-    close = difflib.get_close_matches(word, options, n=1, cutoff=0.6)
-    return f"; did you mean {close[0]!r}?" if close else "."
-
-
-def _check_keys(d: Mapping[str, Any], kind: str, section: str) -> None:
-    required, optional = _KIND_KEYS[kind]
-    valid = sorted({*_COMMON_KEYS, *required, *optional})
-    for key in d:
-        if key not in valid:
-            raise ValueError(
-                f"Unknown key {key!r} in [{section}]{_suggest(str(key), valid)} "
-                f"Valid keys for kind {kind!r}: {', '.join(valid)}."
-            )
-    missing = [k for k in required if k not in d]
-    if missing:
-        raise ValueError(
-            f"Missing key {missing[0]!r} in [{section}] (kind {kind!r}); required: {', '.join(required)}."
-        )
-
-
-def _sine(d: Mapping[str, Any], n: int, owner: str) -> Sinusoid:
-    amp = as_vector(d["amplitude"], "amplitude", n, owner=owner)
-    om = as_vector(d["omega"], "omega", n, owner=owner)
-    ph = as_vector(d["phase"], "phase", n, owner=owner) if "phase" in d else None
-    off = as_vector(d["offset"], "offset", n, owner=owner) if "offset" in d else None
-    return Sinusoid(amp, om, ph, off)
-
-
-def _build_sine(d: Mapping[str, Any], n: int, section: str) -> Trajectory:
-    return _sine(d, n, f"[{section}]")
-
-
-def _build_paper(d: Mapping[str, Any], n: int, section: str) -> Trajectory:
-    if n != 3:
-        raise ValueError(
-            f"Trajectory kind 'paper' in [{section}] is the paper's 3-joint motion; n = {n} given."
-        )
-    owner = f"[{section}]"
-    omega = check_scalar(d.get("omega", 8.0), "omega", owner=owner, low=0.0)
-    amp = d.get("amplitude", 1.0)
-    amp = as_vector(amp, "amplitude", 3, owner=owner, low=0.0, broadcast=True)
-    off = as_vector(d.get("offset", (0.0, 0.0, 0.0)), "offset", 3, owner=owner)
-    return Sinusoid.paper(omega=omega, amplitude=amp, offset=off)
-
-
-def _build_schedule(d: Mapping[str, Any], n: int, section: str) -> Trajectory:
-    owner = f"[{section}]"
-    flat = [k for k in _SINE_KEYS if k in d]
-    if "base" in d:
-        if flat:
-            raise ValueError(
-                f"[{section}] gives both a 'base' table and the flat sine key {flat[0]!r}; "
-                "use one or the other."
-            )
-        base = _from_config(d["base"], n, f"{section}.base")
-        if not isinstance(base, Sinusoid):
-            raise ValueError(
-                f"The 'base' of a schedule in [{section}] must be kind 'sine' or 'paper' "
-                f"(without time_scale or home). Got kind {d['base'].get('kind')!r} instead."
-            )
-    else:
-        for key in ("amplitude", "omega"):
-            if key not in d:
-                raise ValueError(
-                    f"Missing key {key!r} in [{section}] (kind 'schedule'): give a 'base' table "
-                    f"or the sine keys amplitude, omega[, phase, offset]."
-                )
-        base = _sine(d, n, owner)
-    return SpeedSchedule(
-        base,
-        check_scalar(d["switch_time"], "switch_time", owner=owner, low=0.0),
-        check_scalar(d["factor"], "factor", owner=owner, low=0.0, low_inclusive=False),
-        mode=check_choice(d.get("mode", "continuous"), "mode", _SCHEDULE_MODES, owner=owner),
-    )
-
-
-def _build_quintic(d: Mapping[str, Any], n: int, section: str) -> Trajectory:
-    owner = f"[{section}]"
-    return Quintic(
-        as_vector(d["q0"], "q0", n, owner=owner),
-        as_vector(d["q1"], "q1", n, owner=owner),
-        check_scalar(d["t0"], "t0", owner=owner),
-        check_scalar(d["t1"], "t1", owner=owner),
-    )
-
-
-def _build_constant(d: Mapping[str, Any], n: int, section: str) -> Trajectory:
-    return Constant(as_vector(d["q"], "q", n, owner=f"[{section}]"))
-
-
-def _build_time_scaled(d: Mapping[str, Any], n: int, section: str) -> Trajectory:
-    owner = f"[{section}]"
-    return TimeScaled(
-        _from_config(d["base"], n, f"{section}.base"),
-        check_scalar(d["factor"], "factor", owner=owner, low=0.0, low_inclusive=False),
-        check_scalar(d.get("t_offset", 0.0), "t_offset", owner=owner),
-    )
-
-
-def _build_shifted(d: Mapping[str, Any], n: int, section: str) -> Trajectory:
-    return Shifted(
-        _from_config(d["base"], n, f"{section}.base"),
-        as_vector(d["offset"], "offset", n, owner=f"[{section}]"),
-    )
-
-
-_BUILDERS: dict[str, Callable[[Mapping[str, Any], int, str], Trajectory]] = {
-    "sine": _build_sine,
-    "paper": _build_paper,
-    "schedule": _build_schedule,
-    "quintic": _build_quintic,
-    "constant": _build_constant,
-    "time_scaled": _build_time_scaled,
-    "shifted": _build_shifted,
-}
-
-
-def _from_config(d: Any, n: int, section: str) -> Trajectory:
-    if not isinstance(d, Mapping):
-        raise TypeError(f"[{section}] must be a table (mapping). Got {type(d).__name__} instead.")
-    if "kind" not in d:
-        raise ValueError(f"[{section}] needs a 'kind' key, one of: {', '.join(TRAJECTORY_KINDS)}.")
-    kind = d["kind"]
-    if kind not in _BUILDERS:
-        raise ValueError(
-            f"Unknown trajectory kind {kind!r} in [{section}]{_suggest(str(kind), list(TRAJECTORY_KINDS))} "
-            f"Valid kinds: {', '.join(TRAJECTORY_KINDS)}."
-        )
-    _check_keys(d, kind, section)
-    traj = _BUILDERS[kind](d, n, section)
-    if "time_scale" in d:
-        traj = TimeScaled(
-            traj,
-            check_scalar(d["time_scale"], "time_scale", owner=f"[{section}]", low=0.0, low_inclusive=False),
-        )
-    if "home" in d:
-        traj = Shifted(traj, as_vector(d["home"], "home", n, owner=f"[{section}]"))
-    return traj
-
-
-def trajectory_from_config(d: Mapping[str, Any], n: int, *, section: str = "trajectory") -> Trajectory:
-    """Build a trajectory from a config table (e.g. a TOML ``[trajectory]`` section).
-
-    Parameters
-    ----------
-    d : Mapping
-        The table. ``kind`` selects the trajectory; the other keys are its parameters:
-
-        ``sine``
-            ``amplitude``, ``omega`` (required), ``phase``, ``offset`` (optional, default 0);
-            see :class:`Sinusoid`.
-        ``paper``
-            ``omega`` (scalar, default 8), ``amplitude`` (scalar or 3-list, default 1),
-            ``offset`` (3-list); see :meth:`Sinusoid.paper`. Needs n = 3.
-        ``schedule``
-            ``switch_time``, ``factor`` (required), ``mode`` ("continuous" default or
-            "literal"), and the motion before the switch either as a nested ``base`` table of
-            kind ``sine``/``paper`` or as flat sine keys; see :class:`SpeedSchedule`.
-        ``quintic``
-            ``q0``, ``q1``, ``t0``, ``t1``; see :class:`Quintic`.
-        ``constant``
-            ``q``; see :class:`Constant`.
-        ``time_scaled``, ``shifted``
-            A nested ``base`` table plus ``factor`` [``t_offset``] or ``offset``: what
-            ``to_dict()`` of :class:`TimeScaled` / :class:`Shifted` produces.
-
-        Any kind also accepts ``time_scale`` (wraps the result in :class:`TimeScaled`) and then
-        ``home`` (wraps it in :class:`Shifted`). Per-joint lists must have length ``n`` exactly.
-    n : int
-        Number of joints, >= 1.
-    section : str
-        Name of the table used in error messages.
-
-    Returns
-    -------
-    Trajectory
-
-    Raises
-    ------
-    ValueError
-        On an unknown kind or key (with the closest valid name suggested, e.g. "Unknown key
-        'omgea' in [trajectory]; did you mean 'omega'?"), a missing key, a list of the wrong
-        length or an out-of-range value.
-    TypeError
-        If a value has the wrong type.
-
-    Examples
-    --------
-    >>> traj = trajectory_from_config({"kind": "paper", "omega": 8}, 3)
-    >>> traj.sample(0.0).q.tolist()
-    [0.0, 0.0, 1.2246467991473532e-16]
-    """
-    n = int(check_scalar(n, "n", owner="trajectory_from_config", low=1, integer=True))
-    return _from_config(d, n, section)

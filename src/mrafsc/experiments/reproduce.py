@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import math
 import time
-import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from ..config import merge, scenario_from_dict
+from ..config import merge, read_toml, scenario_from_dict
 from ..io import atomic_write_json
 from ..simulation import SimulationResult
 from .claims import ee_rms_mm
@@ -45,8 +44,7 @@ class Case:
 def load_case(name: str) -> Case:
     """Read a shipped case: its base scenario, its variants (label, overrides) and its [meta]."""
     path = CASES_DIR / f"{name}.toml"
-    with path.open("rb") as fh:
-        data = tomllib.load(fh)
+    data = read_toml(path, what="Case file")
     variants_raw = data.pop("variants", {})
     variants = {}
     for vname, v in variants_raw.items():

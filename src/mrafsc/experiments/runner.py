@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import tomllib
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..config import load_scenario
+from ..config import load_scenario, read_toml
 from ..io import atomic_write_json
 
 __all__ = ["CASES_DIR", "scenario_path", "list_cases", "run_scenario_to_dir", "feasibility_of"]
@@ -34,8 +33,7 @@ def list_cases() -> list[tuple[str, str]]:
     """(name, description) of every shipped case."""
     out = []
     for p in sorted(CASES_DIR.glob("*.toml")):
-        with p.open("rb") as fh:
-            d = tomllib.load(fh)
+        d = read_toml(p, what="Case file")
         out.append((p.stem, str(d.get("meta", {}).get("description", ""))))
     return out
 

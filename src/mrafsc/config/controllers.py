@@ -1,0 +1,227 @@
+"""The ``[controller]`` table: ``kind`` selects the controller, the other keys are its parameters.
+
+Every kind's keys are the fields of its parameter object (:class:`~mrafsc.controllers.MRAFSCParams`,
+:class:`~mrafsc.controllers.PDParams` and :meth:`~mrafsc.controllers.PDParams.from_bandwidth`,
+:class:`~mrafsc.controllers.ComputedTorqueParams`, :class:`~mrafsc.controllers.SlidingModeParams`)
+except those the scenario supplies (the joint count; the drive torque constant from the plant),
+plus a few keys of the configuration's own (``gravity_compensation``, ``model_payload_mass``,
+``use_model``). Every controller's command range ``voltage_limit`` defaults to the plant's.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .plants import keyed
+from .schema import Described, Table, keys_of, own
+from .values import Bool, Choice, Real, short, where
+
+__all__ = ["ControllerKind", "CONTROLLER_KINDS", "controller_from_config", "controller_table",
+           "baselines_from_config"]
+
+_VLIM = Described("the plant's voltage_limit")
+
+
+@dataclass(frozen=True)
+class ControllerKind:
+    """One ``kind`` of ``[controller]``: its table and its builder ``build(values, plant, dt)``."""
+
+    name: str
+    table: Callable[[], Table]
+    build: Callable[[dict[str, Any], Any, float], Any]
+
+
+def _kind_key() -> Any:
+    return own("kind", Choice(options=tuple(CONTROLLER_KINDS)), "mrafsc", "Controller kind")
+
+
+# --------------------------------------------------------------------------------- MRAFSC
+def _mrafsc_table(siso: bool = False) -> Table:
+    from ..controllers.mrafsc import MRAFSCParams
+
+    keys = keys_of(MRAFSCParams, exclude=("n_joints",),
+                   defaults={"voltage_limit": _VLIM, **({"form": "siso"} if siso else {})})
+    return Table("controller", {"kind": _kind_key(), **keys}, owner="MRAFSCParams",
+                 doc=("The SISO-based controller of the paper's case 3 (MRAFSC with form = 'siso')." if siso
+                      else "The paper's MIMO (or SISO-based) MRAFSC (mrafsc.controllers.MRAFSC)."))
+
+
+def _build_mrafsc(kw: dict[str, Any], plant: Any, dt: float, *, siso: bool = False) -> Any:
+    from ..controllers.mrafsc import MRAFSCParams
+
+    kw = {k: v for k, v in kw.items() if k != "kind"}
+    if siso:
+        kw["form"] = "siso"
+    if "labels" in kw:
+        kw["labels"] = tuple(kw["labels"])
+    kw.setdefault("voltage_limit", np.asarray(plant.voltage_limit, dtype=float).tolist())
+    params = keyed("controller", MRAFSCParams, n_joints=plant.n_joints, **kw)
+    return params
+
+
+# --------------------------------------------------------------------------------- baselines
+_PAYLOAD = own("model_payload_mass", Real(), None,
+               "PUMA 560 only: the controller's model carries this payload instead of the plant's; "
+               "default the plant itself", "kg")
+
+
+def _pd_table() -> Table:
+    from ..controllers.pd import PD, PDParams
+
+    keys = keys_of(PDParams, exclude=("n_joints", "torque_constant"),
+                   defaults={"kp": Described("from bandwidth"), "kd": Described("from bandwidth"),
+                             "voltage_limit": _VLIM})
+    bw = keys_of(PDParams.from_bandwidth,
+                 exclude=("n_joints", "inertia", "torque_constant", "voltage_limit", "velocity_filter"),
+                 defaults={"bandwidth": 20.0}, docs_from=(PDParams,))
+    grav = own("gravity_compensation", Bool(), False,
+               "Feed the plant's gravity torques g(q) forward (PD's gravity_model)")
+    keys = {"kind": _kind_key(), **keys, **bw, "gravity_compensation": grav}
+    return Table("controller", keys, owner=PD.__name__,
+                 doc="PD with saturation (mrafsc.controllers.PD): gains kp, kd, or poles placed by "
+                 "bandwidth and damping_ratio on the diagonal of M(0) (PDParams.from_bandwidth).")
+
+
+def _build_pd(kw: dict[str, Any], plant: Any, dt: float) -> Any:
+    from ..controllers import PD, PDParams, drive_torque_constant
+
+    n = plant.n_joints
+    vlim = kw.get("voltage_limit", np.asarray(plant.voltage_limit, dtype=float))
+    vf = kw.get("velocity_filter", 0.0)
+    gains = [k for k in ("kp", "kd") if k in kw]
+    poles = [k for k in ("bandwidth", "damping_ratio", "damping") if k in kw]
+    if gains and poles:
+        raise ValueError(
+            f"[controller] Give the gains {', '.join(map(repr, gains))} or the poles "
+            f"{', '.join(map(repr, poles))} of the PD, not both."
+        )
+    if gains:
+        if len(gains) != 2:
+            missing = "kd" if "kp" in kw else "kp"
+            raise ValueError(f"Missing key {missing!r} in [controller]; kind 'pd' with gains needs both kp and kd.")
+        p = keyed("controller", PDParams, n_joints=n, kp=kw["kp"], kd=kw["kd"], voltage_limit=vlim,
+                  velocity_filter=vf, torque_constant=drive_torque_constant(plant))
+    else:
+        J = np.diag(plant.mass_matrix(np.zeros(n)))
+        p = keyed("controller", PDParams.from_bandwidth, n_joints=n, bandwidth=kw.get("bandwidth", 20.0),
+                  inertia=J, torque_constant=drive_torque_constant(plant),
+                  damping_ratio=kw.get("damping_ratio", 1.0), damping=kw.get("damping", 0.0),
+                  voltage_limit=vlim, velocity_filter=vf)
+    grav = plant if kw.get("gravity_compensation", False) else None
+    return keyed("controller", PD, p, dt=dt, gravity_model=grav)
+
+
+def _nominal_model(plant: Any, kw: Mapping[str, Any]) -> Any:
+    """The controller's model of the arm: the plant's own rigid body, or the PUMA with another payload."""
+    mass = kw.get("model_payload_mass")
+    if mass is None:
+        return plant
+    from ..plants import Puma560
+
+    if not isinstance(plant, Puma560):
+        raise ValueError(f"{where('controller', 'model_payload_mass')} is only available for the puma560 plant.")
+    if mass < 0:
+        raise ValueError(f"{where('controller', 'model_payload_mass')} must be >= 0. Got {mass!r} instead.")
+    return Puma560(payload_mass=float(mass))
+
+
+def _ct_table() -> Table:
+    from ..controllers import ComputedTorque, ComputedTorqueParams
+
+    keys = keys_of(ComputedTorqueParams, exclude=("n_joints", "torque_constant"),
+                   defaults={"kp": 400.0, "kd": 40.0, "voltage_limit": _VLIM})
+    return Table("controller", {"kind": _kind_key(), **keys, "model_payload_mass": _PAYLOAD},
+                 owner=ComputedTorque.__name__,
+                 doc="Computed torque on the plant's rigid body (mrafsc.controllers.ComputedTorque).")
+
+
+def _build_ct(kw: dict[str, Any], plant: Any, dt: float) -> Any:
+    from ..controllers import ComputedTorque, ComputedTorqueParams, drive_torque_constant
+
+    params = {k: v for k, v in kw.items() if k not in ("kind", "model_payload_mass")}
+    params.setdefault("kp", 400.0)
+    params.setdefault("kd", 40.0)
+    params.setdefault("voltage_limit", np.asarray(plant.voltage_limit, dtype=float))
+    p = keyed("controller", ComputedTorqueParams, n_joints=plant.n_joints,
+              torque_constant=drive_torque_constant(plant), **params)
+    return keyed("controller", ComputedTorque, p, _nominal_model(plant, kw), dt=dt)
+
+
+def _smc_table() -> Table:
+    from ..controllers import SlidingModeController, SlidingModeParams
+
+    keys = keys_of(SlidingModeParams, exclude=("n_joints", "torque_constant"),
+                   defaults={"lam": 10.0, "k_s": 3.0, "phi": 0.05, "voltage_limit": _VLIM})
+    use = own("use_model", Bool(), True, "Add the nominal model's equivalent control")
+    return Table("controller", {"kind": _kind_key(), **keys, "model_payload_mass": _PAYLOAD, "use_model": use},
+                 owner=SlidingModeController.__name__,
+                 doc="Slotine & Li's boundary-layer sliding-mode controller (mrafsc.controllers."
+                 "SlidingModeController).")
+
+
+def _build_smc(kw: dict[str, Any], plant: Any, dt: float) -> Any:
+    from ..controllers import SlidingModeController, SlidingModeParams, drive_torque_constant
+
+    params = {k: v for k, v in kw.items() if k not in ("kind", "model_payload_mass", "use_model")}
+    for k, v in (("lam", 10.0), ("k_s", 3.0), ("phi", 0.05)):
+        params.setdefault(k, v)
+    params.setdefault("voltage_limit", np.asarray(plant.voltage_limit, dtype=float))
+    p = keyed("controller", SlidingModeParams, n_joints=plant.n_joints,
+              torque_constant=drive_torque_constant(plant), **params)
+    model = _nominal_model(plant, kw) if kw.get("use_model", True) else None
+    return keyed("controller", SlidingModeController, p, dt=dt, model=model)
+
+
+#: ``kind`` -> :class:`ControllerKind`.
+CONTROLLER_KINDS: dict[str, ControllerKind] = {
+    "mrafsc": ControllerKind("mrafsc", _mrafsc_table, _build_mrafsc),
+    "siso": ControllerKind("siso", lambda: _mrafsc_table(siso=True),
+                           lambda kw, plant, dt: _build_mrafsc(kw, plant, dt, siso=True)),
+    "pd": ControllerKind("pd", _pd_table, _build_pd),
+    "computed_torque": ControllerKind("computed_torque", _ct_table, _build_ct),
+    "smc": ControllerKind("smc", _smc_table, _build_smc),
+}
+
+
+def controller_table(kind: str) -> Table:
+    """The table of one controller kind."""
+    return CONTROLLER_KINDS[kind].table()
+
+
+def read_controller(t: Mapping[str, Any], plant: Any) -> tuple[str, dict[str, Any]]:
+    """``(kind, checked values)`` of a ``[controller]`` table."""
+    kind = t.get("kind", "mrafsc")
+    Choice(options=tuple(CONTROLLER_KINDS)).read(kind, "controller", "kind")
+    if kind == "siso" and t.get("form", "siso") != "siso":
+        raise ValueError(f"[controller] kind = 'siso' means form = 'siso'; remove the 'form' key. "
+                         f"Got form = {short(t.get('form'))}.")
+    return kind, controller_table(kind).read(t, "controller", n=int(plant.n_joints))
+
+
+def controller_from_config(
+    t: Mapping[str, Any], plant: Any, dt: float, *, check: Callable[[Any], None] | None = None
+) -> Any:
+    """Build the controller of a ``[controller]`` table for ``plant`` at control period ``dt`` (s).
+
+    ``check(params)`` is called with the MRAFSC's parameters before its rule base is built
+    (the scenario's cost limits).
+    """
+    kind, kw = read_controller(t, plant)
+    out = CONTROLLER_KINDS[kind].build(kw, plant, dt)
+    if kind in ("mrafsc", "siso"):
+        from ..controllers.mrafsc import MRAFSC
+
+        if check is not None:
+            check(out)
+        return keyed("controller", MRAFSC, out, dt=dt)
+    return out
+
+
+def baselines_from_config(kind: str, kw: Mapping[str, Any], plant: Any, dt: float) -> Any:
+    """A baseline controller (``pd``, ``computed_torque``, ``smc``) from a ``[controller]`` table
+    without its ``kind`` key."""
+    return controller_from_config({"kind": kind, **kw}, plant, dt)

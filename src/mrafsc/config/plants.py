@@ -1,0 +1,181 @@
+"""The ``[plant]`` and ``[sensor]`` tables.
+
+Plant models are a registry, :data:`PLANT_MODELS`: ``model = "<name>"`` selects a
+:class:`PlantModel`, whose table is derived from the constructor it calls and whose builder
+turns the checked values into a plant. A new model is one more entry.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .schema import Key, Nested, Table, keys_of, own
+from .values import Bool, Choice, Real, RealOrVector, Str
+
+__all__ = ["PlantModel", "PLANT_MODELS", "plant_from_config", "encoder_from_config", "sensor_table",
+           "disturbance_table", "keyed"]
+
+
+def keyed(section: str, fn: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
+    """Call a constructor; its ValueError/TypeError gets the table's name in front."""
+    try:
+        return fn(*args, **kwargs)
+    except (ValueError, TypeError) as exc:
+        raise type(exc)(f"[{section}] {exc}") from None
+
+
+@dataclass(frozen=True)
+class PlantModel:
+    """One ``model`` of ``[plant]``: its table (for ``n`` joints, None if not yet known) and builder."""
+
+    name: str
+    doc: str
+    table: Callable[[int | None], Table]
+    build: Callable[[dict[str, Any], Path | None], Any]
+    #: Joint count from the raw table before the plant is built (vector lengths), or None.
+    n_joints: Callable[[Mapping[str, Any]], int | None]
+
+
+# ------------------------------------------------------------------------------ disturbance
+def disturbance_table() -> Table:
+    """``[plant.disturbance]``: tau_d(t) = bias + amplitude sin(omega t) (Eq. 8)."""
+    keys = {
+        "amplitude": own("amplitude", RealOrVector(), 0.0, "Amplitude of the sinusoidal disturbance torque",
+                         "N m"),
+        "omega": own("omega", Real(), 0.0, "Angular frequency of the disturbance", "rad/s"),
+        "bias": own("bias", RealOrVector(), 0.0, "Constant disturbance torque", "N m"),
+    }
+    return Table("plant.disturbance", keys, doc="A disturbance torque tau_d(t) = bias + amplitude "
+                 "sin(omega t) of Eq. (8), opposing the drives; one value for every joint or one per joint.")
+
+
+def _disturbance(d: Mapping[str, Any], n: int) -> Callable[[float, np.ndarray], np.ndarray]:
+    from .._validation import as_vector, check_scalar
+
+    o = "[plant.disturbance]"
+    amp = np.array(as_vector(d.get("amplitude", 0.0), "amplitude", n, owner=o, broadcast=True))
+    omega = check_scalar(d.get("omega", 0.0), "omega", owner=o)
+    bias = np.array(as_vector(d.get("bias", 0.0), "bias", n, owner=o, broadcast=True))
+
+    def tau_d(t: float, x: np.ndarray) -> np.ndarray:
+        return bias + amp * np.sin(omega * t)
+
+    return tau_d
+
+
+def _model_key(name: str) -> Key:
+    return own("model", Choice(options=tuple(PLANT_MODELS)), "puma560",
+               f"Plant model: {', '.join(repr(m) for m in PLANT_MODELS)} (this table: {name!r})")
+
+
+def _disturbance_key() -> Key:
+    return own("disturbance", Nested(table=disturbance_table()), None,
+               "Disturbance torque table [plant.disturbance]; default none")
+
+
+# ------------------------------------------------------------------------------ puma560
+def _puma_table(n: int | None = None) -> Table:
+    from ..plants import Puma560
+
+    keys = {"model": _model_key("puma560"), **keys_of(Puma560, exclude=("disturbance",)),
+            "disturbance": _disturbance_key()}
+    return Table("plant", keys, owner="Puma560",
+                 doc="The PUMA 560's joints 1-3, wrist locked (mrafsc.plants.Puma560).")
+
+
+def _build_puma(kw: dict[str, Any], base_dir: Path | None) -> Any:
+    from ..plants import Puma560
+
+    kw = {k: v for k, v in kw.items() if k != "model"}
+    if "disturbance" in kw:
+        kw["disturbance"] = _disturbance(kw["disturbance"], 3)
+    return keyed("plant", Puma560, **kw)
+
+
+# ------------------------------------------------------------------------------ urdf
+_URDF_DEFAULTS = {
+    "torque_limit": "the URDF <limit effort>",
+    "gear_ratio": "ones",
+    "motor_inertia": "zeros",
+    "ee_frame": "the tip of the chain",
+}
+
+
+def _urdf_table(n: int | None = None) -> Table:
+    from ..plants import Arm, Drives, load_urdf_arm
+    from ..plants.arm import DRIVE_FIELDS
+
+    arm = keys_of(load_urdf_arm, exclude=("drives", "payload", "disturbance"), docs_from=(Arm,),
+                  types={"path": Str()}, defaults=_URDF_DEFAULTS)
+    drive = keys_of(Drives, exclude=("enabled_friction",), defaults=_URDF_DEFAULTS)
+    keys = {"model": _model_key("urdf"), **arm, **{k: v for k, v in drive.items() if k in DRIVE_FIELDS},
+            "disturbance": _disturbance_key()}
+    return Table("plant", keys, owner="load_urdf_arm",
+                 doc="Any fixed-base URDF arm (mrafsc.plants.load_urdf_arm); per-joint lists have one "
+                 "value per entry of 'joints'.")
+
+
+def _urdf_n(t: Mapping[str, Any]) -> int | None:
+    joints = t.get("joints")
+    return len(joints) if isinstance(joints, list) and joints else None
+
+
+def _build_urdf(kw: dict[str, Any], base_dir: Path | None) -> Any:
+    from ..plants import load_urdf_arm
+    from ..plants.robots import resolve_urdf_path
+
+    try:  # "example-robot-data:<file>" / "mrafsc:<file>" or an ordinary path (relative to the file)
+        path = resolve_urdf_path(kw["path"], base_dir=base_dir)
+    except (TypeError, FileNotFoundError) as exc:
+        raise type(exc)(f"[plant] 'path': {exc}") from None
+    n = len(kw["joints"])
+    kw = {k: v for k, v in kw.items() if k not in ("model", "path")}
+    if "disturbance" in kw:
+        kw["disturbance"] = _disturbance(kw["disturbance"], n)
+    return keyed("plant", load_urdf_arm, path=str(path), **kw)
+
+
+#: ``model`` name -> :class:`PlantModel`.
+PLANT_MODELS: dict[str, PlantModel] = {
+    "puma560": PlantModel("puma560", "The PUMA 560 (joints 1-3)", _puma_table, _build_puma, lambda t: 3),
+    "urdf": PlantModel("urdf", "A URDF arm", _urdf_table, _build_urdf, _urdf_n),
+}
+
+
+def plant_from_config(t: Mapping[str, Any], *, base_dir: Path | None = None) -> Any:
+    """Build the plant of a ``[plant]`` table (``model`` selects the entry of :data:`PLANT_MODELS`)."""
+    model = t.get("model", "puma560")
+    Choice(options=tuple(PLANT_MODELS)).read(model, "plant", "model")
+    entry = PLANT_MODELS[model]
+    n = entry.n_joints(t)
+    kw = entry.table(n).read(t, "plant", n=n)
+    return entry.build(kw, base_dir)
+
+
+# ------------------------------------------------------------------------------ sensor
+def sensor_table() -> Table:
+    """``[sensor]``: the encoders (mrafsc.plants.Encoder)."""
+    from ..plants import Encoder
+
+    keys = {"enabled": own("enabled", Bool(), True, "Measure through encoders; false feeds the true angles"),
+            **keys_of(Encoder, defaults={"gear_ratio": "the plant's drives"})}
+    return Table("sensor", keys, owner="Encoder", doc="Quantized, optionally noisy and delayed joint "
+                 "angles (mrafsc.plants.Encoder).")
+
+
+def encoder_from_config(t: Mapping[str, Any], plant: Any) -> Any:
+    """The :class:`~mrafsc.plants.Encoder` of a ``[sensor]`` table, or None if ``enabled = false``."""
+    from ..plants import Encoder
+
+    n = int(plant.n_joints)
+    kw = sensor_table().read(t, "sensor", n=n)
+    if not kw.pop("enabled", True):
+        return None
+    if "gear_ratio" not in kw:
+        kw["gear_ratio"] = plant.drives.gear_ratio if hasattr(plant, "drives") else np.ones(n)
+    return keyed("sensor", Encoder, **kw)
