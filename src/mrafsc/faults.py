@@ -167,7 +167,7 @@ class EncoderFreeze(_Fault):
     Parameters
     ----------
     start : float
-        s, >= 0.
+        Time the encoder stops updating (s, >= 0).
     samples : int
         Number of frozen control periods, >= 1.
     joint_indices : sequence of int, optional
@@ -214,7 +214,7 @@ class Spikes(_Fault):
         (> 0) between ``start`` and ``stop``, drawn from the run's rng. Give ``times`` or
         ``rate``, not both.
     magnitude : float
-        rad, > 0.
+        Size of each spike (rad, > 0).
     sign : {"positive", "negative", "random"}
         Sign of each spike; "random" draws it (per joint) from the run's rng.
     start, stop : float
@@ -292,8 +292,9 @@ class DriveDropout(_Fault):
     Parameters
     ----------
     start, duration : float
-        s; ``start`` >= 0, ``duration`` > 0.
+        Start (s, >= 0) and length (s, > 0) of the failure.
     mode : {"zero", "saturate"}
+        "zero": the amplifier is off, "saturate": stuck at full output.
     joint_indices : sequence of int, optional
         0-based joints; None = every joint.
     """
@@ -348,7 +349,7 @@ class PayloadDrop(_Fault):
     Parameters
     ----------
     time : float
-        s, > the plant's payload attach time.
+        Time the payload leaves the arm (s, > the plant's payload attach time).
     mass : float, optional
         kg, > 0: the payload carried until ``time`` (at the plant's payload offset, e.g. 0.1 m
         beyond the PUMA's wrist centre). Default: the plant's own payload (``[plant]
@@ -411,7 +412,7 @@ class Impulse(_Fault):
     torque : float or sequence of float
         N m, finite: one value for every listed joint, or one per listed joint.
     width : float
-        s, > 0.
+        Length of each pulse (s, > 0).
     joint_indices : sequence of int, optional
         0-based joints; None = every joint.
     """
@@ -493,10 +494,11 @@ class NaNMeasurement(_Fault):
     Parameters
     ----------
     start : float
-        s, >= 0.
+        First faulty measurement (s, >= 0).
     samples : int
-        >= 1.
+        Number of faulty control periods, >= 1.
     value : {"nan", "inf", "-inf"}
+        What the measurement reads on the faulty joints.
     joint_indices : sequence of int, optional
         0-based joints; None = every joint.
     """

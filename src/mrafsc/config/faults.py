@@ -8,6 +8,7 @@ Each kind's keys are the parameters of its class in :mod:`mrafsc.faults`, with `
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -32,7 +33,7 @@ def fault_table(kind: str) -> Table:
     if "joint_indices" in keys_of(cls):
         keys["joints"] = own("joints", IntList(), Described("every joint"),
                              "Joints the fault acts on, numbered from 1 (joint 1 is the base joint)")
-    doc = (cls.__doc__ or "").strip().split("\n\n")[0].replace("\n", " ")
+    doc = (inspect.getdoc(cls) or "").split("\n\n")[0].replace("\n", " ").replace("``", "")
     return Table(f"faults.{kind}", keys, owner=cls.__name__, doc=doc)
 
 

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from .schema import Key, Nested, Table, keys_of, own
+from .schema import Described, Key, Nested, Table, keys_of, own
 from .values import Bool, Choice, Real, RealOrVector, Str
 
 __all__ = ["PlantModel", "PLANT_MODELS", "plant_from_config", "encoder_from_config", "sensor_table",
@@ -69,8 +69,7 @@ def _disturbance(d: Mapping[str, Any], n: int) -> Callable[[float, np.ndarray], 
 
 
 def _model_key(name: str) -> Key:
-    return own("model", Choice(options=tuple(PLANT_MODELS)), "puma560",
-               f"Plant model: {', '.join(repr(m) for m in PLANT_MODELS)} (this table: {name!r})")
+    return own("model", Choice(options=tuple(PLANT_MODELS)), "puma560", f"Plant model ({name!r} for these keys)")
 
 
 def _disturbance_key() -> Key:
@@ -99,10 +98,10 @@ def _build_puma(kw: dict[str, Any], base_dir: Path | None) -> Any:
 
 # ------------------------------------------------------------------------------ urdf
 _URDF_DEFAULTS = {
-    "torque_limit": "the URDF <limit effort>",
-    "gear_ratio": "ones",
-    "motor_inertia": "zeros",
-    "ee_frame": "the tip of the chain",
+    "torque_limit": Described("the URDF <limit effort>"),
+    "gear_ratio": Described("ones"),
+    "motor_inertia": Described("zeros"),
+    "ee_frame": Described("the tip of the chain"),
 }
 
 
@@ -163,7 +162,7 @@ def sensor_table() -> Table:
     from ..plants import Encoder
 
     keys = {"enabled": own("enabled", Bool(), True, "Measure through encoders; false feeds the true angles"),
-            **keys_of(Encoder, defaults={"gear_ratio": "the plant's drives"})}
+            **keys_of(Encoder, defaults={"gear_ratio": Described("the plant's drives")})}
     return Table("sensor", keys, owner="Encoder", doc="Quantized, optionally noisy and delayed joint "
                  "angles (mrafsc.plants.Encoder).")
 

@@ -213,6 +213,9 @@ def unit_of(description: str) -> str:
     head = re.match(r"^\s*([^\s;,.]+(?: [^\s;,.]+)?)\s*[;,.]", description)
     if head and _UNIT.match(head.group(1)):
         return head.group(1)
+    first = re.match(r"^\s*([^\s;,.]+)\s", description)
+    if first and "/" in first.group(1) and _UNIT.match(first.group(1)):
+        return first.group(1)
     for group in re.findall(r"\(([^()]*)\)", re.sub(r"shape \([^()]*\)", "", description)):
         first = group.split(",")[0].strip()
         first = re.sub(r"^(joint|motor)[- ]side\s+", "", first)
