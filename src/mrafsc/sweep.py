@@ -59,7 +59,7 @@ from typing import Any
 
 import numpy as np
 
-from .config import merge, read_toml, reject_unknown, scenario_from_dict, short
+from .config import merge, read_toml, reject_unknown, scenario_from_dict
 from .io import atomic_save_npz, atomic_write_json, atomic_write_text, to_jsonable
 
 __all__ = [
