@@ -134,7 +134,7 @@ def _scan(text: str, source: str) -> None:
             depth += 1
             if depth > MAX_DEPTH:
                 raise ValueError(
-                    f"{source}: [{short(table, 60)}] {short(key, 60)} (line {line}): lists or inline tables are "
+                    f"{source}: [{_clip(table)}] {_clip(key)} (line {line}): lists or inline tables are "
                     f"nested more than {MAX_DEPTH} deep."
                 )
         elif c in "]}":
@@ -143,12 +143,16 @@ def _scan(text: str, source: str) -> None:
             digits += 1
             if digits > max_digits:
                 raise ValueError(
-                    f"{source}: [{short(table, 60)}] {short(key, 60)} (line {line}): a number with more than "
+                    f"{source}: [{_clip(table)}] {_clip(key)} (line {line}): a number with more than "
                     f"{max_digits} digits; numbers must be finite and at most 1e12 in magnitude."
                 )
         elif c != "_":
             digits = 0
         i += 1
+
+
+def _clip(text: str, limit: int = 60) -> str:
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def _escaped(text: str, j: int) -> bool:
