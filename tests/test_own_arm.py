@@ -147,7 +147,7 @@ def test_package_paths_resolve():
     assert p.is_file() and p.as_posix().endswith(UR5)
     assert resolve_urdf_path("mrafsc:puma560.urdf").name == "puma560.urdf"
     assert resolve_urdf_path("rel/arm.urdf", base_dir="/some/where") == Path("/some/where/rel/arm.urdf")
-    with pytest.raises(RobotDataNotFoundError, match="has no file 'nope.urdf'.*ur_description"):
+    with pytest.raises(RobotDataNotFoundError, match="has no file 'nope.urdf'.*Its robots: a1_description.*more"):
         resolve_urdf_path("example-robot-data:nope.urdf")
 
 

@@ -27,6 +27,7 @@ __all__ = [
     "check_scalar",
     "check_choice",
     "fmt_value",
+    "is_file",
 ]
 
 
@@ -40,6 +41,16 @@ def fmt_value(value: Any) -> str:
         return repr(value)
     text = repr(value)
     return text if len(text) <= 80 else text[:77] + "..."
+
+
+def is_file(path: Any) -> bool:
+    """``Path(path).is_file()``, False (not an OSError) for names the file system refuses."""
+    from pathlib import Path
+
+    try:
+        return Path(path).is_file()
+    except (OSError, ValueError):
+        return False
 
 
 def _where(owner: str | None) -> str:

@@ -22,6 +22,8 @@ from typing import Any
 
 __all__ = ["main", "build_parser", "prepare_out_dir"]
 
+_MAX_MESSAGE = 440  # characters of an error message (the line stays under 500)
+
 
 def prepare_out_dir(path: str | Path) -> Path:
     """Create the output folder (and parents) and check that it can be written."""
@@ -147,6 +149,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 1
     except (ValueError, TypeError, OSError, KeyError, MemoryError) as exc:
         msg = str(exc) if not isinstance(exc, KeyError) else f"missing key {exc}"
+        msg = " ".join(msg.split())  # one line, whatever a library put into its message
+        if len(msg) > _MAX_MESSAGE:
+            msg = msg[: _MAX_MESSAGE - 3] + "..."
         print(f"mrafsc {args.command}: error: {msg}", file=sys.stderr)
         return 2
 

@@ -59,7 +59,8 @@ from typing import Any
 
 import numpy as np
 
-from .config import merge, read_toml, reject_unknown, scenario_from_dict
+from ._validation import is_file
+from .config import merge, read_toml, reject_unknown, scenario_from_dict, short
 from .io import atomic_save_npz, atomic_write_json, atomic_write_text, to_jsonable
 
 __all__ = [
@@ -112,7 +113,10 @@ class ParameterInfo:
         """``value`` as float (int for integer keys) if finite and in range, else a ValueError."""
         if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
             raise ValueError(f"Parameter {self.key!r}: {what} must be a number. Got {value!r} instead.")
-        v = float(value)
+        try:
+            v = float(value)
+        except OverflowError:
+            v = math.inf
         if not math.isfinite(v):
             raise ValueError(f"Parameter {self.key!r}: {what} must be finite. Got {value!r} instead.")
         if self.integer and v != round(v):
@@ -160,7 +164,7 @@ def _check_key(key: str) -> ParameterInfo:
     if key not in PARAMETERS:
         near = difflib.get_close_matches(key, list(PARAMETERS), n=1, cutoff=0.5)
         hint = f"; did you mean {near[0]!r}?" if near else "."
-        raise ValueError(f"Unknown parameter key {key!r} in [parameters]{hint} "
+        raise ValueError(f"Unknown parameter key {short(key)} in [parameters]{hint} "
                          f"Supported keys: {', '.join(PARAMETERS)}.")
     return PARAMETERS[key]
 
@@ -284,17 +288,17 @@ class SweepSpec:
 def sweep_path(name: str) -> Path:
     """Path of a shipped sweep file by name (``example``, ``quick``)."""
     path = SWEEPS_DIR / f"{name.removesuffix('.toml')}.toml"
-    if not path.is_file():
+    if not is_file(path):
         names = sorted(p.stem for p in SWEEPS_DIR.glob("*.toml"))
         near = difflib.get_close_matches(name, names, n=1)
         hint = f"; did you mean {near[0]!r}?" if near else "."
-        raise ValueError(f"Unknown sweep {name!r}{hint} Shipped sweeps: {', '.join(names)}.")
+        raise ValueError(f"Unknown sweep {short(name)}{hint} Shipped sweeps: {', '.join(names)}.")
     return path
 
 
 def _resolve_config(path: str | Path) -> Path:
     p = Path(path)
-    if p.is_file():
+    if is_file(p):
         return p
     if p.parent == Path(".") and not p.exists():
         try:
@@ -314,14 +318,14 @@ def load_sweep(path: str | Path) -> SweepSpec:
 
 def _resolve_base(base: Any, variant: Any, base_dir: Path | None) -> tuple[dict[str, Any], Path | None]:
     if not isinstance(base, str) or not base:
-        raise ValueError(f"[sweep] 'base' must be a shipped case name or a scenario TOML path. Got {base!r}.")
+        raise ValueError(f"[sweep] 'base' must be a shipped case name or a scenario TOML path. Got {short(base)}.")
     from .experiments.runner import scenario_path
 
     if base.endswith(".toml") or "/" in base or os.sep in base:
         p = Path(base)
         if not p.is_absolute() and base_dir is not None:
             p = base_dir / p
-        if not p.is_file():
+        if not is_file(p):
             raise ValueError(f"[sweep] 'base': the scenario file {str(p)!r} does not exist.")
     else:
         p = scenario_path(base)
@@ -334,7 +338,7 @@ def _resolve_base(base: Any, variant: Any, base_dir: Path | None) -> tuple[dict[
         if variant not in variants:
             near = difflib.get_close_matches(str(variant), list(variants), n=1)
             hint = f"; did you mean {near[0]!r}?" if near else "."
-            raise ValueError(f"[sweep] 'variant' {variant!r} is not a variant of {base!r}{hint} "
+            raise ValueError(f"[sweep] 'variant' {short(variant)} is not a variant of {short(base)}{hint} "
                              f"Variants: {', '.join(variants) or 'none'}.")
         v = dict(variants[variant])
         v.pop("label", None)
@@ -345,56 +349,63 @@ def _resolve_base(base: Any, variant: Any, base_dir: Path | None) -> tuple[dict[
 def _number_list(value: Any, key: str, what: str, length: int | None = None) -> list[Any]:
     if not isinstance(value, (list, tuple)) or (length is not None and len(value) != length) or not value:
         need = f"a list of {length} numbers" if length else "a non-empty list of numbers"
-        raise ValueError(f"Parameter {key!r}: {what} must be {need}. Got {value!r} instead.")
+        raise ValueError(f"Parameter {short(key)}: {what} must be {need}. Got {short(value)} instead.")
     for v in value:
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(float(v)):
-            raise ValueError(f"Parameter {key!r}: {what} must hold finite numbers. Got {value!r} instead.")
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not _finite(v):
+            raise ValueError(f"Parameter {short(key)}: {what} must hold finite numbers. Got {short(value)} instead.")
     return list(value)
+
+
+def _finite(v: float) -> bool:
+    try:
+        return math.isfinite(float(v))
+    except OverflowError:
+        return False
 
 
 def _parse_parameter(key: str, value: Any, mode: str) -> Parameter:
     info = _check_key(key)
     if mode == "grid":
         if isinstance(value, Mapping):
-            reject_unknown(value, GRID_KINDS, f"parameters.{key!r} (grid)")
+            reject_unknown(value, GRID_KINDS, f"parameters.{short(key)} (grid)")
             if len(value) != 1:
-                raise ValueError(f"Parameter {key!r}: give one of {', '.join(GRID_KINDS)} "
+                raise ValueError(f"Parameter {short(key)}: give one of {', '.join(GRID_KINDS)} "
                                  "or a list of values.")
             (kind, args), = value.items()
             lo, hi, num = _number_list(args, key, kind, 3)
             if num != int(num) or num < 1:
-                raise ValueError(f"Parameter {key!r}: {kind} needs a whole number of points >= 1. "
-                                 f"Got {num!r}.")
+                raise ValueError(f"Parameter {short(key)}: {kind} needs a whole number of points >= 1. "
+                                 f"Got {short(num)}.")
             if kind == "geomspace" and (lo <= 0 or hi <= 0):
-                raise ValueError(f"Parameter {key!r}: geomspace needs lo > 0 and hi > 0. Got {args!r}.")
+                raise ValueError(f"Parameter {short(key)}: geomspace needs lo > 0 and hi > 0. Got {short(args)}.")
             fn = np.linspace if kind == "linspace" else np.geomspace
             vals = fn(float(lo), float(hi), int(num)).tolist()
         elif isinstance(value, (list, tuple)):
             vals = _number_list(value, key, "grid values")
         else:
-            raise ValueError(f"Parameter {key!r}: in grid mode give a list of values or "
-                             f"{{ linspace = [lo, hi, num] }}. Got {value!r} instead.")
+            raise ValueError(f"Parameter {short(key)}: in grid mode give a list of values or "
+                             f"{{ linspace = [lo, hi, num] }}. Got {short(value)} instead.")
         return Parameter(key, "grid", values=tuple(info.check(v, "grid value") for v in vals))
     if not isinstance(value, Mapping):
-        raise ValueError(f"Parameter {key!r}: in random mode give a distribution table, one of "
-                         f"{', '.join(f'{{ {k} = [...] }}' for k in RANDOM_KINDS)}. Got {value!r} instead.")
+        raise ValueError(f"Parameter {short(key)}: in random mode give a distribution table, one of "
+                         f"{', '.join(f'{{ {k} = [...] }}' for k in RANDOM_KINDS)}. Got {short(value)} instead.")
     kinds = [k for k in value if k in RANDOM_KINDS]
     extra = [k for k in value if k not in RANDOM_KINDS and k != "truncate"]
     if extra:
         near = difflib.get_close_matches(str(extra[0]), [*RANDOM_KINDS, "truncate"], n=1, cutoff=0.5)
         hint = f"; did you mean {near[0]!r}?" if near else "."
-        raise ValueError(f"Parameter {key!r}: unknown distribution {extra[0]!r}{hint} "
+        raise ValueError(f"Parameter {short(key)}: unknown distribution {short(extra[0])}{hint} "
                          f"Distributions: {', '.join(RANDOM_KINDS)}.")
     if len(kinds) != 1:
-        raise ValueError(f"Parameter {key!r}: give exactly one distribution ({', '.join(RANDOM_KINDS)}). "
-                         f"Got {value!r} instead.")
+        raise ValueError(f"Parameter {short(key)}: give exactly one distribution ({', '.join(RANDOM_KINDS)}). "
+                         f"Got {short(value)} instead.")
     kind = kinds[0]
     args = value[kind]
     truncate = value.get("truncate")
     if truncate is not None and kind != "normal":
-        raise ValueError(f"Parameter {key!r}: 'truncate' applies to a normal distribution only.")
+        raise ValueError(f"Parameter {short(key)}: 'truncate' applies to a normal distribution only.")
     if info.integer and kind not in ("choice", "integers"):
-        raise ValueError(f"Parameter {key!r} takes integers: use {{ integers = [lo, hi] }} or "
+        raise ValueError(f"Parameter {short(key)} takes integers: use {{ integers = [lo, hi] }} or "
                          f"{{ choice = [...] }}, not {kind!r}.")
     if kind == "choice":
         vals = tuple(info.check(v, "choice value") for v in _number_list(args, key, "choice"))
@@ -403,32 +414,36 @@ def _parse_parameter(key: str, value: Any, mode: str) -> Parameter:
     if kind == "normal":
         mu, sd = float(lo), float(hi)
         if sd <= 0:
-            raise ValueError(f"Parameter {key!r}: normal = [mu, sd] needs sd > 0. Got sd = {sd!r}.")
+            raise ValueError(f"Parameter {short(key)}: normal = [mu, sd] needs sd > 0. Got sd = {short(sd)}.")
         if truncate is not None:
             a, b = (info.check(v, "truncate bound") for v in _number_list(truncate, key, "truncate", 2))
             if not a < b:
-                raise ValueError(f"Parameter {key!r}: truncate = [lo, hi] needs lo < hi. Got {truncate!r}.")
+                raise ValueError(f"Parameter {short(key)}: truncate = [lo, hi] needs lo < hi. Got {short(truncate)}.")
             z = (min(abs(a - mu), abs(b - mu)) / sd) if not (a <= mu <= b) else 0.0
             if z > 5.0:
-                raise ValueError(f"Parameter {key!r}: truncate {truncate!r} lies more than 5 sd "
+                raise ValueError(f"Parameter {short(key)}: truncate {short(truncate)} lies more than 5 sd "
                                  f"from mu = {mu:g}.")
+            kept = 0.5 * (math.erf((b - mu) / (sd * math.sqrt(2.0))) - math.erf((a - mu) / (sd * math.sqrt(2.0))))
+            if not kept >= 1e-3:  # rejection sampling would draw more than 1,000 values per kept one
+                raise ValueError(f"Parameter {short(key)}: truncate {short(truncate)} keeps {kept:.3g} of "
+                                 f"normal = [{mu:g}, {sd:g}]; at least 0.001 is needed (a smaller sd).")
             return Parameter(key, kind, args=(mu, sd), truncate=(float(a), float(b)))
         return Parameter(key, kind, args=(mu, sd))
     lo_v = info.check(lo, f"{kind} lower bound")
     hi_v = info.check(hi, f"{kind} upper bound")
     if kind == "integers":
         if not float(lo).is_integer() or not float(hi).is_integer():
-            raise ValueError(f"Parameter {key!r}: integers = [lo, hi] needs whole numbers. Got {args!r}.")
+            raise ValueError(f"Parameter {short(key)}: integers = [lo, hi] needs whole numbers. Got {short(args)}.")
         lo_v, hi_v = int(lo), int(hi)
         if lo_v > hi_v:
-            raise ValueError(f"Parameter {key!r}: integers = [lo, hi] needs lo <= hi. Got {args!r}.")
+            raise ValueError(f"Parameter {short(key)}: integers = [lo, hi] needs lo <= hi. Got {short(args)}.")
         info.check(lo_v, "integers lower bound")
         info.check(hi_v, "integers upper bound")
         return Parameter(key, kind, args=(lo_v, hi_v))
     if not lo_v < hi_v:
-        raise ValueError(f"Parameter {key!r}: {kind} = [lo, hi] needs lo < hi. Got {args!r}.")
+        raise ValueError(f"Parameter {short(key)}: {kind} = [lo, hi] needs lo < hi. Got {short(args)}.")
     if kind == "loguniform" and lo_v <= 0:
-        raise ValueError(f"Parameter {key!r}: loguniform needs lo > 0. Got {args!r}.")
+        raise ValueError(f"Parameter {short(key)}: loguniform needs lo > 0. Got {short(args)}.")
     return Parameter(key, kind, args=(float(lo_v), float(hi_v)))
 
 
@@ -523,19 +538,19 @@ def sweep_from_dict(data: Mapping[str, Any], *, name: str = "sweep",
                          "TOML path).")
     mode = sw.get("mode", "random")
     if mode not in MODES:
-        raise ValueError(f"[sweep] 'mode' must be one of {', '.join(MODES)}. Got {mode!r} instead.")
+        raise ValueError(f"[sweep] 'mode' must be one of {', '.join(MODES)}. Got {short(mode)} instead.")
     engine = sw.get("engine", "auto")
     if engine not in ENGINES:
-        raise ValueError(f"[sweep] 'engine' must be one of {', '.join(ENGINES)}. Got {engine!r} instead.")
+        raise ValueError(f"[sweep] 'engine' must be one of {', '.join(ENGINES)}. Got {short(engine)} instead.")
     seed = sw.get("seed", 0)
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ValueError(f"[sweep] 'seed' must be an integer >= 0. Got {seed!r} instead.")
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= 2**63 - 1:
+        raise ValueError(f"[sweep] 'seed' must be an integer in [0, 2**63 - 1]. Got {short(seed)} instead.")
     chunk = sw.get("chunk_size", _DEFAULT_CHUNK)
     if isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1:
-        raise ValueError(f"[sweep] 'chunk_size' must be an integer >= 1. Got {chunk!r} instead.")
+        raise ValueError(f"[sweep] 'chunk_size' must be an integer >= 1. Got {short(chunk)} instead.")
     desc = sw.get("description", "")
     if not isinstance(desc, str):
-        raise ValueError(f"[sweep] 'description' must be a string. Got {desc!r} instead.")
+        raise ValueError(f"[sweep] 'description' must be a string. Got {short(desc)} instead.")
     raw = data.get("parameters", {})
     if not isinstance(raw, Mapping) or not raw:
         raise ValueError("The sweep file needs a non-empty [parameters] table "
@@ -551,7 +566,7 @@ def sweep_from_dict(data: Mapping[str, Any], *, name: str = "sweep",
             raise ValueError("The key 'n' in [sweep] is required with mode = 'random' (number of runs).")
         n = sw["n"]
         if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-            raise ValueError(f"[sweep] 'n' must be an integer >= 1. Got {n!r} instead.")
+            raise ValueError(f"[sweep] 'n' must be an integer >= 1. Got {short(n)} instead.")
     if n > MAX_RUNS:
         raise ValueError(f"The sweep has {n} runs; at most {MAX_RUNS} are supported.")
     overrides = data.get("overrides", {})
@@ -573,7 +588,7 @@ def sweep_from_dict(data: Mapping[str, Any], *, name: str = "sweep",
             try:
                 scenario_from_dict(apply_parameters(base_data, {p.key: v}, n_joints), base_dir=scen_dir)
             except (ValueError, TypeError) as exc:
-                raise ValueError(f"Parameter {p.key!r} = {v!r} is refused by the scenario: {exc}") from exc
+                raise ValueError(f"Parameter {p.key!r} = {short(v)} is refused by the scenario: {exc}") from exc
     sim = scenario.simulation
     return SweepSpec(
         name=name, base=str(sw["base"]), base_data=base_data, base_dir=str(scen_dir) if scen_dir else None,

@@ -36,7 +36,11 @@ def read_toml(path: str | os.PathLike[str], *, what: str = "Scenario file") -> d
     """
     p = Path(path)
     name = short(str(p))
-    if not p.is_file():
+    try:
+        is_file = p.is_file()
+    except (OSError, ValueError):  # a name the file system refuses (too long, NUL)
+        is_file = False
+    if not is_file:
         raise FileNotFoundError(f"{what} {name} does not exist or is not a file.")
     try:
         size = p.stat().st_size

@@ -81,11 +81,12 @@ def _repr(value: Any, depth: int, limit: int) -> str:
         return repr(value)
     if isinstance(value, int):
         if value.bit_length() > 200:
-            digits = math.floor(value.bit_length() * math.log10(2)) + 1
             sign = "-" if value < 0 else ""
-            # the leading digits without converting the whole number to text
-            lead = abs(value) >> max(value.bit_length() - 60, 0)
-            return f"{sign}{str(lead)[:8]}... (an integer of about {digits} digits)"
+            if value.bit_length() < 14000:  # within Python's integer-to-text limit
+                text = str(abs(value))
+                return f"{sign}{text[:8]}... (an integer of {len(text)} digits)"
+            digits = math.floor(value.bit_length() * math.log10(2)) + 1
+            return f"{sign}(an integer of about {digits} digits)"
         return repr(value)
     if isinstance(value, float):
         return repr(value)

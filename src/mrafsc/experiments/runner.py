@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from ..config import load_scenario, read_toml
+from ..config import load_scenario, read_toml, short
 from ..io import atomic_write_json
 
 __all__ = ["CASES_DIR", "scenario_path", "list_cases", "run_scenario_to_dir", "feasibility_of"]
@@ -19,13 +19,17 @@ CASES_DIR = Path(str(resources.files("mrafsc.experiments") / "cases"))
 def scenario_path(name: str) -> Path:
     """Path of a shipped case by name (``case1``, ``case3a``, ...)."""
     path = CASES_DIR / f"{name}.toml"
-    if not path.is_file():
+    try:
+        found = len(name) <= 200 and "/" not in name and path.is_file()
+    except OSError:  # a name the file system refuses (too long, NUL)
+        found = False
+    if not found:
         names = [n for n, _ in list_cases()]
         import difflib
 
         near = difflib.get_close_matches(name, names, n=1)
         hint = f"; did you mean {near[0]!r}?" if near else "."
-        raise ValueError(f"Unknown case {name!r}{hint} Shipped cases: {', '.join(names)}.")
+        raise ValueError(f"Unknown case {short(name)}{hint} Shipped cases: {', '.join(names)}.")
     return path
 
 

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from .._validation import FloatArray, as_vector, check_scalar, fmt_value
+from .._validation import FloatArray, as_vector, check_scalar, fmt_value, is_file
 
 __all__ = ["PointMass", "URDFRigidBody", "urdf_effort_limits", "tip_frame"]
 
@@ -71,7 +71,7 @@ def _check_path(path: Any, owner: str) -> Path:
             f"The 'path' parameter of {owner} must be a str or Path. Got {fmt_value(path)} instead."
         )
     p = Path(path)
-    if not p.is_file():
+    if not is_file(p):
         raise ValueError(
             f"The 'path' parameter of {owner} must be an existing URDF file. Got {fmt_value(str(p))} instead."
         )
@@ -425,7 +425,8 @@ class URDFRigidBody:
         if not model.existFrame(ee_frame):
             frames = ", ".join(dict.fromkeys(f.name for f in model.frames))
             raise ValueError(
-                f"The 'ee_frame' parameter of {_OWNER} names an unknown frame {ee_frame!r}. Frames: {frames}."
+                f"The 'ee_frame' parameter of {_OWNER} names an unknown frame {fmt_value(ee_frame)}. "
+                f"Frames: {fmt_value(frames)}."
             )
 
         arm = np.zeros(n) if armature is None else as_vector(armature, "armature", n, owner=_OWNER, low=0.0)
@@ -457,7 +458,8 @@ class URDFRigidBody:
         if not self.model.existFrame(pm.frame):
             frames = ", ".join(dict.fromkeys(f.name for f in self.model.frames))
             raise ValueError(
-                f"The 'frame' parameter of PointMass names an unknown frame {pm.frame!r}. Frames: {frames}."
+                f"The 'frame' parameter of PointMass names an unknown frame {fmt_value(pm.frame)}. "
+                f"Frames: {fmt_value(frames)}."
             )
         frame = self.model.frames[self.model.getFrameId(pm.frame)]
         joint = frame.parentJoint

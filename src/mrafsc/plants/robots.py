@@ -21,7 +21,7 @@ import sys
 from pathlib import Path, PurePosixPath
 from typing import Any
 
-from .._validation import fmt_value
+from .._validation import fmt_value, is_file
 
 __all__ = [
     "EXAMPLE_ROBOT_DATA",
@@ -102,13 +102,19 @@ def example_robot_data_path(relative: str) -> Path:
         )
     root = example_robot_data_dir()
     path = root / relative.strip("/")
-    if not path.is_file():
+    if not is_file(path):
         robots = sorted(p.name for p in root.iterdir() if p.is_dir())
         raise RobotDataNotFoundError(
-            f"The package {EXAMPLE_ROBOT_DATA!r} (robots folder {str(root)!r}) has no file {relative!r}. "
-            f"Its robots: {', '.join(robots)}."
+            f"The package {EXAMPLE_ROBOT_DATA!r} (robots folder {str(root)!r}) has no file {fmt_value(relative)}. "
+            f"Its robots: {_some(robots)}."
         )
     return path
+
+
+def _some(names: list[str], k: int = 8) -> str:
+    """The first ``k`` names, and how many more."""
+    more = f" and {len(names) - k} more" if len(names) > k else ""
+    return ", ".join(names[:k]) + more
 
 
 def resolve_urdf_path(spec: Any, *, base_dir: str | Path | None = None) -> Path:
@@ -145,9 +151,9 @@ def resolve_urdf_path(spec: Any, *, base_dir: str | Path | None = None) -> Path:
         if scheme == EXAMPLE_ROBOT_DATA:
             return example_robot_data_path(rest)
         path = _MRAFSC_DATA / rest.strip("/")
-        if not path.is_file():
+        if not is_file(path):
             have = sorted(p.name for p in _MRAFSC_DATA.iterdir())
-            raise RobotDataNotFoundError(f"mrafsc packages no file {rest!r}; it has: {', '.join(have)}.")
+            raise RobotDataNotFoundError(f"mrafsc packages no file {fmt_value(rest)}; it has: {_some(have)}.")
         return path
     path = Path(spec)
     if not path.is_absolute() and base_dir is not None and not path.exists():
