@@ -23,7 +23,7 @@ def test_every_shipped_file_is_a_seed_and_loads_unmutated():
     seeds = _fuzz.seeds()
     assert {k for _, k, _ in seeds} == {"scenario", "sweep"}
     assert len(seeds) >= 8
-    for name, kind, text in seeds:
+    for name, _kind, text in seeds:
         assert parse_toml(_fuzz.dumps(parse_toml(text))) == parse_toml(text), name  # the writer round-trips
     for name, kind, _ in seeds:
         from importlib import resources
