@@ -379,7 +379,7 @@ def test_mjcf_scenario_errors(arm4):
         "controller": {"kind": "mrafsc"},
         "trajectory": {"kind": "sine", "amplitude": [0.3, 0.3], "omega": [2.0, 2.0]},
     }
-    with pytest.raises(ValueError, match="needs the keys 'path' and 'joints'"):
+    with pytest.raises(ValueError, match=r"Missing key 'joints' in \[plant\]"):
         scenario_from_dict({**base, "plant": {"model": "mjcf", "path": str(arm4)}})
     with pytest.raises(ValueError, match="Unknown key 'ee_frame' in \\[plant\\]"):
         scenario_from_dict({**base, "plant": {"model": "mjcf", "path": str(arm4), "joints": ["yaw"], "ee_frame": "x"}})

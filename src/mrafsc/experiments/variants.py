@@ -10,11 +10,10 @@ start from here.
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass
 from typing import Any
 
-from ..config import merge
+from ..config import merge, read_toml
 from .runner import CASES_DIR
 
 __all__ = ["QUICK", "Case", "load_case", "scenario_dict"]
@@ -48,8 +47,7 @@ class Case:
 def load_case(name: str) -> Case:
     """Read a shipped case: its base scenario, its variants (label, overrides) and its [meta]."""
     path = CASES_DIR / f"{name}.toml"
-    with path.open("rb") as fh:
-        data = tomllib.load(fh)
+    data = read_toml(path, what="Case file")
     variants_raw = data.pop("variants", {})
     variants = {}
     for vname, v in variants_raw.items():
