@@ -1,0 +1,48 @@
+"""Tests for ``mrafsc sweep`` (mrafsc.sweep.command): exit codes, the shipped quick sweep.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+
+from mrafsc import sweep as sw
+from mrafsc.cli import main
+from mrafsc.sweep import run as sweep_run
+
+from .helpers import quick_dict, write_toml
+
+
+def test_cli_entry_point_serial_exits_0(tmp_path):
+    d = quick_dict()
+    d["sweep"]["engine"] = "python"
+    cfg = write_toml(tmp_path / "q.toml", d)
+    proc = subprocess.run([sys.executable, "-m", "mrafsc.cli", "sweep", "--config", str(cfg), "--out",
+                           str(tmp_path / "out"), "--workers", "0", "--no-progress"],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert "6/6 runs" in proc.stdout and "engine python 6" in proc.stdout
+    assert len(list((tmp_path / "out" / "chunks").glob("chunk_*.npz"))) == 3
+
+def test_cli_quick_exits_0_and_uses_the_best_engine(tmp_path, capsys, reference):
+    """``mrafsc sweep --config quick --out DIR`` (shipped file, engine auto), serial in-process."""
+    _, _, ref = reference
+    args = ["sweep", "--config", "quick", "--out", str(tmp_path), "--workers", "0", "--no-progress"]
+    assert main(args) == 0
+    assert "6/6 runs" in capsys.readouterr().out
+    res = sw.load_results(tmp_path)
+    mod, _ = sweep_run._fast_module()
+    assert res["engine"].tolist() == ["fast" if mod is not None else "python"] * 6
+    # the compiled loop reproduces the readable one to rounding
+    for k in ("rms_error_deg", "max_error_deg", "ee_rms_error_mm"):
+        np.testing.assert_allclose(res[k], ref[k], rtol=1e-6)
+
+def test_cli_bad_spec_exits_2(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[sweep]\nbase = "case1"\nn = 2\n[parameters]\n'
+                   '"plant.payload_mas" = { uniform = [0, 1] }\n')
+    assert main(["sweep", "--config", str(bad), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "plant.payload_mas" in err and "plant.payload_mass" in err and err.count("\n") == 1
