@@ -81,7 +81,8 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
     out = prepare_out_dir(args.out)
     return run_sweep_cli(
-        args.config, out, scheduler=args.scheduler, workers=args.workers, progress=not args.no_progress
+        args.config, out, scheduler=args.scheduler, workers=args.workers, progress=not args.no_progress,
+        engine=args.engine,
     )
 
 
@@ -123,7 +124,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--config", required=True, help="sweep TOML file")
     p.add_argument("--out", required=True, help="output folder (results stream here; rerun to resume)")
     p.add_argument("--scheduler", default=None, help="dask.distributed scheduler address (default: local)")
-    p.add_argument("--workers", type=int, default=None, help="local worker processes (default: cores)")
+    p.add_argument("--workers", type=int, default=None,
+                   help="local worker processes (default: cores; 0: serially in this process)")
+    p.add_argument("--engine", choices=("auto", "compiled", "python"), default=None,
+                   help="loop engine of every run (default: the file's [sweep] engine, else auto)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_sweep)
     return parser

@@ -1,5 +1,4 @@
-"""Tests for ``mrafsc sweep`` (mrafsc.sweep.command): exit codes, the shipped quick sweep.
-"""
+"""Tests for ``mrafsc sweep`` (mrafsc.sweep.command): exit codes, the shipped quick sweep."""
 
 from __future__ import annotations
 
@@ -7,12 +6,12 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 from mrafsc import sweep as sw
 from mrafsc.cli import main
-from mrafsc.sweep import run as sweep_run
 
-from .helpers import quick_dict, write_toml
+from .helpers import assert_same_rows, quick_dict, write_toml
 
 
 def test_cli_entry_point_serial_exits_0(tmp_path):
@@ -26,6 +25,7 @@ def test_cli_entry_point_serial_exits_0(tmp_path):
     assert "6/6 runs" in proc.stdout and "engine python 6" in proc.stdout
     assert len(list((tmp_path / "out" / "chunks").glob("chunk_*.npz"))) == 3
 
+
 def test_cli_quick_exits_0_and_uses_the_best_engine(tmp_path, capsys, reference):
     """``mrafsc sweep --config quick --out DIR`` (shipped file, engine auto), serial in-process."""
     _, _, ref = reference
@@ -33,11 +33,11 @@ def test_cli_quick_exits_0_and_uses_the_best_engine(tmp_path, capsys, reference)
     assert main(args) == 0
     assert "6/6 runs" in capsys.readouterr().out
     res = sw.load_results(tmp_path)
-    mod, _ = sweep_run._fast_module()
-    assert res["engine"].tolist() == ["fast" if mod is not None else "python"] * 6
+    assert res["engine"].tolist() == ["compiled"] * 6 and res["engine_reason"].tolist() == [""] * 6
     # the compiled loop reproduces the readable one to rounding
     for k in ("rms_error_deg", "max_error_deg", "ee_rms_error_mm"):
         np.testing.assert_allclose(res[k], ref[k], rtol=1e-6)
+
 
 def test_cli_bad_spec_exits_2(tmp_path, capsys):
     bad = tmp_path / "bad.toml"
@@ -46,3 +46,16 @@ def test_cli_bad_spec_exits_2(tmp_path, capsys):
     assert main(["sweep", "--config", str(bad), "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
     assert "plant.payload_mas" in err and "plant.payload_mass" in err and err.count("\n") == 1
+
+
+def test_cli_engine_option_overrides_the_file(tmp_path, capsys, reference):
+    _, _, ref = reference
+    args = ["sweep", "--config", "quick", "--out", str(tmp_path), "--workers", "0", "--no-progress",
+            "--engine", "python"]
+    assert main(args) == 0
+    assert "engine python 6" in capsys.readouterr().out
+    assert_same_rows(sw.load_results(tmp_path), ref)  # the same spec as the file with engine = "python"
+    with pytest.raises(SystemExit) as exc:
+        main(["sweep", "--config", "quick", "--out", str(tmp_path), "--engine", "fast"])
+    assert exc.value.code == 2
+    assert "invalid choice: 'fast'" in capsys.readouterr().err

@@ -1,5 +1,4 @@
-"""Tests for mrafsc.sweep.run: a chunk's rows equal the runs built cold, engines, divergence as a row.
-"""
+"""Tests for mrafsc.sweep.run: a chunk's rows equal the runs built cold, engines, divergence as a row."""
 
 from __future__ import annotations
 
@@ -16,6 +15,7 @@ from .helpers import python_quick, spec_from
 _METRIC_COLUMNS = ("rms_error_deg", "max_error_deg", "ee_rms_error_mm", "ee_max_error_mm", "chattering_tv",
                    "saturation_fraction", "theta_max_abs", "final_theta_norm", "joint_limit_violation")
 
+
 def _wide_quick(engine: str) -> sw.SweepSpec:
     """The quick sweep with every kind of per-run change of the example sweep (Phi, speed too)."""
     def mod(d):
@@ -23,11 +23,11 @@ def _wide_quick(engine: str) -> sw.SweepSpec:
         d["parameters"]["trajectory_speed"] = {"uniform": [0.8, 1.1]}
     return spec_from(mod, engine=engine)
 
+
 def _cold_rows(spec: sw.SweepSpec, engine: str) -> dict[str, np.ndarray]:
     """Each run the slow way: every per-process cache emptied first, the scenario built from its
-    dictionary, run through the public entry point (run_fast / Scenario.run), all its metrics."""
+    dictionary, run through the public entry point (Scenario.run), all its metrics."""
     from mrafsc.config import scenario_from_dict
-    from mrafsc.fast.closed_loop import run_fast
     from mrafsc.plants import clear_caches
 
     rows: dict[str, list] = {k: [] for k in _METRIC_COLUMNS}
@@ -36,18 +36,16 @@ def _cold_rows(spec: sw.SweepSpec, engine: str) -> dict[str, np.ndarray]:
         data = sw.apply_parameters(spec.base_data, spec.run_parameters(i), spec.n_joints)
         sc = scenario_from_dict(data, name=f"run{i}", base_dir=Path(spec.base_dir))
         with np.errstate(all="ignore"):
-            res = run_fast(sc, fallback=False) if engine == "fast" else sc.run(engine="python")
-        if engine == "fast":
-            assert res.meta["engine"] == "compiled"
+            res = sc.run(engine=engine)
+        assert res.meta["engine"] == engine
         m = res.metrics()
         for k in _METRIC_COLUMNS:
             rows[k].append(m[k])
     return {k: np.asarray(v) for k, v in rows.items()}
 
-@pytest.mark.parametrize("engine", ["python", "fast"])
+
+@pytest.mark.parametrize("engine", ["python", "compiled"])
 def test_chunks_equal_runs_built_cold_bit_for_bit_in_any_order(engine):
-    if engine == "fast" and sweep_run._fast_module()[0] is None:
-        pytest.skip("the compiled loop is not importable")
     spec = _wide_quick(engine)
     task = sweep_run.chunk_task(spec, 0)
     task = {**task, "indices": list(range(spec.n_runs)),
@@ -63,6 +61,7 @@ def test_chunks_equal_runs_built_cold_bit_for_bit_in_any_order(engine):
     for k in (*_METRIC_COLUMNS, "index", "plant_steps", "diverged"):
         assert np.array_equal(back[k][::-1], warm[k]), k
 
+
 def test_chunk_metrics_are_those_of_the_full_dictionary():
     from mrafsc.config import scenario_from_dict
 
@@ -76,6 +75,7 @@ def test_chunk_metrics_are_those_of_the_full_dictionary():
     assert list(res.metrics(keys=["wall_time_s", "rms_error_deg"])) == ["wall_time_s", "rms_error_deg"]
     with pytest.raises(ValueError, match="Unknown metric 'rms_err'"):
         res.metrics(keys=["rms_err"])
+
 
 def test_diverged_run_is_recorded_not_raised(tmp_path, monkeypatch):
     from mrafsc.config import Scenario
@@ -103,43 +103,70 @@ def test_diverged_run_is_recorded_not_raised(tmp_path, monkeypatch):
     assert [w["diverged"] for w in s["worst"]][: int(bad.sum())] == [True] * int(bad.sum())
     assert "| yes: The plant state became non-finite" in (tmp_path / "summary.md").read_text()
 
-class FakeFast:
-    """Stands in for mrafsc.fast.closed_loop: supports runs with friction_scale != 1.5."""
 
-    calls = 0
+def _with_fault(d):
+    """A fault in the base: the compiled loop has none, so every run has no compiled form."""
+    d["overrides"]["faults"] = {"encoder_freeze": {"start": 0.5, "samples": 2}}
 
-    @staticmethod
-    def supports_fast(scenario):
-        ok = float(scenario.source["plant"]["friction_scale"]) != 1.5
-        return ok, "" if ok else "friction_scale 1.5 (test)"
 
-    @classmethod
-    def simulate_fast(cls, scenario):  # the sweep calls it once supports_fast said yes
-        cls.calls += 1
-        return scenario.run(engine="python")
+def test_engine_columns_come_from_the_result_meta(monkeypatch):
+    """Each run is Scenario.run(engine=spec.engine); engine and engine_reason are its result's meta."""
+    from mrafsc.config import Scenario
 
-    run_fast = simulate_fast
+    real_run = Scenario.run
+    asked = []
 
-def test_engine_column_shows_fast_and_python_fallback(tmp_path, monkeypatch, reference):
-    _, _, ref = reference
-    monkeypatch.setattr(sweep_run, "_FAST", {"mod": FakeFast, "reason": ""})
-    spec = sw.load_sweep("quick")  # engine auto
-    sw.run_sweep(spec, tmp_path, workers=0, progress=False)
-    res = sw.load_results(tmp_path)
-    fast = res["param.plant.friction_scale"] != 1.5
-    assert res["engine"].tolist() == ["fast" if f else "python" for f in fast]
-    assert FakeFast.calls == int(fast.sum())
-    assert all("friction_scale 1.5" in r for r in res["engine_reason"][~fast])
-    for k in ("rms_error_deg", "max_error_deg"):  # the fake runs the readable loop
-        np.testing.assert_array_equal(res[k], ref[k])
+    def run(self, *, engine=None):  # runs with friction 1.5 on the readable loop, the others as asked
+        asked.append(engine)
+        return real_run(self, engine="python" if self.source["plant"]["friction_scale"] == 1.5 else engine)
 
-def test_engine_python_forces_the_loop(monkeypatch):
-    monkeypatch.setattr(sweep_run, "_FAST", {"mod": FakeFast, "reason": ""})
-    spec = spec_from(engine="python")
-    cols = sw.run_chunk({**sweep_run.chunk_task(spec, 0)})
+    monkeypatch.setattr(Scenario, "run", run)
+    spec = spec_from()  # engine auto
+    task = {**sweep_run.chunk_task(spec, 0), "indices": list(range(spec.n_runs)),
+            "params": {k: col.tolist() for k, col in spec.table.items()}}
+    cols = sw.run_chunk(task)
+    assert asked == ["auto"] * spec.n_runs
+    slow = spec.table["plant.friction_scale"] == 1.5
+    assert slow.any() and (~slow).any()
+    assert cols["engine"].tolist() == ["python" if f else "compiled" for f in slow]
+    assert cols["engine_reason"].tolist() == ["engine = 'python' was requested" if f else "" for f in slow]
+
+
+def test_auto_falls_back_to_python_with_the_simulators_reason():
+    spec = spec_from(_with_fault)  # engine auto
+    cols = sw.run_chunk(sweep_run.chunk_task(spec, 0))
+    assert cols["engine"].tolist() == ["python", "python"] and not cols["diverged"].any()
+    assert all("fault" in r for r in cols["engine_reason"])
+
+
+def test_engine_python_forces_the_loop():
+    cols = sw.run_chunk(sweep_run.chunk_task(spec_from(engine="python"), 0))
     assert cols["engine"].tolist() == ["python", "python"]
+    assert cols["engine_reason"].tolist() == ["engine = 'python' was requested"] * 2
 
-def test_engine_fast_without_fast_path_is_an_error(tmp_path, monkeypatch):
-    monkeypatch.setattr(sweep_run, "_FAST", {"mod": None, "reason": "fast path not importable (test)"})
-    with pytest.raises(ValueError, match="engine = 'fast'"):
-        sw.run_sweep(spec_from(engine="fast"), tmp_path, workers=0, progress=False)
+
+def test_engine_compiled_on_a_run_without_a_compiled_form_is_an_error(tmp_path):
+    with pytest.raises(ValueError, match=r"Run 0 with .*engine = 'compiled' was requested, but .*fault"):
+        sw.run_sweep(spec_from(_with_fault, engine="compiled"), tmp_path, workers=0, progress=False)
+    assert not list((tmp_path / "chunks").glob("chunk_*.npz"))
+
+
+def test_a_run_diverged_under_auto_has_no_engine(monkeypatch):
+    from mrafsc.config import Scenario
+
+    real_run = Scenario.run
+
+    def run(self, **kw):
+        if self.plant.payload_mass > 3.0:
+            raise FloatingPointError("The plant state became non-finite at t = 0.5 s (the arm ran away).")
+        return real_run(self, **kw)
+
+    monkeypatch.setattr(Scenario, "run", run)
+    spec = spec_from()  # engine auto
+    task = {**sweep_run.chunk_task(spec, 0), "indices": list(range(spec.n_runs)),
+            "params": {k: col.tolist() for k, col in spec.table.items()}}
+    cols = sw.run_chunk(task)
+    bad = spec.table["plant.payload_mass"] > 3.0
+    assert bad.any() and (~bad).any()
+    np.testing.assert_array_equal(cols["diverged"], bad)
+    assert cols["engine"].tolist() == ["" if b else "compiled" for b in bad]

@@ -28,6 +28,7 @@ def test_dask_local_cluster_via_cli_equals_serial(tmp_path, reference, capsys):
     for name in ("summary.md", "summary.json", "error_distribution.png", "worst_cases.png"):
         assert (tmp_path / "out" / name).is_file()
 
+
 def test_scheduler_address_resumes_a_serial_sweep(tmp_path, reference):
     """--scheduler ADDRESS: an in-process scheduler with one thread worker (cheap to start)."""
     from distributed import LocalCluster
@@ -40,6 +41,7 @@ def test_scheduler_address_resumes_a_serial_sweep(tmp_path, reference):
     assert rep.executor.startswith("dask scheduler") and rep.workers == 1
     assert (rep.chunks_skipped, rep.runs_executed) == (1, 4)
     assert_same_rows(sw.load_results(tmp_path), ref)
+
 
 def test_bad_worker_arguments(tmp_path):
     with pytest.raises(ValueError, match="--workers must be >= 0"):

@@ -1,5 +1,4 @@
-"""Tests for mrafsc.sweep.spec: the sweep file, its validation (ValueError naming the key), the run table.
-"""
+"""Tests for mrafsc.sweep.spec: the sweep file, its validation (ValueError naming the key), the run table."""
 
 from __future__ import annotations
 
@@ -26,6 +25,7 @@ def test_same_seed_gives_the_same_table_and_a_new_seed_another():
     lo, hi = 100.0, 500.0
     assert np.all((a.table["controller.eta"] >= lo) & (a.table["controller.eta"] <= hi))
 
+
 def test_grid_is_the_cartesian_product_last_key_fastest():
     def grid(d):
         d["sweep"].pop("n")
@@ -39,6 +39,7 @@ def test_grid_is_the_cartesian_product_last_key_fastest():
     assert spec.table["plant.friction_scale"].tolist() == [0.5, 1.0, 1.5, 0.5, 1.0, 1.5]
     with pytest.raises(ValueError, match="'n' applies to mode = 'random'"):
         spec_from(lambda d: d.update({"parameters": {"plant.payload_mass": [0.0]}}), mode="grid")
+
 
 def test_apply_parameters_sets_each_key():
     base = quick_dict()
@@ -58,8 +59,10 @@ def test_apply_parameters_sets_each_key():
     assert base["overrides"]["simulation"]["duration"] == 1.0  # the sweep's [overrides] reached the base
     assert spec.base_data["simulation"]["duration"] == 1.0 and spec.plant_steps_per_run == 1000
 
+
 def _param(key, value):
     return lambda d: d["parameters"].update({key: value})
+
 
 @pytest.mark.parametrize(("mod", "match"), [
     (_param("plant.payload_mas", {"uniform": [0, 1]}),
@@ -86,6 +89,7 @@ def test_bad_parameters_raise_valueerror_naming_the_key(mod, match):
     with pytest.raises(ValueError, match=match):
         spec_from(mod)
 
+
 @pytest.mark.parametrize(("sweep_keys", "match"), [
     ({"mdoe": "grid"}, r"Unknown key 'mdoe' in \[sweep\]; did you mean 'mode'"),
     ({"mode": "latin"}, r"'mode' must be one of"),
@@ -93,12 +97,14 @@ def test_bad_parameters_raise_valueerror_naming_the_key(mod, match):
     ({"chunk_size": 0}, r"'chunk_size'"),
     ({"seed": -1}, r"'seed'"),
     ({"engine": "gpu"}, r"'engine'"),
+    ({"engine": "fast"}, r"\[sweep\] 'engine' must be one of 'auto', 'compiled', 'python'\. Got 'fast' instead\."),
     ({"base": "case9"}, r"Unknown case 'case9'"),
     ({"variant": "nope"}, r"'variant' 'nope'"),
 ])
 def test_bad_sweep_table_raises(sweep_keys, match):
     with pytest.raises(ValueError, match=match):
         spec_from(**sweep_keys)
+
 
 def test_bad_sections_and_grid_values_raise():
     with pytest.raises(ValueError, match="Unknown key 'parameter'"):
@@ -114,6 +120,7 @@ def test_bad_sections_and_grid_values_raise():
         spec_from(grid({"controller.mu": {"uniform": [0.0, 0.1]}}), mode="grid")
     with pytest.raises(ValueError, match=r"'controller\.mu': linspace needs a whole number"):
         spec_from(grid({"controller.mu": {"linspace": [0.0, 0.1, 2.5]}}), mode="grid")
+
 
 def test_base_as_a_scenario_path_and_a_key_it_refuses(tmp_path):
     from mrafsc.experiments.runner import scenario_path
@@ -138,8 +145,19 @@ def test_base_as_a_scenario_path_and_a_key_it_refuses(tmp_path):
     with pytest.raises(ValueError, match="base scenario"):
         spec_from(lambda d: d["overrides"]["simulation"].update({"transient": 5.0}))
 
+
 def test_example_sweep_is_valid():
     spec = sw.load_sweep("example")
     assert spec.n_runs == 10_000 and spec.plant_steps_per_run == 12_000 and spec.n_chunks == 200
     assert set(spec.table) == {"plant.payload_mass", "plant.friction_scale", "controller.eta",
                                "controller.Phi", "trajectory_speed", "sensor.noise_std", "simulation.seed"}
+
+
+def test_engine_argument_overrides_the_file_and_is_validated():
+    assert sw.load_sweep("quick").engine == "auto"
+    for engine in ("compiled", "python"):
+        spec = sw.load_sweep("quick", engine=engine)
+        assert spec.engine == engine and spec.canonical()["engine"] == engine
+    assert sw.load_sweep("quick", engine="python").hash == spec_from(engine="python").hash
+    with pytest.raises(ValueError, match=r"\[sweep\] 'engine' must be one of .* Got 'fast' instead"):
+        sw.load_sweep("quick", engine="fast")

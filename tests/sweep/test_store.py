@@ -1,5 +1,4 @@
-"""Tests for mrafsc.sweep.store: resume, and folders that hold another sweep or no manifest.
-"""
+"""Tests for mrafsc.sweep.store: resume, and folders that hold another sweep or no manifest."""
 
 from __future__ import annotations
 
@@ -27,10 +26,12 @@ def test_resume_runs_only_missing_chunks_and_equals_uninterrupted(tmp_path, refe
     assert (r4.runs_executed, r4.chunks_executed, r4.executor) == (0, 0, "none")
     assert_same_rows(sw.load_results(tmp_path), ref)
 
+
 def test_a_different_spec_into_the_same_folder_is_refused(tmp_path):
     sw.run_sweep(python_quick(), tmp_path, workers=0, progress=False, max_chunks=1)
     with pytest.raises(ValueError, match="different sweep"):
         sw.run_sweep(spec_from(seed=99), tmp_path, workers=0, progress=False)
+
 
 def test_chunks_without_manifest_are_refused(tmp_path):
     (tmp_path / "chunks").mkdir()

@@ -1,5 +1,4 @@
-"""Tests for mrafsc.sweep.summary: the rows, tables and figures of a finished sweep.
-"""
+"""Tests for mrafsc.sweep.summary: the rows, tables and figures of a finished sweep."""
 
 from __future__ import annotations
 

@@ -12,9 +12,12 @@ __all__ = ["run_sweep_cli"]
 
 
 def run_sweep_cli(config_path: str | Path, out_dir: str | Path, *, scheduler: str | None = None,
-                  workers: int | None = None, progress: bool = True) -> int:
-    """``mrafsc sweep``: validate, run (or resume), summarize, print one report; returns 0."""
-    spec = load_sweep(config_path)
+                  workers: int | None = None, progress: bool = True, engine: str | None = None) -> int:
+    """``mrafsc sweep``: validate, run (or resume), summarize, print one report; returns 0.
+
+    ``engine`` ({'auto', 'compiled', 'python'}, ``--engine``) overrides the file's ``[sweep] engine``.
+    """
+    spec = load_sweep(config_path, engine=engine)
     out = Path(out_dir)
     report = run_sweep(spec, out, scheduler=scheduler, workers=workers, progress=progress)
     summary = summarize(out, spec=spec, report=report)

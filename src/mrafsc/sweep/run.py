@@ -1,8 +1,10 @@
 """Running one chunk of a sweep (in a Dask worker or in-process): its runs, their rows as columns.
 
 A chunk is a plain dictionary (:func:`chunk_task`: the base scenario, the run indices and their
-parameter values), so that it pickles cheaply to a worker; :func:`run_chunk` returns one column
-table, the content of one chunk file. A run whose arm runs away is a row with
+parameter values, the engine), so that it pickles cheaply to a worker; :func:`run_chunk` returns
+one column table, the content of one chunk file. Each run is ``Scenario.run(engine=...)``, the
+simulator's one entry point; its ``engine`` and ``engine_reason`` columns are the result's
+``meta["engine"]`` and ``meta["engine_reason"]``. A run whose arm runs away is a row with
 ``diverged = True`` and NaN metrics, not an exception.
 """
 
@@ -22,42 +24,10 @@ from .spec import PARAMETERS, SweepSpec, apply_parameters
 __all__ = ["CHUNK_METRICS", "chunk_task", "run_chunk", "warm_up"]
 
 _N_EE = 3  # end-effector position axes X, Y, Z
-_FAST: dict[str, Any] = {}
-
-
-def _fast_module() -> tuple[Any, str]:
-    """``(mrafsc.fast.closed_loop or None, reason)``, imported once per process."""
-    if "mod" not in _FAST:
-        try:
-            import importlib
-
-            mod = importlib.import_module("mrafsc.fast.closed_loop")
-            if not all(hasattr(mod, f) for f in ("run_fast", "simulate_fast", "supports_fast")):
-                raise ImportError("mrafsc.fast.closed_loop has no run_fast/simulate_fast/supports_fast")
-            _FAST["mod"], _FAST["reason"] = mod, ""
-        except ImportError as exc:
-            _FAST["mod"], _FAST["reason"] = None, f"fast path not importable ({exc})"
-    return _FAST["mod"], _FAST["reason"]
-
-
-def _choose_engine(scenario: Any, mode: str) -> tuple[str, str, Any]:
-    if mode == "python":
-        return "python", "engine = 'python' requested", None
-    mod, reason = _fast_module()
-    if mod is not None:
-        ok, why = mod.supports_fast(scenario)
-        if ok:
-            return "fast", "", mod
-        reason = f"not supported by the fast path: {why}"
-    if mode == "fast":
-        raise ValueError(f"[sweep] engine = 'fast' was requested but {reason}.")
-    return "python", reason, None
-
-
 _SCALAR_METRICS = ("saturation_fraction", "theta_max_abs", "final_theta_norm")
 # The metrics a chunk stores (SimulationResult.metrics computes only these).
 CHUNK_METRICS = ("rms_error_deg", "max_error_deg", "ee_rms_error_mm", "ee_max_error_mm", "chattering_tv",
-                  *_SCALAR_METRICS, "joint_limit_violation", "wall_time_s")
+                 *_SCALAR_METRICS, "joint_limit_violation", "wall_time_s")
 
 
 def _empty_columns(k: int, n: int, keys: Sequence[str]) -> dict[str, np.ndarray]:
@@ -76,17 +46,33 @@ def _empty_columns(k: int, n: int, keys: Sequence[str]) -> dict[str, np.ndarray]
     return cols
 
 
+def chunk_task(spec: SweepSpec, k: int) -> dict[str, Any]:
+    """The task of chunk ``k``: what :func:`run_chunk` needs, as plain data."""
+    idx = spec.chunk_indices(k)
+    return {"base": spec.base_data, "base_dir": spec.base_dir, "indices": idx.tolist(),
+            "params": {key: col[idx].tolist() for key, col in spec.table.items()},
+            "engine": spec.engine, "n_joints": spec.n_joints}
+
+
 def run_chunk(task: Mapping[str, Any]) -> dict[str, np.ndarray]:
     """Run the runs of one chunk and return their rows as columns (the content of one chunk file).
 
     ``task`` holds ``base`` (scenario dict), ``base_dir``, ``indices``, ``params`` (key -> values,
-    aligned with indices), ``engine`` and ``n_joints``. Runs that diverge are rows with
-    ``diverged = True`` and NaN metrics.
+    aligned with indices), ``engine`` ({'auto', 'compiled', 'python'}) and ``n_joints``. Runs that
+    diverge are rows with ``diverged = True`` and NaN metrics; their ``engine`` is the requested
+    one when it is ``compiled`` or ``python``, and empty under ``auto`` (the simulator raised
+    before it reported which engine ran).
+
+    Raises
+    ------
+    ValueError
+        A run's scenario is invalid, or ``engine = 'compiled'`` and a run has no compiled form.
     """
     base, base_dir = task["base"], Path(task["base_dir"]) if task.get("base_dir") else None
     idx = list(task["indices"])
     keys = list(task["params"])
     n = int(task["n_joints"])
+    requested = task["engine"]
     cols = _empty_columns(len(idx), n, keys)
     engines, reasons, messages = [], [], []
     for r, i in enumerate(idx):
@@ -97,13 +83,12 @@ def run_chunk(task: Mapping[str, Any]) -> dict[str, np.ndarray]:
             scenario = scenario_from_dict(data, name=f"run{i}", base_dir=base_dir)
         except (ValueError, TypeError) as exc:
             raise ValueError(f"Run {i} with {values} is not a valid scenario: {exc}") from exc
-        engine, reason, mod = _choose_engine(scenario, task["engine"])
-        msg = ""
+        engine, reason, msg = (requested if requested != "auto" else ""), "", ""
         try:
             with warnings.catch_warnings(), np.errstate(all="ignore"):
                 warnings.simplefilter("ignore", RuntimeWarning)
-                # _choose_engine has run supports_fast: run_fast would run it again
-                result = mod.simulate_fast(scenario) if engine == "fast" else scenario.run(engine="python")
+                result = scenario.run(engine=requested)
+            engine, reason = str(result.meta["engine"]), str(result.meta["engine_reason"])
             m = result.metrics(keys=CHUNK_METRICS)
             finite = all(np.all(np.isfinite(np.asarray(m[k], dtype=float)))
                          for k in ("rms_error_deg", "max_error_deg", "ee_rms_error_mm"))
@@ -111,6 +96,8 @@ def run_chunk(task: Mapping[str, Any]) -> dict[str, np.ndarray]:
                 raise FloatingPointError("non-finite tracking error in the result")
         except (FloatingPointError, np.linalg.LinAlgError) as exc:
             m, msg = None, (str(exc) or type(exc).__name__)[:300]
+        except ValueError as exc:  # e.g. engine = 'compiled' on a run without a compiled form
+            raise ValueError(f"Run {i} with {values}: {exc}") from exc
         cols["index"][r] = i
         for k in keys:
             cols[f"param.{k}"][r] = values[k]
@@ -131,40 +118,25 @@ def run_chunk(task: Mapping[str, Any]) -> dict[str, np.ndarray]:
         engines.append(engine)
         reasons.append(reason)
         messages.append(msg)
-    cols["engine"] = np.asarray(engines, dtype="<U6")
+    cols["engine"] = np.asarray(engines, dtype="<U8")
     cols["engine_reason"] = np.asarray(reasons, dtype=str)
     cols["message"] = np.asarray(messages, dtype=str)
     return cols
 
 
-def chunk_task(spec: SweepSpec, k: int) -> dict[str, Any]:
-    """The task of chunk ``k``: what :func:`run_chunk` needs, as plain data."""
-    idx = spec.chunk_indices(k)
-    return {"base": spec.base_data, "base_dir": spec.base_dir, "indices": idx.tolist(),
-            "params": {key: col[idx].tolist() for key, col in spec.table.items()},
-            "engine": spec.engine, "n_joints": spec.n_joints}
-
-
 def warm_up(base: dict[str, Any], base_dir: str | None, engine: str) -> str:
-    """Import the simulation stack in this process and, unless the engine is 'python', run the
-    base scenario for three control periods on the fast path, so that its numba kernels are
-    compiled (or loaded from numba's cache) before the clock starts. Never raises: a real run
-    reports any problem."""
-    if engine == "python":
-        return "python"
-    mod, reason = _fast_module()
-    if mod is None:
-        return reason
+    """Run the base scenario for three control periods through ``Scenario.run(engine=engine)``.
+
+    This imports the simulation stack in this process and, on the compiled engine, compiles its
+    kernels (or loads them from numba's cache) before the clock starts. Returns the engine that
+    ran, or why the warm-up failed; never raises (a real run reports any problem).
+    """
     try:
         rate = float(base["simulation"].get("control_rate", 200.0))
         short = merge(base, {"simulation": {"duration": 3.0 / rate, "transient": 0.0}})
         sc = scenario_from_dict(short, base_dir=Path(base_dir) if base_dir else None)
-        ok, why = mod.supports_fast(sc)
-        if not ok:
-            return why
         with warnings.catch_warnings(), np.errstate(all="ignore"):
             warnings.simplefilter("ignore")
-            mod.run_fast(sc)
+            return str(sc.run(engine=engine).meta["engine"])
     except Exception as exc:  # noqa: BLE001 - warm-up only
         return f"warm-up failed: {exc}"
-    return "fast"

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from .run import _fast_module, chunk_task, run_chunk, warm_up
+from .run import chunk_task, run_chunk, warm_up
 from .spec import SweepSpec
 from .store import done_chunks, prepare, write_chunk
 
@@ -153,9 +153,6 @@ def run_sweep(
     if workers is not None and (scheduler or client is not None):
         raise ValueError("Give --workers (a local cluster, 0 = in-process) or --scheduler, not both: "
                          "the scheduler's cluster has its own workers.")
-    if spec.engine == "fast" and _fast_module()[0] is None:
-        raise ValueError(f"[sweep] engine = 'fast' was requested but the {_fast_module()[1]}; "
-                         "use engine = 'auto' to fall back to the Python loop.")
     chunks = prepare(spec, out)
     done = done_chunks(spec, chunks)
     todo = [k for k in range(spec.n_chunks) if k not in done]
@@ -216,7 +213,8 @@ def run_sweep(
             wsec += float(cols["wall_time_s"].sum())
             csec += float(cols["cpu_time_s"].sum())
             for e in cols["engine"].tolist():
-                engines[e] = engines.get(e, 0) + 1
+                if e:  # empty: diverged before the simulator said which engine ran
+                    engines[e] = engines.get(e, 0) + 1
             if on_chunk is not None:
                 on_chunk(k, cols)
             if bar is not None:

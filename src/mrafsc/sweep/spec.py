@@ -9,7 +9,7 @@ A sweep file says which scenario to start from and which of its keys to vary::
     n = 10000               # random only
     seed = 2026             # seed of the one numpy Generator that draws every parameter
     chunk_size = 50         # runs per task and per file DIR/chunks/chunk_00012.npz
-    engine = "auto"         # "auto" (compiled when it can), "python" or "fast"
+    engine = "auto"         # "auto" (compiled loop when it can), "compiled" (or fail) or "python"
 
     [overrides]             # optional: deep-merged into the base scenario first (scenario keys)
     simulation = { duration = 12.0 }
@@ -48,6 +48,7 @@ import numpy as np
 
 from ..config import merge, reject_unknown, scenario_from_dict
 from ..io import to_jsonable
+from ..simulation import ENGINES
 
 __all__ = [
     "FORMAT",
@@ -68,7 +69,6 @@ __all__ = [
 FORMAT = "mrafsc-sweep/1"
 SWEEPS_DIR = Path(str(resources.files("mrafsc.experiments") / "sweeps"))
 MODES = ("random", "grid")
-ENGINES = ("auto", "python", "fast")
 RANDOM_KINDS = ("uniform", "loguniform", "normal", "choice", "integers")
 GRID_KINDS = ("linspace", "geomspace")
 MAX_RUNS = 10_000_000
@@ -286,8 +286,11 @@ def _resolve_config(path: str | Path) -> Path:
                             f"{', '.join(sorted(q.stem for q in SWEEPS_DIR.glob('*.toml')))}).")
 
 
-def load_sweep(path: str | Path) -> SweepSpec:
-    """Read and validate a sweep TOML file (or a shipped sweep by name); ValueError names the bad key."""
+def load_sweep(path: str | Path, *, engine: str | None = None) -> SweepSpec:
+    """Read and validate a sweep TOML file (or a shipped sweep by name); ValueError names the bad key.
+
+    ``engine`` ({'auto', 'compiled', 'python'}) overrides ``[sweep] engine``.
+    """
     path = _resolve_config(path)
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
@@ -295,7 +298,7 @@ def load_sweep(path: str | Path) -> SweepSpec:
         raise ValueError(f"Sweep file {str(path)!r} is not valid TOML: {exc}.") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise ValueError(f"Sweep file {str(path)!r} cannot be read: {exc}.") from None
-    return sweep_from_dict(data, name=path.stem, base_dir=path.parent)
+    return sweep_from_dict(data, name=path.stem, base_dir=path.parent, engine=engine)
 
 
 def _resolve_base(base: Any, variant: Any, base_dir: Path | None) -> tuple[dict[str, Any], Path | None]:
@@ -496,9 +499,15 @@ def apply_parameters(base: Mapping[str, Any], params: Mapping[str, Any], n_joint
     return d
 
 
-def sweep_from_dict(data: Mapping[str, Any], *, name: str = "sweep",
-                    base_dir: Path | None = None) -> SweepSpec:
-    """Build a :class:`SweepSpec` from a parsed sweep TOML; every error is a ValueError naming its key."""
+def sweep_from_dict(data: Mapping[str, Any], *, name: str = "sweep", base_dir: Path | None = None,
+                    engine: str | None = None) -> SweepSpec:
+    """Build a :class:`SweepSpec` from a parsed sweep TOML; every error is a ValueError naming its key.
+
+    Each run is ``Scenario.run(engine=spec.engine)``: ``auto`` runs the compiled loop whenever
+    the run's scenario has a compiled form and the readable loop otherwise, ``compiled`` makes a
+    run without one an error, ``python`` always runs the readable loop. ``engine`` overrides
+    ``[sweep] engine`` (default ``auto``).
+    """
     reject_unknown(data, _TOP_KEYS, "top level (sections)")
     sw = data.get("sweep")
     if not isinstance(sw, Mapping):
@@ -510,9 +519,10 @@ def sweep_from_dict(data: Mapping[str, Any], *, name: str = "sweep",
     mode = sw.get("mode", "random")
     if mode not in MODES:
         raise ValueError(f"[sweep] 'mode' must be one of {', '.join(MODES)}. Got {mode!r} instead.")
-    engine = sw.get("engine", "auto")
-    if engine not in ENGINES:
-        raise ValueError(f"[sweep] 'engine' must be one of {', '.join(ENGINES)}. Got {engine!r} instead.")
+    engine = sw.get("engine", "auto") if engine is None else engine
+    if not isinstance(engine, str) or engine not in ENGINES:
+        raise ValueError(f"[sweep] 'engine' must be one of {', '.join(map(repr, ENGINES))}. "
+                         f"Got {engine!r} instead.")
     seed = sw.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ValueError(f"[sweep] 'seed' must be an integer >= 0. Got {seed!r} instead.")

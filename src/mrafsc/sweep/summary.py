@@ -193,7 +193,8 @@ def summarize(out_dir: str | Path, *, spec: SweepSpec | None = None, report: Swe
     n = cols["rms_error_deg"].shape[1]
     engines, counts = np.unique(cols["engine"], return_counts=True)
     summary["diverged"] = int(div.sum())
-    summary["engines"] = dict(zip(engines.tolist(), counts.tolist(), strict=True))
+    # runs per engine; a run that diverged under engine = 'auto' has none (empty) and is not counted
+    summary["engines"] = {e: c for e, c in zip(engines.tolist(), counts.tolist(), strict=True) if e}
     reasons = {r: int((cols["engine_reason"] == r).sum()) for r in np.unique(cols["engine_reason"]) if r}
     summary["python_engine_reasons"] = reasons
     summary["joint_limit_violations"] = int(cols["joint_limit_violation"][ok].sum())
