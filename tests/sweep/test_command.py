@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import os
+import signal
 import subprocess
 import sys
+import time
 
 import numpy as np
 import pytest
@@ -59,3 +62,40 @@ def test_cli_engine_option_overrides_the_file(tmp_path, capsys, reference):
         main(["sweep", "--config", "quick", "--out", str(tmp_path), "--engine", "fast"])
     assert exc.value.code == 2
     assert "invalid choice: 'fast'" in capsys.readouterr().err
+
+
+@pytest.mark.slow  # two command start-ups with a LocalCluster each: 35-40 s at load 8 on 2 cores
+def test_ctrl_c_exits_130_with_one_line_and_a_rerun_completes_the_same_rows(tmp_path):
+    """Ctrl-C at a terminal signals the whole process group (the command and its Dask workers):
+    exit 130, one line on stderr, the chunks written so far kept; the same command resumes and
+    gives the rows of an uninterrupted run."""
+    d = quick_dict()
+    d["sweep"].update(n=16, chunk_size=1, engine="python")  # 16 chunks of one 0.5 s run (about 0.15 s each)
+    d["overrides"]["simulation"].update(duration=0.5, transient=0.1)
+    cfg = write_toml(tmp_path / "sixteen.toml", d)
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "mrafsc.cli", "sweep", "--config", str(cfg), "--out", str(out),
+           "--workers", "2", "--no-progress"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)  # its own process group, as a terminal's job
+    try:
+        deadline = time.monotonic() + 120
+        while not list(out.glob("chunks/chunk_*.npz")):
+            assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
+            time.sleep(0.02)
+        os.killpg(proc.pid, signal.SIGINT)
+        stdout, stderr = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 130, stderr
+    assert stderr.splitlines() == ["mrafsc: interrupted"]
+    kept = len(list(out.glob("chunks/chunk_*.npz")))
+    assert 1 <= kept < 16 and not list(out.glob("chunks/.chunk_*"))
+
+    rerun = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    assert rerun.returncode == 0, rerun.stderr
+    assert f"16/16 runs ({16 - kept} run now, {kept} chunks resumed)" in rerun.stdout
+    spec = sw.load_sweep(cfg)
+    sw.run_sweep(spec, tmp_path / "uninterrupted", workers=0, progress=False)
+    assert_same_rows(sw.load_results(out), sw.load_results(tmp_path / "uninterrupted"))

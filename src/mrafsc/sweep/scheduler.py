@@ -10,9 +10,13 @@ over the runs that finished and divided by the wall time of the execution phase.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import logging
 import os
+import signal
 import sys
+import threading
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
@@ -108,6 +112,78 @@ def _warm(client: Any, spec: SweepSpec) -> int:
     return len(client.run(warm_up, *args))
 
 
+_OUR_SERVERS: set[int] = set()  # fork servers started by _start_forkserver (SIGINT ignored)
+
+
+def _start_forkserver() -> bool:
+    """Start multiprocessing's fork server with SIGINT ignored, unless it runs already; True if the
+    running server is one started so (then every process it forks ignores SIGINT).
+
+    Ctrl-C at a terminal signals the whole foreground process group, the worker processes of a
+    local cluster included, whose KeyboardInterrupt tracebacks would bury the one-line message.
+    An ignored signal stays ignored across ``exec``, and the fork server hands its own SIGINT
+    disposition to the processes it forks: so workers forked by a server started while SIGINT
+    was ignored never see it. Only this process does, and it shuts the workers down itself.
+    SIGINT is ignored here for the few milliseconds of the server's fork and exec only; the
+    server gets the workers' one-thread environment (:func:`_worker_env`), as its children
+    inherit the libraries it imports.
+    """
+    from multiprocessing import forkserver
+
+    server = forkserver._forkserver
+    pid = getattr(server, "_forkserver_pid", None)
+    if threading.current_thread() is not threading.main_thread() or (pid is not None and pid not in _OUR_SERVERS):
+        return False  # SIGINT cannot be set here, or another part of the program runs the server
+    env = _worker_env()
+    saved = {k: os.environ.get(k) for k in env}
+    os.environ.update(env)
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        if pid is None:
+            forkserver.set_forkserver_preload([])  # the workers import what they use, in the worker env
+        server.ensure_running()  # (re)starts the server if it is not running
+        _OUR_SERVERS.add(server._forkserver_pid)
+    finally:
+        signal.signal(signal.SIGINT, old)
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+    return True
+
+
+@contextlib.contextmanager
+def _quiet_logs(quiet: bool) -> Iterator[None]:
+    """With ``quiet``, no log records of distributed, tornado or asyncio (an interrupted shutdown
+    cancels tasks in flight, which they would report with tracebacks)."""
+    loggers = [logging.getLogger(name) for name in ("distributed", "tornado", "asyncio")] if quiet else []
+    levels = [lg.level for lg in loggers]
+    for lg in loggers:
+        lg.setLevel(logging.CRITICAL + 1)
+    try:
+        yield
+    finally:
+        for lg, level in zip(loggers, levels, strict=True):
+            lg.setLevel(level)
+
+
+def _start_local_cluster(n_workers: int) -> tuple[Any, Any]:
+    """A ``LocalCluster`` of ``n_workers`` processes x 1 thread whose workers ignore Ctrl-C, and its client."""
+    import dask
+    from distributed import Client, LocalCluster
+
+    quiet = hasattr(os, "fork") and _start_forkserver()
+    method = "forkserver" if quiet else dask.config.get("distributed.worker.multiprocessing-method")
+    with dask.config.set({"distributed.worker.multiprocessing-method": method}):
+        # No dashboard; the scheduler's small HTTP server (health, metrics) on a free port, so a
+        # cluster already on 8787 causes no warning.
+        cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
+                               dashboard_address=None, scheduler_kwargs={"dashboard_address": ":0"},
+                               silence_logs=logging.ERROR, env=_worker_env())
+    return cluster, Client(cluster)
+
+
 def _default_workers() -> int:
     try:
         return max(1, len(os.sched_getaffinity(0)))
@@ -160,50 +236,41 @@ def run_sweep(
         todo = todo[: max(0, int(max_chunks))]
     tasks = {k: chunk_task(spec, k) for k in todo}
     n_workers = _default_workers() if workers is None else int(workers)
-    own_client = own_cluster = None
-    t_start = time.perf_counter()
-    if not tasks:
-        executor, n_workers = "none", 0
-    elif client is not None:
-        executor = f"dask client {getattr(client.scheduler, 'address', '?')}"
-        n_workers = _warm(client, spec)
-    elif scheduler:
-        from distributed import Client
-
-        own_client = client = Client(scheduler)
-        executor = f"dask scheduler {scheduler}"
-        n_workers = _warm(client, spec)
-    elif n_workers == 0:
-        executor = "serial (in-process)"
-        warm_up(spec.base_data, spec.base_dir, spec.engine)
-    else:
-        import logging
-
-        from distributed import Client, LocalCluster
-
-        n_workers = min(n_workers, len(tasks))
-        # No dashboard; the scheduler's small HTTP server (health, metrics) on a free port, so a
-        # cluster already on 8787 causes no warning.
-        own_cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
-                                   dashboard_address=None, scheduler_kwargs={"dashboard_address": ":0"},
-                                   silence_logs=logging.ERROR, env=_worker_env())
-        own_client = client = Client(own_cluster)
-        _warm(client, spec)
-        executor = f"dask LocalCluster ({n_workers} processes x 1 thread)"
-    t_exec = time.perf_counter()
-    bar = None
-    n_todo = sum(len(t["indices"]) for t in tasks.values())
-    if progress and tasks:
-        from tqdm import tqdm
-
-        bar = tqdm(total=n_todo, unit="run", desc=f"mrafsc sweep {spec.name}", dynamic_ncols=True,
-                   file=sys.stderr)
-    runs = diverged = steps = 0
+    own_client = own_cluster = stream = bar = None
+    t_start = t_exec = time.perf_counter()
+    runs = diverged = steps = n_written = 0
     wsec = csec = 0.0
     engines: dict[str, int] = {}
-    n_written = 0
-    stream = _serial_results(tasks) if client is None else _dask_results(client, tasks, spec.hash[:10])
+    interrupted = False
     try:
+        if not tasks:
+            executor, n_workers = "none", 0
+        elif client is not None:
+            executor = f"dask client {getattr(client.scheduler, 'address', '?')}"
+            n_workers = _warm(client, spec)
+        elif scheduler:
+            from distributed import Client
+
+            own_client = client = Client(scheduler)
+            executor = f"dask scheduler {scheduler}"
+            n_workers = _warm(client, spec)
+        elif n_workers == 0:
+            executor = "serial (in-process)"
+            warm_up(spec.base_data, spec.base_dir, spec.engine)
+        else:
+            n_workers = min(n_workers, len(tasks))
+            own_cluster, own_client = _start_local_cluster(n_workers)
+            client = own_client
+            _warm(client, spec)
+            executor = f"dask LocalCluster ({n_workers} processes x 1 thread)"
+        t_exec = time.perf_counter()
+        n_todo = sum(len(t["indices"]) for t in tasks.values())
+        if progress and tasks:
+            from tqdm import tqdm
+
+            bar = tqdm(total=n_todo, unit="run", desc=f"mrafsc sweep {spec.name}", dynamic_ncols=True,
+                       file=sys.stderr)
+        stream = _serial_results(tasks) if client is None else _dask_results(client, tasks, spec.hash[:10])
         for k, cols in stream:
             write_chunk(spec, chunks, k, cols)
             n_written += 1
@@ -222,15 +289,20 @@ def run_sweep(
                 bar.set_postfix_str(f"{runs / el:.2f} runs/s, {diverged} diverged, {','.join(engines)}",
                                     refresh=False)
                 bar.update(len(cols["index"]))
+    except KeyboardInterrupt:
+        interrupted = True
+        raise
     finally:
         t_end = time.perf_counter()
-        stream.close()  # cancels the futures not gathered yet, while the client is still open
-        if bar is not None:
-            bar.close()
-        if own_client is not None:
-            own_client.close()
-        if own_cluster is not None:
-            own_cluster.close()
+        with _quiet_logs(interrupted):
+            if stream is not None:
+                stream.close()  # cancels the futures not gathered yet, while the client is still open
+            if bar is not None:
+                bar.close()
+            if own_client is not None:
+                own_client.close()
+            if own_cluster is not None:
+                own_cluster.close()
     complete = len(done) + n_written == spec.n_chunks
     return SweepReport(out, spec.n_runs, spec.n_chunks, len(done), n_written, runs, diverged, engines,
                        executor, n_workers, t_exec - t_start, t_end - t_exec, steps, wsec, csec, complete)
