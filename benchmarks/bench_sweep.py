@@ -53,7 +53,8 @@ from mrafsc.io import atomic_write_json  # noqa: E402
 from mrafsc.sweep.run import CHUNK_METRICS, chunk_task, warm_up  # noqa: E402
 
 
-def example_spec(n: int, engine: str) -> sw.SweepSpec:
+def example_spec(n: int, engine: str | None = None) -> sw.SweepSpec:
+    """The shipped example sweep cut to its first n runs; engine (auto, compiled, python) overrides its own."""
     d = tomllib.loads(sw.sweep_path("example").read_text(encoding="utf-8"))
     d["sweep"]["n"] = n
     return sw.sweep_from_dict(d, name=f"example_{n}", base_dir=sw.SWEEPS_DIR, engine=engine)
