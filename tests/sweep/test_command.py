@@ -64,7 +64,6 @@ def test_cli_engine_option_overrides_the_file(tmp_path, capsys, reference):
     assert "invalid choice: 'fast'" in capsys.readouterr().err
 
 
-@pytest.mark.slow  # two command start-ups with a LocalCluster each: 35-40 s at load 8 on 2 cores
 def test_ctrl_c_exits_130_with_one_line_and_a_rerun_completes_the_same_rows(tmp_path):
     """Ctrl-C at a terminal signals the whole process group (the command and its Dask workers):
     exit 130, one line on stderr, the chunks written so far kept; the same command resumes and
