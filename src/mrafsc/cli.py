@@ -5,6 +5,7 @@
     mrafsc cases
     mrafsc reproduce --out DIR [--quick]
     mrafsc sweep --config SWEEP.toml --out DIR
+    mrafsc animate RESULT.npz --out FILE.gif [--config FILE.toml] [--renderer auto|stick|mujoco]
 
 Bad input (a malformed file, an unknown key, a value out of range, a folder that cannot be
 written) exits with code 2 and one line on stderr naming what was wrong; ``--debug`` shows
@@ -85,6 +86,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``mrafsc`` command."""
     from . import __version__, _cli_certify
+    from .viz import _cli as _cli_animate
 
     parser = argparse.ArgumentParser(
         prog="mrafsc",
@@ -121,6 +123,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=None, help="local worker processes (default: cores)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_sweep)
+    _cli_animate.add_parser(sub)
     return parser
 
 
