@@ -313,7 +313,8 @@ def animate_result(
     speed : float, optional
         Simulated seconds per second of video, > 0. Default 1 (real time).
     duration : float, optional
-        Length of the video (s), > 0, instead of ``speed``.
+        Length of the video (s), > 0, instead of ``speed``: ``round(duration fps)`` frames (at
+        least 2), the first at the start of the record and the last at its end.
     size : (int, int)
         Width and height of the frames (pixels).
     dpi : float
@@ -345,7 +346,8 @@ def animate_result(
     t = np.asarray(result.t, dtype=float)
     if duration is not None:
         duration = check_scalar(duration, "duration", owner="animate_result", low=0.0, low_inclusive=False)
-        speed = float(t[-1] - t[0]) / duration
+        n_frames = max(2, round(duration * fps))  # frames shown for 1/fps each: the video lasts `duration`
+        speed = float(t[-1] - t[0]) * fps / (n_frames - 1)
     speed = 1.0 if speed is None else check_scalar(speed, "speed", owner="animate_result", low=0.0, low_inclusive=False)
     if len(size) != 2:
         raise ValueError(f"The 'size' parameter of animate_result must be (width, height). Got {size!r}.")
