@@ -225,3 +225,22 @@ def test_cli_unresolvable_plant_names_config(case1_run: Path, tmp_path: Path, ca
     code = main(["animate", str(bare), "--out", gif, "--config", str(scenario_path("case1")), "--fps", "2",
                  "--size", "160x120", "--dpi", "30", "--renderer", "stick"])  # fmt: skip
     assert code == 0 and Path(gif).is_file()
+
+
+def test_renderer_choice_and_fallback_note(monkeypatch: pytest.MonkeyPatch) -> None:
+    from mrafsc.viz import renderers
+
+    assert renderers.resolve_renderer("stick") == ("stick", None)
+    with pytest.raises(ValueError, match="renderer"):
+        renderers.resolve_renderer("povray")
+    monkeypatch.setattr(renderers, "mujoco_available", lambda: (False, "mujoco cannot be imported (x)", ""))
+    kind, note = renderers.resolve_renderer("auto")
+    assert kind == "stick" and note is not None and "\n" not in note and "cannot be imported" in note
+    with pytest.raises(ValueError, match="not available"):
+        renderers.resolve_renderer("mujoco")
+    monkeypatch.setattr(renderers, "mujoco_available", lambda: (True, "ok", "llvmpipe (LLVM 15)"))
+    kind, note = renderers.resolve_renderer("auto")
+    assert kind == "stick" and "software" in note
+    assert renderers.resolve_renderer("mujoco") == ("mujoco", None)
+    monkeypatch.setattr(renderers, "mujoco_available", lambda: (True, "ok", "NVIDIA GeForce"))
+    assert renderers.resolve_renderer("auto") == ("mujoco", None)

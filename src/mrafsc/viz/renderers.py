@@ -84,8 +84,11 @@ class StickRenderer:
         ax.tick_params(labelsize=7, pad=-2)
         for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
             axis.set_major_locator(_ticks())
-        if motion.planar:
+        if motion.planar:  # seen from above, orthographic, no z axis
             ax.view_init(elev=90.0, azim=-90.0)
+            ax.set_proj_type("ortho")
+            ax.set_zticks([])
+            ax.set_zlabel("")
         else:
             ax.view_init(elev=22.0, azim=-55.0)
         d = motion.ee_d
@@ -120,8 +123,9 @@ def _ticks() -> Any:
 _SOFTWARE_GL = ("llvmpipe", "softpipe", "swrast", "software")
 
 
-def mujoco_available() -> tuple[bool, str, bool]:
-    """Whether MuJoCo can render offscreen here, why not (one line), and whether its OpenGL is software.
+def mujoco_available() -> tuple[bool, str, str]:
+    """Whether MuJoCo can render offscreen here, a one-line description (why not, when it cannot),
+    and the OpenGL renderer's name ("" when unknown).
 
     Tries ``MUJOCO_GL`` as set, else ``egl`` (set in this process only when unset): imports
     ``mujoco``, renders one tiny picture and reads the OpenGL renderer's name (Mesa's llvmpipe,
@@ -131,7 +135,7 @@ def mujoco_available() -> tuple[bool, str, bool]:
     try:
         import mujoco
     except Exception as exc:  # ImportError, or an OpenGL library that fails to load
-        return False, f"mujoco cannot be imported ({type(exc).__name__}: {exc})", False
+        return False, f"mujoco cannot be imported ({type(exc).__name__}: {exc})", ""
     gl_name = ""
     try:
         model = mujoco.MjModel.from_xml_string("<mujoco><worldbody><geom size='0.1'/></worldbody></mujoco>")
@@ -146,10 +150,9 @@ def mujoco_available() -> tuple[bool, str, bool]:
                 gl_name = ""
     except Exception as exc:  # no OpenGL context on this machine
         gl = os.environ.get("MUJOCO_GL")
-        return False, f"no offscreen OpenGL context for MuJoCo (MUJOCO_GL={gl}: {type(exc).__name__}: {exc})", False
-    software = any(word in gl_name.lower() for word in _SOFTWARE_GL)
+        return False, f"no offscreen OpenGL context for MuJoCo (MUJOCO_GL={gl}: {type(exc).__name__}: {exc})", ""
     gl = os.environ.get("MUJOCO_GL")
-    return True, f"MuJoCo offscreen rendering (MUJOCO_GL={gl}, {gl_name or 'GL unknown'})", software
+    return True, f"MuJoCo offscreen rendering (MUJOCO_GL={gl}, {gl_name or 'GL unknown'})", gl_name
 
 
 def resolve_renderer(name: str) -> tuple[str, str | None]:
@@ -172,8 +175,8 @@ def resolve_renderer(name: str) -> tuple[str, str | None]:
     check_choice(name, "renderer", RENDERERS)
     if name == "stick":
         return "stick", None
-    ok, why, software = mujoco_available()
-    gl_name = why.rsplit(", ", 1)[-1].rstrip(")") if ok else ""
+    ok, why, gl_name = mujoco_available()
+    software = any(word in gl_name.lower() for word in _SOFTWARE_GL)
     if name == "mujoco":
         if not ok:
             raise ValueError(f"The 'mujoco' renderer is not available: {why}. Use --renderer stick.")
