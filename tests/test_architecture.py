@@ -43,6 +43,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("simulation", ("simulation",)),
     ("scenarios", ("config",)),
     ("studies", ("experiments", "sweep")),
+    ("presentation", ("viz",)),
     ("command line", ("cli", "_fuzz")),
 )
 

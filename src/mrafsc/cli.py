@@ -5,6 +5,7 @@
     mrafsc cases
     mrafsc reproduce --out DIR [--quick]
     mrafsc sweep --config SWEEP.toml --out DIR
+    mrafsc animate RESULT.npz --out FILE.gif [--config FILE.toml] [--renderer auto|stick|mujoco]
 
 Bad input (a malformed file, an unknown key, a value out of range, a folder that cannot be
 written) exits with code 2 and one line on stderr naming what was wrong; ``--debug`` shows
@@ -92,6 +93,7 @@ def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``mrafsc`` command."""
     from . import __version__
     from .theory import _cli as certify_cli
+    from .viz import _cli as animate_cli
 
     parser = argparse.ArgumentParser(
         prog="mrafsc",
@@ -133,6 +135,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="loop engine of every run (default: the file's [sweep] engine, else auto)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_sweep)
+    animate_cli.add_parser(sub)
     return parser
 
 
