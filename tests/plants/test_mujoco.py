@@ -73,8 +73,7 @@ def test_packaged_mjcf_is_the_generator_output():
     from mrafsc.plants._make_puma560_urdf import make_mjcf
 
     text = PUMA560_MJCF.read_text()
-    date = re.search(r"Generated on (\S+) by", text).group(1)
-    assert make_mjcf(date=date) == text
+    assert make_mjcf() == text
 
 
 def test_packaged_mjcf_differs_from_the_urdf_only_in_the_corrected_links():

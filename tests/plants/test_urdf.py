@@ -55,8 +55,7 @@ def _write_planar(tmp_path: Path, *, effort1: float = 50.0, limit2: str | None =
 # ---------------------------------------------------------------------------- PUMA 560 file
 def test_packaged_urdf_is_the_generator_output():
     text = PUMA560_URDF.read_text()
-    date = re.search(r"Generated on (\S+) by", text).group(1)
-    assert make_urdf(date=date) == text
+    assert make_urdf() == text
 
 
 def test_packaged_urdf_structure():

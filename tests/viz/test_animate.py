@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -151,10 +153,14 @@ def test_failed_write_leaves_no_file(tmp_path: Path, monkeypatch: pytest.MonkeyP
 
 
 @pytest.mark.skipif(not mujoco_available()[0], reason="MuJoCo cannot render offscreen here")
-def test_mujoco_renderer_writes_frames(tmp_path: Path) -> None:
-    arm, rec = _two_link_record(duration=0.3)
-    out = animate_result(rec, arm, tmp_path / "m.gif", fps=10.0, size=(240, 160), dpi=40, renderer="mujoco")
-    assert _frames(out) == (3, (240, 160))
+def test_mujoco_renderer_writes_frames(case1_run: Path, tmp_path: Path) -> None:
+    # In a process of its own: an OpenGL driver that aborts must not take the test session with it.
+    out = tmp_path / "m.gif"
+    cmd = [sys.executable, "-m", "mrafsc.cli", "animate", str(case1_run), "--out", str(out), "--fps", "4",
+           "--duration", "0.5", "--size", "240x160", "--dpi", "40", "--renderer", "mujoco"]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert _frames(out) == (2, (240, 160))
 
 
 # --- command line ----------------------------------------------------------------------------

@@ -108,7 +108,7 @@ def _captured_stderr() -> Iterator[list[str]]:
             lines.extend(ln.strip() for ln in text.splitlines() if ln.strip())
 
 
-# Per-process caches of what a URDF file yields (issue 5: a sweep builds the same arm thousands of
+# Per-process caches of what a URDF file yields (a sweep builds the same arm thousands of
 # times with only its payload and friction changed). Keyed by the file (device, inode) and its
 # version (mtime_ns, size), so a file edited in place is parsed again; bounded. The cached model is
 # never handed out (callers get a copy); the cached arrays are read-only.

@@ -17,7 +17,11 @@ with a one-line note saying why.
 
 from __future__ import annotations
 
+import functools
+import json
 import os
+import subprocess
+import sys
 from dataclasses import dataclass
 from typing import Any
 
@@ -123,35 +127,50 @@ def _ticks() -> Any:
 _SOFTWARE_GL = ("llvmpipe", "softpipe", "swrast", "software")
 
 
+_PROBE = """
+import json, sys
+try:
+    import mujoco
+except Exception as exc:
+    print(json.dumps([False, f"mujoco cannot be imported ({type(exc).__name__}: {exc})", ""])); sys.exit()
+try:
+    model = mujoco.MjModel.from_xml_string("<mujoco><worldbody><geom size='0.1'/></worldbody></mujoco>")
+    with mujoco.Renderer(model, 8, 8) as r:
+        r.update_scene(mujoco.MjData(model))
+        r.render()
+        try:
+            from OpenGL import GL
+            name = (GL.glGetString(GL.GL_RENDERER) or b"").decode(errors="replace")
+        except Exception:
+            name = ""
+except Exception as exc:
+    print(json.dumps([False, f"{type(exc).__name__}: {exc}", ""])); sys.exit()
+print(json.dumps([True, "", name]))
+"""
+
+
+@functools.lru_cache(maxsize=1)
 def mujoco_available() -> tuple[bool, str, str]:
     """Whether MuJoCo can render offscreen here, a one-line description (why not, when it cannot),
     and the OpenGL renderer's name ("" when unknown).
 
-    Tries ``MUJOCO_GL`` as set, else ``egl`` (set in this process only when unset): imports
-    ``mujoco``, renders one tiny picture and reads the OpenGL renderer's name (Mesa's llvmpipe,
-    softpipe and swrast rasterize on the CPU).
+    Tries ``MUJOCO_GL`` as set, else ``egl`` (set in this process only when unset): renders one
+    tiny picture in a separate process (an OpenGL driver that aborts cannot take this process
+    with it) and reads the OpenGL renderer's name (Mesa's llvmpipe, softpipe and swrast rasterize
+    on the CPU).
     """
     os.environ.setdefault("MUJOCO_GL", "egl")
-    try:
-        import mujoco
-    except Exception as exc:  # ImportError, or an OpenGL library that fails to load
-        return False, f"mujoco cannot be imported ({type(exc).__name__}: {exc})", ""
-    gl_name = ""
-    try:
-        model = mujoco.MjModel.from_xml_string("<mujoco><worldbody><geom size='0.1'/></worldbody></mujoco>")
-        with mujoco.Renderer(model, 8, 8) as r:
-            r.update_scene(mujoco.MjData(model))
-            r.render()
-            try:
-                from OpenGL import GL
-
-                gl_name = (GL.glGetString(GL.GL_RENDERER) or b"").decode(errors="replace")
-            except Exception:  # PyOpenGL missing or no current context: name unknown
-                gl_name = ""
-    except Exception as exc:  # no OpenGL context on this machine
-        gl = os.environ.get("MUJOCO_GL")
-        return False, f"no offscreen OpenGL context for MuJoCo (MUJOCO_GL={gl}: {type(exc).__name__}: {exc})", ""
     gl = os.environ.get("MUJOCO_GL")
+    try:
+        out = subprocess.run([sys.executable, "-c", _PROBE], capture_output=True, text=True, timeout=60,
+                             env=dict(os.environ))
+        ok, why, gl_name = json.loads(out.stdout.strip().splitlines()[-1])
+    except (subprocess.TimeoutExpired, OSError, ValueError, IndexError):
+        return False, f"no offscreen OpenGL context for MuJoCo (MUJOCO_GL={gl}: the probe failed)", ""
+    if not ok:
+        if why.startswith("mujoco cannot"):
+            return False, why, ""
+        return False, f"no offscreen OpenGL context for MuJoCo (MUJOCO_GL={gl}: {why})", ""
     return True, f"MuJoCo offscreen rendering (MUJOCO_GL={gl}, {gl_name or 'GL unknown'})", gl_name
 
 
