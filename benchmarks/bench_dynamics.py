@@ -1,62 +1,48 @@
-"""Cost of the compiled dynamics of :mod:`mrafsc.fast.dynamics` against Pinocchio.
+"""The compiled articulated-body algorithm (:func:`mrafsc.plants.dynamics.aba_ws`) against Pinocchio's.
 
-For the UR5 of example-robot-data (6 joints) and its reduction to joints 1-3 (wrist locked),
-all in one process, medians over ``--repeat`` repeats (``timeit.repeat``) of:
+For the rigid bodies of the shipped arms (PUMA 560 joints 1-3 of case 1, the UR5 with 3 and
+with 6 joints) and for random serial chains of 1 to ``--max-joints`` revolute joints, in one
+process, medians (and minima) over ``--repeat`` repeats of:
 
-* ``pin.aba`` called from Python,
-* ``CompiledDynamics.forward_dynamics`` called from Python (input validation included),
-* each forward-dynamics kernel called ``--calls`` times inside an ``@numba.njit`` loop (the
-  closed-loop use; the per-call cost is printed), with a preallocated work buffer (``*_ws``) and
-  without (the kernel allocates it), and the RNEA / CRBA kernels for reference.
+* ``pinocchio.aba`` called from Python;
+* ``aba_ws`` called from Python (the numba dispatch of a :class:`~mrafsc.plants.dynamics.ChainData`
+  of 8 arrays and 5 more arrays included);
+* ``aba_ws`` called ``--calls`` times inside a compiled loop (how the compiled engine calls it),
+  a different state every call;
 
-``forward_dynamics_ws`` is what the compiled closed loop calls
-(fd3l for 3 joints, ``aba_ws`` otherwise; see the comment at ``FORWARD_DYNAMICS_METHOD``).
+and the largest difference of the accelerations from Pinocchio's over those states.
 
-Then ``aba_ws`` against ``fd_crba_ws`` (and fd3l at 3 joints) on random serial
-chains of 1 to 7 joints, which is how ``FORWARD_DYNAMICS_METHOD`` was chosen.
+    python benchmarks/bench_dynamics.py [--repeat 15] [--calls 20000] [--timer thread|wall]
 
-By default the timer is the thread's CPU clock (``time.thread_time``), which does not count time
-the thread spends descheduled: on a shared machine wall-clock medians mostly measure the other
-processes. ``--timer wall`` uses ``time.perf_counter``.
-
-Run: ``python benchmarks/bench_dynamics.py [--repeat 31] [--calls 20000] [--timer thread|wall]``
+By default the timer is the thread's CPU clock (``time.thread_time``), which does not count the
+time the thread waits for a core on a shared machine; ``--timer wall`` uses ``time.perf_counter``.
 """
 
 from __future__ import annotations
 
 import argparse
-import os
-import site
 import statistics
-import sys
 import time
 import timeit
+from pathlib import Path
 
 import numba
 import numpy as np
 import pinocchio as pin
 
-from mrafsc.fast import dynamics as D
+import mrafsc
+from mrafsc.config import load_scenario
+from mrafsc.plants.dynamics import aba_ws, extract_chain, work_shape
 
-LOCKED = ("wrist_1_joint", "wrist_2_joint", "wrist_3_joint")
-
-
-def find_ur5_urdf() -> str:
-    rel = os.path.join("share", "example-robot-data", "robots", "ur_description", "urdf", "ur5_robot.urdf")
-    for base in [*site.getsitepackages(), site.getusersitepackages(), sys.prefix]:
-        for root in (os.path.join(base, "cmeel.prefix"), base):
-            if os.path.exists(os.path.join(root, rel)):
-                return os.path.join(root, rel)
-    raise SystemExit("example-robot-data's ur5_robot.urdf was not found (pip install example-robot-data)")
+CASES = Path(mrafsc.__file__).parent / "experiments" / "cases"
 
 
-def ur5_models() -> dict[str, pin.Model]:
-    full = pin.buildModelFromUrdf(find_ur5_urdf())
-    full.armature = np.full(full.nv, 0.05)
-    q_lock = pin.neutral(full)
-    reduced = pin.buildReducedModel(full, [full.getJointId(name) for name in LOCKED], q_lock)
-    reduced.armature = np.full(reduced.nv, 0.05)
-    return {"UR5 reduced (3 joints)": reduced, "UR5 (6 joints)": full}
+def shipped_models() -> dict[str, pin.Model]:
+    return {
+        "PUMA 560, 3 joints (case 1)": load_scenario(CASES / "case1.toml").plant.rigid_body.model,
+        "UR5, 3 joints (ur5_3dof)": load_scenario(CASES / "ur5_3dof.toml").plant.rigid_body.model,
+        "UR5, 6 joints (ur5_6dof)": load_scenario(CASES / "ur5_6dof.toml").plant.rigid_body.model,
+    }
 
 
 def random_chain(n: int, seed: int) -> pin.Model:
@@ -73,159 +59,71 @@ def random_chain(n: int, seed: int) -> pin.Model:
 
 
 @numba.njit
-def _loop_ws(kernel, R, p, axis, mass, com, inertia, armature, gravity, q, qd, tau, out, work, calls):
-    acc = 0.0
-    for _ in range(calls):
-        q[0] += 1e-12  # a different input every call, so nothing can be hoisted out of the loop
-        kernel(R, p, axis, mass, com, inertia, armature, gravity, q, qd, tau, out, work)
-        acc += out[0]
-    return acc
+def _aba_loop(chain, Q, QD, TAU, out, calls):  # pragma: no cover - compiled
+    """``calls`` calls of aba_ws, cycling through the rows of the states."""
+    work = np.empty(work_shape(Q.shape[1]))
+    rows = Q.shape[0]
+    for c in range(calls):
+        k = c % rows
+        aba_ws(chain, Q[k], QD[k], TAU[k], out[k], work)
 
 
-@numba.njit
-def _loop_plain(kernel, R, p, axis, mass, com, inertia, armature, gravity, q, qd, tau, out, calls):
-    acc = 0.0
-    for _ in range(calls):
-        q[0] += 1e-12
-        kernel(R, p, axis, mass, com, inertia, armature, gravity, q, qd, tau, out)
-        acc += out[0]
-    return acc
-
-
-@numba.njit
-def _loop_crba(kernel, R, p, axis, mass, com, inertia, armature, gravity, q, out, work, calls):
-    acc = 0.0
-    for _ in range(calls):
-        q[0] += 1e-12
-        kernel(R, p, axis, mass, com, inertia, armature, gravity, q, out, work)
-        acc += out[0, 0]
-    return acc
-
-
-class Bench:
-    def __init__(self, repeat: int, calls: int, timer) -> None:
-        self.repeat = repeat
-        self.calls = calls
-        self.timer = timer
-        self.last_min = float("nan")
-
-    def python(self, fn, number: int) -> float:
-        """Median seconds per call of fn() from Python (the minimum goes to self.minima)."""
-        fn()
-        times = timeit.repeat(fn, number=number, repeat=self.repeat, timer=self.timer)
-        self.last_min = min(times) / number
-        return statistics.median(times) / number
-
-    def njit(self, fn) -> float:
-        """Median seconds per kernel call of fn(calls) (an njit loop of `calls` kernel calls)."""
-        fn(10)
-        times = timeit.repeat(lambda: fn(self.calls), number=1, repeat=self.repeat, timer=self.timer)
-        self.last_min = min(times) / self.calls
-        return statistics.median(times) / self.calls
-
-
-def bench_model(bench: Bench, model: pin.Model) -> dict[str, tuple[float, float]]:
-    """{row: (median, minimum)} seconds per call."""
-    n = model.nq
+def bench_model(model: pin.Model, *, repeat: int, calls: int, timer) -> dict[str, float]:
+    """{row: seconds per call} (median and min) and the largest |qdd - qdd_pinocchio|."""
+    n = model.nv
     rng = np.random.default_rng(0)
-    q, qd, tau = rng.uniform(-1.0, 1.0, (3, n))
+    rows = 256
+    Q, QD, TAU = (np.ascontiguousarray(rng.uniform(-1.0, 1.0, (rows, n))) for _ in range(3))
+    chain = extract_chain(model)
     data = model.createData()
-    dyn = D.CompiledDynamics(model)
-    A = dyn.arrays
-    out = np.empty(n)
-    mat = np.empty((n, n))
-    work = np.empty(D.work_shape(n))
+    out = np.empty((rows, n))
+    work = np.empty(work_shape(n))
+    q, qd, tau, one = Q[0], QD[0], TAU[0], np.empty(n)
     number = max(1, 4000 // n)
-    res: dict[str, tuple[float, float]] = {}
-
-    def py(row, fn):
-        res[row] = (bench.python(fn, number), bench.last_min)
-
-    def jit(row, fn):
-        res[row] = (bench.njit(fn), bench.last_min)
-
-    py("pin.aba (Python)", lambda: pin.aba(model, data, q, qd, tau))
-    py("CompiledDynamics.forward_dynamics (Python)", lambda: dyn.forward_dynamics(q, qd, tau))
-    py("pin.rnea (Python)", lambda: pin.rnea(model, data, q, qd, tau))
-    py("pin.crba (Python)", lambda: pin.crba(model, data, q))
-    for name in ("aba_ws", "fd_crba_ws", "forward_dynamics_ws", "rnea_ws"):  # the 3rd is fd3l at n = 3
-        kernel = getattr(D, name)
-        jit(f"{name} (njit loop)", lambda c, k=kernel: _loop_ws(k, *A, q, qd, tau, out, work, c))
-    jit("crba_ws (njit loop)", lambda c: _loop_crba(D.crba_ws, *A, q, mat, work, c))
-    for name in ("aba", "fd_crba", "rnea"):
-        kernel = getattr(D, name)
-        jit(f"{name} (njit loop, allocating)", lambda c, k=kernel: _loop_plain(k, *A, q, qd, tau, out, c))
+    _aba_loop(chain, Q, QD, TAU, out, rows)  # compile (once per chain type)
+    funcs = {
+        "pinocchio.aba, from Python": (lambda: pin.aba(model, data, q, qd, tau), number),
+        "aba_ws, from Python": (lambda: aba_ws(chain, q, qd, tau, one, work), number),
+        "aba_ws in a compiled loop": (lambda: _aba_loop(chain, Q, QD, TAU, out, calls), calls),
+    }
+    times: dict[str, list[float]] = {k: [] for k in funcs}
+    for f, _ in funcs.values():
+        f()
+    for _ in range(repeat):  # round-robin
+        for k, (f, num) in funcs.items():
+            times[k].append(timeit.timeit(f, number=1 if num == calls else num, timer=timer) / num)
+    res = {k: statistics.median(v) for k, v in times.items()}
+    res.update({f"{k} (min)": min(v) for k, v in times.items()})
+    _aba_loop(chain, Q, QD, TAU, out, rows)
+    ref = np.array([pin.aba(model, data, Q[k], QD[k], TAU[k]) for k in range(rows)])
+    res["max_abs_dqdd"] = float(np.max(np.abs(out - ref)))
     return res
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--repeat", type=int, default=31, help="timeit repeats; the median is shown")
-    parser.add_argument("--calls", type=int, default=20000, help="kernel calls per njit-loop repeat")
-    parser.add_argument("--timer", choices=("thread", "wall"), default="thread")
-    parser.add_argument("--max-joints", type=int, default=7, help="random chains of 1..max-joints joints")
-    args = parser.parse_args(argv)
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--repeat", type=int, default=15, help="repeats; the median is shown")
+    ap.add_argument("--calls", type=int, default=20000, help="aba_ws calls per compiled-loop repeat")
+    ap.add_argument("--timer", choices=("thread", "wall"), default="thread")
+    ap.add_argument("--max-joints", type=int, default=7, help="random chains of 1..max-joints joints")
+    args = ap.parse_args(argv)
     timer = time.thread_time if args.timer == "thread" else time.perf_counter
-    bench = Bench(args.repeat, args.calls, timer)
+    print(f"numba {numba.__version__}, Pinocchio {pin.__version__}, NumPy {np.__version__}; timer {args.timer}, "
+          f"median (min) of {args.repeat} repeats, compiled loops of {args.calls} calls\n")
+    models = shipped_models()
+    models.update({f"random chain, {n} joints": random_chain(n, seed=100 + n) for n in range(1, args.max_joints + 1)})
+    print("| model | pinocchio.aba from Python (us) | aba_ws from Python (us) | aba_ws in a compiled loop (us) "
+          "| pinocchio.aba / aba_ws in loop | max abs dqdd (rad/s^2) |")
+    print("|---|---:|---:|---:|---:|---:|")
+    for label, model in models.items():
+        r = bench_model(model, repeat=args.repeat, calls=args.calls, timer=timer)
 
-    print(f"numba {numba.__version__}, Pinocchio {pin.__version__}, numpy {np.__version__}")
-    print(f"timer: {args.timer}, median of {args.repeat} repeats; njit loops of {args.calls} calls")
-    print(f"FORWARD_DYNAMICS_METHOD = {D.FORWARD_DYNAMICS_METHOD!r}\n")
+        def cell(k: str, r=r) -> str:
+            return f"{r[k] * 1e6:.3g} ({r[k + ' (min)'] * 1e6:.3g})"
 
-    models = ur5_models()
-    results = {label: bench_model(bench, model) for label, model in models.items()}
-    labels = list(results)
-    rows = list(dict.fromkeys(row for label in labels for row in results[label]))
-    width = max(len(r) for r in rows)
-    print(f"{'us per call: median (min)':<{width}}  " + "  ".join(f"{label:>22}" for label in labels))
-    for row in rows:
-        cells = [
-            f"{results[label][row][0] * 1e6:.3f} ({results[label][row][1] * 1e6:.3f})"
-            if row in results[label]
-            else "-"
-            for label in labels
-        ]
-        print(f"{row:<{width}}  " + "  ".join(f"{cell:>22}" for cell in cells))
-    print()
-    print("ratios of medians")
-    ref = "pin.aba (Python)"
-    for row in ("CompiledDynamics.forward_dynamics (Python)", "aba_ws (njit loop)", "fd_crba_ws (njit loop)"):
-        print(
-            f"{ref + ' / ' + row:<{width + 20}}  "
-            + "  ".join(f"{results[label][ref][0] / results[label][row][0]:22.2f}" for label in labels)
-        )
-    for label in labels:
-        r = {row: med for row, (med, _) in results[label].items()}
-        print(
-            f"  {label}: aba_ws / fd_crba_ws = {r['aba_ws (njit loop)'] / r['fd_crba_ws (njit loop)']:.3f}, "
-            f"aba allocating / aba_ws = {r['aba (njit loop, allocating)'] / r['aba_ws (njit loop)']:.3f}"
-        )
-
-    print("\nrandom serial chains (RX/RY/RZ, random placements and inertias), median us per call, njit loop")
-    print(f"{'joints':>6}  {'aba_ws':>8}  {'fd_crba_ws':>10}  {'aba/fd_crba':>11}")
-    for n in range(1, args.max_joints + 1):
-        model = random_chain(n, seed=100 + n)
-        A = tuple(D.extract_chain(model))
-        rng = np.random.default_rng(n)
-        q, qd, tau = rng.uniform(-1.0, 1.0, (3, n))
-        out = np.empty(n)
-        work = np.empty(D.work_shape(n))
-        t_aba = bench.njit(
-            lambda c, A=A, q=q, qd=qd, tau=tau, out=out, w=work: _loop_ws(D.aba_ws, *A, q, qd, tau, out, w, c)
-        )
-        t_crba = bench.njit(
-            lambda c, A=A, q=q, qd=qd, tau=tau, out=out, w=work: _loop_ws(
-                D.fd_crba_ws, *A, q, qd, tau, out, w, c
-            )
-        )
-        extra = ""
-        if n == 3:
-            fdws = D.forward_dynamics_ws  # fd3l at n = 3
-            t_fd3l = bench.njit(
-                lambda c, A=A, q=q, qd=qd, tau=tau, out=out, w=work, f=fdws: _loop_ws(f, *A, q, qd, tau, out, w, c)
-            )
-            extra = f"  fd3l {t_fd3l * 1e6:.3f} (aba/fd3l {t_aba / t_fd3l:.2f})"
-        print(f"{n:6d}  {t_aba * 1e6:8.3f}  {t_crba * 1e6:10.3f}  {t_aba / t_crba:11.3f}{extra}")
+        ratio = r["pinocchio.aba, from Python"] / r["aba_ws in a compiled loop"]
+        print(f"| {label} | {cell('pinocchio.aba, from Python')} | {cell('aba_ws, from Python')} | "
+              f"{cell('aba_ws in a compiled loop')} | {ratio:.2f} | {r['max_abs_dqdd']:.2g} |")
 
 
 if __name__ == "__main__":

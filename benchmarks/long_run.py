@@ -2,18 +2,19 @@
 
     python benchmarks/long_run.py                      # 3600 s, record every 20th step (10 Hz)
     python benchmarks/long_run.py --duration 600 --json out.json
+    python benchmarks/long_run.py --engine python      # the Python engine (several minutes)
 
 Prints the largest |theta_kj| over the run, the RMS tracking error (q_d - q, deg per joint) of
-the first and the last ten minutes, the recorded size, and memory: the process's peak
+the first and the last ``--window`` seconds, the recorded size, and memory: the process's peak
 resident set size, and its resident size sampled once a second during the run (first and
-last ten minutes), so that a leak would show as growth. The closed loop is the Python one
-(``Scenario.run``); at 200 Hz with 5 RK4 substeps it takes several minutes.
+last sixth of the run), so that a leak would show as growth. The closed loop is
+``Scenario.run(engine=...)``: the compiled engine by default (seconds for the hour), the Python
+engine with ``--engine python``.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import resource
 import threading
 import time
@@ -23,6 +24,7 @@ import numpy as np
 
 from mrafsc.config import load_scenario
 from mrafsc.experiments.runner import CASES_DIR
+from mrafsc.io import atomic_write_json
 
 
 def _rss_mib() -> float:
@@ -39,7 +41,9 @@ def main(argv: list[str] | None = None) -> dict:
                     help="record every k-th control step (default 20)")
     ap.add_argument("--window", type=float, default=600.0,
                     help="first/last window for the RMS, s (default 600)")
-    ap.add_argument("--json", type=Path, default=None, help="also write the figures to this JSON file")
+    ap.add_argument("--engine", choices=("auto", "compiled", "python"), default="compiled",
+                    help="loop engine (default compiled)")
+    ap.add_argument("--json", type=Path, default=None, help="also write the figures to this JSON file (atomically)")
     args = ap.parse_args(argv)
 
     sc = load_scenario(CASES_DIR / "case1.toml", overrides={
@@ -56,7 +60,7 @@ def main(argv: list[str] | None = None) -> dict:
     th = threading.Thread(target=sample, daemon=True)
     th.start()
     rss0 = _rss_mib()
-    res = sc.run()
+    res = sc.run(engine=args.engine)
     stop.set()
     th.join()
     wall = time.perf_counter() - t_start
@@ -73,6 +77,8 @@ def main(argv: list[str] | None = None) -> dict:
     rec_bytes = sum(a.nbytes for a in res.arrays().values())
     out = {
         "duration_s": args.duration,
+        "engine": res.meta["engine"],
+        "loop_wall_s": res.wall_time_s,
         "record_every": args.record_every,
         "recorded_samples": int(res.t.size),
         "recorded_mib": rec_bytes / 2**20,
@@ -93,7 +99,8 @@ def main(argv: list[str] | None = None) -> dict:
         "rss_first_sixth_mean_mib": float(rss[:k, 1].mean()) if n else float("nan"),
         "rss_last_sixth_mean_mib": float(rss[-k:, 1].mean()) if n else float("nan"),
     }
-    print(f"simulated {args.duration:g} s in {wall:.0f} s wall ({out['steps_per_s']:.0f} control steps/s), "
+    print(f"simulated {args.duration:g} s in {wall:.1f} s wall ({out['steps_per_s']:.0f} control steps/s; "
+          f"{res.meta['engine']} engine, loop {res.wall_time_s:.1f} s), "
           f"{out['recorded_samples']} samples recorded ({out['recorded_mib']:.2f} MiB)")
     print(f"theta max |theta_kj| = {out['theta_max_abs']:.4f} (bound 2); joint limits kept: "
           f"{not out['joint_limit_violation']}; max |V| = {out['max_abs_volts']:.2f}")
@@ -103,7 +110,7 @@ def main(argv: list[str] | None = None) -> dict:
           f"mean over first/last sixth of the run {out['rss_first_sixth_mean_mib']:.1f} / "
           f"{out['rss_last_sixth_mean_mib']:.1f} MiB")
     if args.json is not None:
-        args.json.write_text(json.dumps(out, indent=2) + "\n")
+        atomic_write_json(args.json, out)
     return out
 
 
