@@ -122,3 +122,64 @@ def test_bad_model_and_arguments():
     c = ComputedTorque(p1, PendulumModel(PLANT), dt=0.01)
     with pytest.raises(ValueError, match="'q_measured'"):
         c.step(0.0, np.zeros((1, 1)), TRAJ.sample(0.0))
+
+
+class _Friction:
+    """A friction model F(qd) = 0.4 qd + 0.7 (N m) for a hand check of the feed-forward."""
+
+    def friction(self, qd):
+        return 0.4 * np.asarray(qd) + 0.7
+
+
+def test_friction_model_feedforward_and_integral_by_hand():
+    # Step 1: integral 0, tau = M (qdd_d + Kd de + Kp e) + N + F(qd_d); then the integral is e T.
+    # Step 2 (same inputs, velocity estimate still 0 at q = 0): tau gains M Ki (e T).
+    ki = 2000.0
+    p = ComputedTorqueParams(n_joints=1, kp=600.0, kd=45.0, ki=ki, torque_constant=10.0)
+    c = ComputedTorque(p, PendulumModel(PLANT), dt=0.01, friction_model=_Friction())
+    c.reset(q0=np.zeros(1))
+    r = ReferenceSample(q=np.array([0.01]), qd=np.array([0.05]), qdd=np.array([1.0]))
+    c.step(0.0, np.zeros(1), r)
+    tau1 = 0.5 * (1.0 + 45.0 * 0.05 + 600.0 * 0.01) + 0.4 * 0.05 + 0.7
+    assert c.diagnostics()["tau"] == pytest.approx([tau1])
+    assert c.integral_ == pytest.approx([0.01 * 0.01])
+    c.step(0.01, np.zeros(1), r)
+    assert c.diagnostics()["tau"] == pytest.approx([tau1 + 0.5 * ki * 1e-4])
+
+
+def test_integral_is_frozen_while_the_command_saturates():
+    p = ComputedTorqueParams(n_joints=1, kp=600.0, kd=45.0, ki=2000.0, torque_constant=0.01, voltage_limit=1.0)
+    c = ComputedTorque(p, PendulumModel(PLANT), dt=0.01)
+    c.reset(q0=np.zeros(1))
+    r = ReferenceSample(q=np.array([0.5]), qd=np.zeros(1), qdd=np.zeros(1))
+    assert c.step(0.0, np.zeros(1), r) == pytest.approx([1.0])  # saturated towards the error
+    assert c.integral_ == pytest.approx([0.0])
+
+
+def test_integral_gain_must_keep_the_error_dynamics_hurwitz_and_friction_sources_are_exclusive():
+    with pytest.raises(ValueError, match="'ki'.*Hurwitz"):
+        ComputedTorqueParams(n_joints=1, kp=400.0, kd=40.0, ki=16000.0, torque_constant=10.0)
+    p = ComputedTorqueParams(n_joints=1, kp=KP, kd=KD, torque_constant=10.0, viscous_friction=0.1)
+    with pytest.raises(ValueError, match="not both"):
+        ComputedTorque(p, PendulumModel(PLANT), dt=0.01, friction_model=_Friction())
+    p = ComputedTorqueParams(n_joints=1, kp=KP, kd=KD, torque_constant=10.0)
+    with pytest.raises(TypeError, match="'friction_model'"):
+        ComputedTorque(p, PendulumModel(PLANT), dt=0.01, friction_model=object())
+
+
+def test_puma_friction_feedforward_from_the_plants_drives():
+    # The [controller] hook: friction_feedforward = true hands the plant's Drives to the controller.
+    from mrafsc.config import scenario_from_dict
+
+    sc = scenario_from_dict(
+        {
+            "simulation": {"duration": 0.1, "transient": 0.0},
+            "plant": {"model": "puma560"},
+            "controller": {"kind": "computed_torque", "friction_feedforward": True, "ki": 2000.0,
+                           "kp": 600.0, "kd": 45.0},
+            "trajectory": {"kind": "paper", "omega": 1.0},
+        }
+    )
+    assert sc.controller.friction_model is sc.plant.drives
+    qd = np.array([0.3, -0.2, 0.1])
+    assert sc.controller.friction_model.friction(qd) == pytest.approx(sc.plant.drives.friction(qd))

@@ -34,7 +34,7 @@ __all__ = [
 
 _BASELINE_KEYS = {
     "pd": ("kp", "kd", "bandwidth", "damping_ratio", "velocity_filter", "gravity_compensation"),
-    "computed_torque": ("kp", "kd", "velocity_filter", "model_payload_mass"),
+    "computed_torque": ("kp", "kd", "ki", "velocity_filter", "model_payload_mass", "friction_feedforward"),
     "smc": ("lam", "k_s", "phi", "kd", "velocity_filter", "model_payload_mass", "use_model"),
 }
 
@@ -56,7 +56,9 @@ def baselines_from_config(kind: str, kw: dict[str, Any], plant: Any, dt: float) 
     ``pd``: ``bandwidth`` (rad/s, default 20) and ``damping_ratio`` (1) set Kp, Kd from the
     mass matrix at q = 0 unless ``kp``/``kd`` (V/rad, V s/rad) are given.
     ``computed_torque``: ``kp``, ``kd`` (1/s^2, 1/s; default 400, 40: the reference model's
-    poles), on the plant's own rigid body, or on the PUMA with ``model_payload_mass``.
+    poles), ``ki`` (1/s^3, default 0), on the plant's own rigid body, or on the PUMA with
+    ``model_payload_mass``; ``friction_feedforward = true`` feeds the plant's drive friction
+    F(qd_d) forward (the friction model it knows).
     ``smc``: Slotine & Li's boundary-layer SMC, ``lam`` (1/s), ``k_s`` (V), ``phi`` (rad/s),
     with the nominal model's equivalent control unless ``use_model = false``.
     """
@@ -96,11 +98,17 @@ def baselines_from_config(kind: str, kw: dict[str, Any], plant: Any, dt: float) 
             n_joints=n,
             kp=kw.get("kp", 400.0),
             kd=kw.get("kd", 40.0),
+            ki=kw.get("ki", 0.0),
             torque_constant=k_t,
             voltage_limit=vlim,
             velocity_filter=vf,
         )
-        return ComputedTorque(p, model, dt=dt)
+        friction = None
+        if kw.get("friction_feedforward", False):
+            if not hasattr(plant, "drives"):
+                raise ValueError("[controller] friction_feedforward = true needs a plant with drives (an Arm).")
+            friction = plant.drives
+        return ComputedTorque(p, model, dt=dt, friction_model=friction)
     p = SlidingModeParams(
         n_joints=n,
         lam=kw.get("lam", 10.0),

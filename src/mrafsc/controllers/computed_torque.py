@@ -3,7 +3,7 @@ r"""Computed-torque control (inverse dynamics with a nominal model), a model-bas
 With e = q_d - q and :math:`\dot e = \dot q_d - \hat{\dot q}`, the commanded torque is the
 inverse dynamics of Eq. (8) evaluated on the nominal model,
 
-.. math:: \tau = \hat M(q) (\ddot q_d + K_d \dot e + K_p e) + \hat N(q, \hat{\dot q})
+.. math:: \tau = \hat M(q) (\ddot q_d + K_d \dot e + K_p e + K_i \textstyle\int e) + \hat N(q, \hat{\dot q})
           \; [+ \hat\tau_f(\dot q_d)],
 
 turned into volts through the drive's torque constant k = torque_limit / voltage_limit and
@@ -14,7 +14,11 @@ load the model does not know, e.g. a payload).
 
 The model is any object with ``mass_matrix(q) -> (n, n)`` and ``bias(q, qd) -> (n,)``
 (:class:`~mrafsc.plants.base.RigidBody`): a plant's own rigid body is the perfect model, a
-different one (the arm without its payload) a mismatched model.
+different one (the arm without its payload) a mismatched model. The friction feed-forward
+:math:`\hat\tau_f` is either the simple b, f_c model of :class:`ComputedTorqueParams` or any
+``friction_model`` with ``friction(qd) -> (n,)`` N m, e.g. the plant's own
+:class:`~mrafsc.plants.actuators.Drives` (the friction the controller "knows"), evaluated at the
+desired velocity.
 """
 
 from __future__ import annotations
@@ -99,6 +103,12 @@ class ComputedTorqueParams:
         Largest command |V| (V), > 0.
     velocity_filter : float
         Time constant (s) of the first-order filter on the differenced angle; 0 = none.
+    ki : float or (n,)
+        Integral gain K_i (1/s^3), >= 0, on the integral of e = q_d - q. Default 0 (none). With
+        K_i > 0 the error obeys :math:`\dddot e + K_d \ddot e + K_p \dot e + K_i e = 0` with
+        a perfect model, Hurwitz iff :math:`K_d K_p > K_i`; the integral removes the steady
+        error of a constant load the model does not know (friction, payload). The integrator is
+        frozen while the command saturates (conditional integration, no windup).
     viscous_friction : float or (n,)
         Assumed viscous friction b (N m s/rad), >= 0. Default 0: no friction compensation.
     coulomb_friction : float or (n,)
@@ -120,6 +130,7 @@ class ComputedTorqueParams:
     torque_constant: Any
     voltage_limit: Any = 10.0
     velocity_filter: float = 0.0
+    ki: Any = 0.0
     viscous_friction: Any = 0.0
     coulomb_friction: Any = 0.0
     friction_smoothing: float = 0.01
@@ -130,13 +141,18 @@ class ComputedTorqueParams:
         object.__setattr__(self, "n_joints", n)
         for name in ("kp", "kd", "torque_constant", "voltage_limit"):
             object.__setattr__(self, name, _per_joint(getattr(self, name), name, n, o))
-        for name in ("viscous_friction", "coulomb_friction"):
+        for name in ("ki", "viscous_friction", "coulomb_friction"):
             object.__setattr__(self, name, _per_joint(getattr(self, name), name, n, o, strict=False))
         object.__setattr__(self, "velocity_filter",
                            check_scalar(self.velocity_filter, "velocity_filter", owner=o, low=0.0))
         object.__setattr__(self, "friction_smoothing",
                            check_scalar(self.friction_smoothing, "friction_smoothing", owner=o, low=0.0,
                                         low_inclusive=False))
+        if np.any(self.ki >= self.kd * self.kp):
+            raise ValueError(
+                f"The 'ki' parameter of {o} must be < kd kp (else l^3 + kd l^2 + kp l + ki is not Hurwitz). "
+                f"Got ki = {self.ki.tolist()!r} with kd kp = {(self.kd * self.kp).tolist()!r} instead."
+            )
 
     @property
     def friction_compensation(self) -> bool:
@@ -163,6 +179,10 @@ class ComputedTorque(_JointSpaceBaseline):
         N m (Coriolis, centripetal and gravity torques); ``n_joints`` is checked if present.
     dt : float
         Control period T (s), > 0.
+    friction_model : object, optional
+        With ``friction(qd) -> (n,)`` (N m, resisting, ``F qd >= 0``), e.g. ``plant.drives``;
+        ``friction(qd_d)`` is fed forward (added to tau). It replaces the b, f_c compensation of
+        the parameters, which must then be zero.
 
     Attributes
     ----------
@@ -173,6 +193,8 @@ class ComputedTorque(_JointSpaceBaseline):
         Estimated velocity (rad/s).
     tau_ : ndarray, shape (n,)
         Commanded torque before the voltage limit (N m).
+    integral_ : ndarray, shape (n,)
+        Integral of e (rad s), when ``ki > 0``.
     u_ : ndarray, shape (n,)
         Last command (V).
     n_faults_ : int
@@ -182,6 +204,7 @@ class ComputedTorque(_JointSpaceBaseline):
     params: ComputedTorqueParams
     model: Any
     dt: float = 0.005
+    friction_model: Any = None
 
     def __post_init__(self) -> None:
         self._owner = "ComputedTorque"
@@ -194,23 +217,49 @@ class ComputedTorque(_JointSpaceBaseline):
         p = self.params
         self.n_joints = p.n_joints
         _check_model(self.model, p.n_joints, self._owner)
+        if self.friction_model is not None:
+            if not callable(getattr(self.friction_model, "friction", None)):
+                raise TypeError(
+                    "The 'friction_model' parameter of ComputedTorque must have a friction(qd) method. "
+                    f"Got {type(self.friction_model).__name__} instead."
+                )
+            f0 = np.asarray(self.friction_model.friction(np.zeros(p.n_joints)), dtype=float)
+            if f0.shape != (p.n_joints,):
+                raise ValueError(
+                    f"The 'friction_model' parameter of ComputedTorque must give friction(qd) of shape "
+                    f"({p.n_joints},). Got shape {f0.shape} instead."
+                )
+            if p.friction_compensation:
+                raise ValueError(
+                    "ComputedTorque takes either a friction_model or the viscous/coulomb friction parameters, "
+                    "not both."
+                )
         self._vlim = p.voltage_limit
         self._tau_f = p.velocity_filter
         self.reset()
 
     def _reset_law(self) -> None:
         self.tau_ = np.zeros(self.n_joints)
+        self.integral_ = np.zeros(self.n_joints)
 
     def _law(self, t: float, q: FloatArray, qd_hat: FloatArray, q_d: FloatArray, qd_d: FloatArray,
              qdd_d: FloatArray) -> FloatArray:
         p = self.params
-        a = qdd_d + p.kd * (qd_d - qd_hat) + p.kp * (q_d - q)
+        e = q_d - q
+        a = qdd_d + p.kd * (qd_d - qd_hat) + p.kp * e + p.ki * self.integral_
         tau = _inverse_dynamics(self.model, q, qd_hat, a)
-        if p.friction_compensation:
+        if self.friction_model is not None:
+            tau = tau + np.asarray(self.friction_model.friction(qd_d), dtype=float)
+        elif p.friction_compensation:
             coulomb = p.coulomb_friction * np.clip(qd_d / p.friction_smoothing, -1.0, 1.0)
             tau = tau + p.viscous_friction * qd_d + coulomb
         if np.all(np.isfinite(tau)):  # else the step is a fault and tau_ keeps its last value
             self.tau_ = tau
+            # conditional integration: freeze the integral of a joint whose command saturates
+            # in the direction the error would push it further
+            v = tau / p.torque_constant
+            free = (np.abs(v) < self._vlim) | (np.sign(v) != np.sign(e))
+            self.integral_ = self.integral_ + np.where(free, e, 0.0) * self.dt
         return tau / p.torque_constant
 
     def _extra_diagnostics(self) -> dict[str, FloatArray]:
