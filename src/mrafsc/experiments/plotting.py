@@ -2,7 +2,9 @@
 
 The paper draws its comparisons as a solid and a dotted line in stacked panels (a), (b), (c);
 every figure here does the same, with a legend, units on every axis and a title that says
-what is compared. Files are written atomically as PNG and SVG.
+what is compared. No trace hides another: in every panel the busiest trace (largest total
+variation) is drawn first and translucent, the others over it, thinner and opaque. Files are
+written atomically as PNG and SVG.
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ import numpy as np  # noqa: E402
 
 from ..io import atomic_write_bytes  # noqa: E402
 
-__all__ = ["Series", "plot_panels", "save_figure"]
+__all__ = ["Series", "plot_panels", "panel_limits", "save_figure"]
 
 _STYLES = ("-", ":", "--", "-.")
 _COLORS = ("#1f3b73", "#c0392b", "#2e7d32", "#6a1b9a")
@@ -46,6 +48,40 @@ def save_figure(fig: plt.Figure, out_dir: Path, name: str) -> list[Path]:
     return paths
 
 
+def _window(s: Series, t_range: tuple[float, float] | None) -> np.ndarray:
+    if t_range is None:
+        return np.ones_like(s.t, dtype=bool)
+    return (s.t >= t_range[0]) & (s.t <= t_range[1])
+
+
+def panel_limits(
+    series: Sequence[Series],
+    k: int,
+    *,
+    t_range: tuple[float, float] | None = None,
+    ylim_after: float | None = 1.0,
+) -> list[tuple[float, float]]:
+    """The y limits (lo, hi) of each of ``k`` panels: the data inside ``t_range`` after
+    ``ylim_after`` s (all of it if None), padded by 10 %."""
+    out = []
+    for i in range(k):
+        parts = []
+        for s in series:
+            m = _window(s, t_range)
+            if ylim_after is not None:
+                m &= s.t >= ylim_after
+            parts.append(s.y[m, i])
+        vals = np.concatenate(parts) if parts else np.zeros(0)
+        vals = vals[np.isfinite(vals)]
+        if not vals.size:
+            out.append((-1.0, 1.0))
+            continue
+        lo, hi = float(vals.min()), float(vals.max())
+        pad = 0.1 * (hi - lo) or 0.1 * max(abs(hi), 1e-9)
+        out.append((lo - pad, hi + pad))
+    return out
+
+
 def plot_panels(
     series: Sequence[Series],
     *,
@@ -59,6 +95,7 @@ def plot_panels(
     note: str | None = None,
     ylim_after: float | None = 1.0,
     yscale: str = "linear",
+    ylims: Sequence[tuple[float, float]] | None = None,
 ) -> list[Path]:
     """Stacked panels, one per column of ``y``, each with every series (solid, dotted, ...).
 
@@ -74,38 +111,52 @@ def plot_panels(
         Scale each panel's y axis to the data after this time (s), so that the start-up
         transient does not flatten the steady behaviour the figure is about; the figure
         says so when a line goes off scale. None scales to all the data.
+    ylims : sequence of (float, float), optional
+        Given y limits per panel (figures that share their axes), instead of ``ylim_after``.
+    note : str, optional
+        A line of small text under the panels (the speed scale of the motion, ...).
     """
     k = len(panel_labels)
     clipped = False
-    fig, axes = plt.subplots(k, 1, figsize=(7.5, 1.9 * k + 0.9), sharex=True, squeeze=False)
+    fig, axes = plt.subplots(k, 1, figsize=(7.5, 1.9 * k + 1.0), sharex=True, squeeze=False)
+    lims = list(ylims) if ylims is not None else (
+        panel_limits(series, k, t_range=t_range, ylim_after=ylim_after)
+        if yscale == "linear" and ylim_after is not None else None
+    )
     for i, ax in enumerate(axes[:, 0]):
+        masks = [_window(s, t_range) for s in series]
+        tv = [float(np.nansum(np.abs(np.diff(s.y[m, i])))) if np.count_nonzero(m) > 1 else 0.0
+              for s, m in zip(series, masks, strict=True)]
+        busiest = int(np.argmax(tv)) if len(series) > 1 and max(tv) > 1.5 * min(tv) else -1
         for j, s in enumerate(series):
-            m = np.ones_like(s.t, dtype=bool)
-            if t_range is not None:
-                m = (s.t >= t_range[0]) & (s.t <= t_range[1])
-            ax.plot(s.t[m], s.y[m, i], _STYLES[j % 4], color=_COLORS[j % 4], lw=1.1 if j == 0 else 1.4,
-                    label=s.label)
+            m = masks[j]
+            if j == busiest:  # underneath, translucent: the smoother traces stay visible over it
+                style = {"lw": 0.9, "alpha": 0.55, "zorder": 1}
+            else:
+                style = {"lw": 1.1 if j == 0 else 1.4, "alpha": 1.0, "zorder": 2 + j}
+            ax.plot(s.t[m], s.y[m, i], _STYLES[j % 4], color=_COLORS[j % 4], label=s.label, **style)
+        if t_range is not None:
+            ax.set_xlim(*t_range)
         for v in vlines:
             ax.axvline(v, color="0.5", lw=0.8, ls="--")
         if yscale != "linear":
             ax.set_yscale(yscale)
-        elif ylim_after is not None:
-            vals = np.concatenate([s.y[s.t >= ylim_after, i] for s in series])
-            vals = vals[np.isfinite(vals)]
-            if vals.size:
-                lo, hi = float(vals.min()), float(vals.max())
-                pad = 0.1 * (hi - lo) or 0.1 * max(abs(hi), 1e-9)
-                full = np.concatenate([s.y[:, i] for s in series])
-                if np.nanmin(full) < lo - pad or np.nanmax(full) > hi + pad:
-                    clipped = True
-                ax.set_ylim(lo - pad, hi + pad)
+        elif lims is not None:
+            lo, hi = lims[i]
+            full = np.concatenate([s.y[m, i] for s, m in zip(series, masks, strict=True)])
+            if full.size and (np.nanmin(full) < lo or np.nanmax(full) > hi):
+                clipped = True
+            ax.set_ylim(lo, hi)
         ax.set_ylabel(f"{panel_labels[i]}\n{ylabel}")
         ax.grid(True, lw=0.3, alpha=0.6)
-    axes[0, 0].legend(loc="best", fontsize=8, framealpha=0.9)
+    axes[0, 0].legend(loc="upper right", fontsize=8, framealpha=0.9)  # "best" scans every point: slow
     axes[-1, 0].set_xlabel("time (s)")
     fig.suptitle(title, fontsize=10)
     if clipped:
-        extra = f"y axes scaled to t >= {ylim_after:g} s; the start-up transient runs off scale"
+        extra = (
+            "y axes shared with the companion figure; some data runs off scale" if ylims is not None
+            else f"y axes scaled to t >= {ylim_after:g} s; the start-up transient runs off scale"
+        )
         note = f"{note}; {extra}" if note else extra
     if note:
         fig.text(0.01, 0.005, note, fontsize=7, color="0.35", ha="left", va="bottom")

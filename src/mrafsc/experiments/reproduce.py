@@ -1,13 +1,19 @@
-"""``mrafsc reproduce``: the paper's four experiments, baselines, figures and claims, by one command.
+"""``mrafsc reproduce``: the paper's four experiments under every reading, baselines, figures, claims.
 
-Writes into the output folder:
+Every claim is evaluated under every reading that applies to it
+(:data:`mrafsc.experiments.readings.READINGS`: the adaptive laws, each tuned by one protocol,
+the two meanings of "without boundary layer", friction, speed, horizon, projection). Writes into
+the output folder:
 
-- ``report.md`` and ``report.html`` (figures embedded): feasibility and scaling factors,
-  every case's metrics, the baselines, the claims table;
-- ``claims.json``: one object per claim (``id``, ``claim``, ``metric``, ``values``,
-  ``threshold``, ``verdict``, ``detail``), verdicts computed from the numbers;
-- ``<case>/<variant>/metrics.json`` (and ``result.npz`` unless ``--quick``);
-- ``fig05.png`` ... ``fig13.png`` and their SVGs.
+- ``report.md`` and ``report.html`` (figures embedded): the headline claims with a computed cause
+  line for every claim not (or partly) reproduced, the errata, the verdict matrix (claims x
+  readings), the reinterpretations, feasibility and scaling, every headline run, the baselines;
+- ``claims.json``: one object per claim (``id``, ``kind``, ``claim``, ``metric``, ``values``,
+  ``threshold``, ``verdict``, ``detail``, ``headline_reading``, ``readings``, ``robust``,
+  ``causes``), verdicts computed from the numbers;
+- ``<case>/<variant>/metrics.json`` of the headline runs (and ``result.npz`` unless ``--quick``),
+  ``readings/<reading>/<case>/<variant>/metrics.json`` of the others;
+- ``fig05.png`` ... ``fig13.png`` (and the long-horizon ``fig07_long`` ... ``fig09_long``), with SVGs.
 """
 
 from __future__ import annotations
@@ -20,14 +26,15 @@ from typing import Any
 
 import numpy as np
 
-from ..config import scenario_from_dict
+from ..config import merge, scenario_from_dict
 from ..io import atomic_write_json
 from ..simulation import SimulationResult
-from .claims import ee_rms_mm
+from .claims import Claim, ee_rms_mm
+from .readings import CLAIM_CASES, HEADLINE, READINGS, Reading, applies, fastest_speed, speed_override, tune_law
 from .runner import feasibility_of
 from .variants import QUICK, Case, load_case, scenario_dict
 
-__all__ = ["reproduce", "load_case", "run_variant", "tune_to_equal_error", "QUICK"]
+__all__ = ["reproduce", "load_case", "run_variant", "tune_to_equal_error", "evaluate_reading", "QUICK"]
 
 def run_variant(
     case: Case,
@@ -146,105 +153,258 @@ class _Progress:
 
 
 def _save_run(
-    out: Path, case: str, variant: str, res: SimulationResult, metrics: dict[str, Any], *, quick: bool
+    out: Path, case: str, variant: str, res: SimulationResult | None, metrics: dict[str, Any], *, quick: bool
 ) -> None:
     folder = out / case / variant
     folder.mkdir(parents=True, exist_ok=True)
     atomic_write_json(folder / "metrics.json", metrics)
-    if not quick:
+    if not quick and res is not None:
         res.save(folder / "result.npz")
+
+
+
+CASE_NAMES = ("case1", "case2", "case3a", "case3b")
+
+
+class _Runs:
+    """Runs scenarios for :func:`evaluate_reading`: catches divergence, saves, counts, times."""
+
+    def __init__(self, out: Path, quick: bool, bar: _Progress) -> None:
+        self.out, self.quick, self.bar = out, quick, bar
+        self.n_runs = 0
+        self.sim_time = 0.0
+
+    def metrics(self, d: dict[str, Any], what: str) -> dict[str, Any] | None:
+        res = self.result(d, what)
+        return None if res is None else res.metrics()
+
+    def result(self, d: dict[str, Any], what: str) -> SimulationResult | None:
+        t0 = time.perf_counter()
+        try:
+            res = scenario_from_dict(d, name=what).run()
+        except FloatingPointError:
+            res = None
+        self.n_runs += 1
+        self.sim_time += time.perf_counter() - t0
+        self.bar.step(what)
+        return res
+
+
+def evaluate_reading(
+    r: Reading,
+    cases: dict[str, Case],
+    *,
+    laws: dict[str, dict[str, Any]],
+    speeds: dict[str, dict[str, Any]],
+    runs: _Runs,
+    keep: bool = False,
+    headline: bool = False,
+) -> dict[str, Any]:
+    """Run what the claims under reading ``r`` need and compute them.
+
+    Parameters
+    ----------
+    r : Reading
+    cases : dict
+        The four cases by name.
+    laws : dict
+        :func:`~mrafsc.experiments.readings.tune_law` results by law.
+    speeds : dict
+        :func:`~mrafsc.experiments.readings.fastest_speed` results by case (for ``r.speed == "fastest"``).
+    runs : _Runs
+    keep : bool
+        Return the results (for the figures; case 2 then records theta); else only the metrics.
+    headline : bool
+        The headline reading: every run also gets its feasibility and is saved as
+        ``<case>/<variant>`` (with ``result.npz`` unless quick).
+
+    Returns
+    -------
+    dict
+        ``claims`` (list of Claim, those that apply to ``r``), ``results``, ``metrics``,
+        ``tuning_case3a``, ``printed``.
+    """
+    from .report import compute_claims
+
+    quick, out = runs.quick, runs.out
+    ids = [cid for cid in CLAIM_CASES if applies(r, cid)]
+    needed = {c for cid in ids for c in CLAIM_CASES[cid]}
+    results: dict[str, dict[str, SimulationResult]] = {}
+    metrics: dict[str, dict[str, dict[str, Any]]] = {}
+    folder = out if headline else out / "readings" / r.name
+
+    def under(case: Case) -> dict[str, Any]:
+        k = laws[r.law]["multiplier"]
+        eta = (k * np.asarray(case.base["controller"]["eta"], dtype=float)).tolist()
+        return {"controller": {"law": r.law, "eta": eta}}
+
+    def condition(case: Case) -> dict[str, Any]:
+        o: dict[str, Any] = {}
+        if r.plant:
+            o["plant"] = dict(r.plant)
+        if r.controller:
+            o["controller"] = dict(r.controller)
+        if r.speed == "fastest":
+            o = merge(o, speed_override(case, speeds[case.name]["factor"]))
+        if r.horizon == "long" and "long_duration" in case.meta:
+            dur = 2.0 * QUICK[case.name][0] if quick else float(case.meta["long_duration"])
+            o = merge(o, {"simulation": {"duration": dur}})
+        return o
+
+    def run(case: str, variant: str, extra: dict[str, Any] | None = None, *, save: bool = True,
+            as_name: str | None = None) -> SimulationResult | None:
+        c = cases[case]
+        d = scenario_dict(c, variant, quick=quick, under=under(c), extra=merge(condition(c), extra or {}))
+        if keep and case == "case2":
+            d = merge(d, {"simulation": {"record_theta": True}})
+        res = runs.result(d, f"{r.name}/{case}/{variant}")
+        if not save:
+            return res
+        name = as_name or variant
+        m: dict[str, Any] = {"diverged": "the run diverged (non-finite state)"} if res is None else res.metrics()
+        if res is not None:
+            m["engine"] = res.meta.get("engine")
+            if headline:
+                m.update(feasibility_of(scenario_from_dict(d, name=f"{case}/{variant}")))
+            results.setdefault(case, {})[name] = res
+        metrics.setdefault(case, {})[name] = m
+        _save_run(folder, case, name, res, m, quick=quick or not headline)
+        return res
+
+    if "case1" in needed:
+        run("case1", "with_layer")
+        run("case1", r.without, as_name="without_layer")
+    if "case2" in needed:
+        for v in cases["case2"].variants:
+            run("case2", v)
+
+    tuning: dict[str, Any] = {"window_s": [2.0, 8.0], "siso_eta_multiplier": _NAN, "mimo_eta_multiplier": _NAN,
+                              "mismatch": _NAN}
+    c3 = cases["case3a"]
+    switch = float(c3.base["trajectory"]["switch_time"])
+    dur = float(QUICK["case3a"][0] if quick else c3.base["simulation"]["duration"])
+    if "case3a" in needed:
+        # Case 3A: tune the SISO-based controller's learning rates so that its error in the first
+        # phase equals the MIMO controller's, then compare the second phase.
+        w0, w1 = c3.meta.get("tune_window", [2.0, 8.0])
+        eta0 = np.asarray(under(c3)["controller"]["eta"], dtype=float)
+
+        def phase1(variant: str) -> Callable[[float], float]:
+            def f(k: float) -> float:
+                extra = {
+                    "controller": {"eta": (k * eta0).tolist()},
+                    "simulation": {"duration": w1, "transient": w0},
+                }
+                res = run("case3a", variant, extra=extra, save=False)
+                return float("inf") if res is None else ee_rms_mm(res, w0, w1)
+
+            return f
+
+        tuned = tune_to_equal_error(
+            phase1("siso"), phase1("mimo"), grid=3 if quick else 7, iterations=1 if quick else 5
+        )
+        run("case3a", "mimo", extra={"controller": {"eta": (tuned["mimo_eta_multiplier"] * eta0).tolist()}})
+        run("case3a", "siso", extra={"controller": {"eta": (tuned["siso_eta_multiplier"] * eta0).tolist()}})
+        tuning = {**tuned, "window_s": [w0, w1], "error_metric": "end-effector error norm, RMS (mm)"}
+        if "case3b" in needed:
+            # Case 3B with the learning rates tuned in case 3A (the paper tunes once, then varies the
+            # conditions): at the untuned rates the SISO-based controller chatters.
+            eta_b = np.asarray(under(cases["case3b"])["controller"]["eta"], dtype=float)
+            for v, (_, ov) in cases["case3b"].variants.items():
+                kind = ov.get("controller", {}).get("kind", "mrafsc")
+                k = tuned["siso_eta_multiplier"] if kind == "siso" else tuned["mimo_eta_multiplier"]
+                run("case3b", v, extra={"controller": {"eta": (k * eta_b).tolist()}})
+
+    printed: dict[str, Any] = {}
+    if "printed" in needed:
+        # Eq. (27) as printed, on case 1 (a short run: it runs away)
+        c1 = cases["case1"]
+        d = scenario_dict(
+            c1, "with_layer", quick=True, under=under(c1),
+            extra=merge(condition(c1), {"controller": {"law": "printed"},
+                                        "simulation": {"duration": 3.0, "transient": 1.0}}),
+        )
+        m = runs.metrics(d, f"{r.name}/case1/printed-law")
+        printed = {"diverged": "the run diverged (non-finite state)"} if m is None else m
+
+    c1 = cases["case1"]
+    ts = speeds["case1"]["time_scale"] if r.speed == "fastest" else c1.meta.get("time_scale")
+    claims = compute_claims(results, metrics, tuning=tuning, printed=printed, switch=switch, duration=dur,
+                            case1=c1, time_scale=ts)
+    claims = [c for c in claims if c.id in ids]
+    return {"claims": claims, "results": results if keep else {}, "metrics": metrics, "tuning_case3a": tuning,
+            "printed": printed}
+
+
+_NAN = float("nan")
+
+
+def _peak_ratio(d: dict[str, Any]) -> float:
+    rep = feasibility_of(scenario_from_dict(d, name="feasibility"))
+    return float(np.max(rep.get("feasibility_ratio", [np.nan])))
 
 
 def reproduce(
     out: Path, *, quick: bool = False, as_printed: bool = False, progress: bool = True
 ) -> dict[str, Any]:
-    """Run everything and write the report. Returns a summary dictionary (also in ``summary.json``)."""
+    """Run everything under every reading and write the report.
+
+    Returns a summary dictionary (also in ``summary.json``).
+    """
     from . import figures, report
-    from .baselines import BASELINES, run_baselines
-    from .claims import Claim
+    from .baselines import BASELINE_RUNS, run_baselines
+    from .claims import combine_readings
 
     start = time.perf_counter()
     out = Path(out)
-    cases = {n: load_case(n) for n in ("case1", "case2", "case3a", "case3b")}
-    n_tune = (3 + 1 + 2 + 2) if quick else (7 + 1 + 6 + 2)
-    total = (
-        sum(len(c.variants) for n, c in cases.items() if n != "case3a")
-        + n_tune
-        + 1
-        + len(BASELINES) * 3
-        + 2
-        + (2 if as_printed else 0)
-    )
+    cases = {n: load_case(n) for n in CASE_NAMES}
+    laws_needed = sorted({r.law for r in READINGS})
+    n_tune3 = 3 + 1 + 2 if quick else 7 + 1 + 6
+    per_reading = 2 + 4 + n_tune3 + 2 + 4 + 1
+    total = len(laws_needed) * (3 if quick else 9) + len(READINGS) * per_reading + len(BASELINE_RUNS)
     bar = _Progress(total, progress)
-    results: dict[str, dict[str, SimulationResult]] = {}
-    metrics: dict[str, dict[str, dict[str, Any]]] = {}
+    runs = _Runs(out, quick, bar)
 
-    def run(case: str, variant: str, extra: dict[str, Any] | None = None, save: bool = True):
-        try:
-            res, m = run_variant(cases[case], variant, quick=quick, extra=extra)
-        except FloatingPointError as exc:  # a variant that runs away is a result, not a crash
-            if save:
-                metrics.setdefault(case, {})[variant] = {"diverged": str(exc)}
-            bar.step(f"{case}/{variant} (diverged)")
-            return None, {"diverged": str(exc)}
-        if save:
-            results.setdefault(case, {})[variant] = res
-            metrics.setdefault(case, {})[variant] = m
-            _save_run(out, case, variant, res, m, quick=quick)
-        bar.step(f"{case}/{variant}")
-        return res, m
+    # 1. every law's learning rates by the one protocol
+    t_phase = time.perf_counter()
+    laws = {law: tune_law(cases["case1"], law, quick=quick, run=lambda d, law=law: runs.metrics(d, f"tune/{law}"))
+            for law in laws_needed}
+    timing = {"tune_laws_s": time.perf_counter() - t_phase}
 
-    for case in ("case1", "case2"):
-        for v in cases[case].variants:
-            run(case, v)
+    # 2. the fastest feasible speed of each case's motion (only if a reading uses it)
+    t_phase = time.perf_counter()
+    speeds: dict[str, dict[str, Any]] = {}
+    if any(r.speed == "fastest" for r in READINGS):
+        it = 2 if quick else 6
+        s1 = fastest_speed(cases["case1"], "with_layer", ratio=_peak_ratio, iterations=it)
+        speeds = {
+            "case1": s1,
+            "case2": s1,  # the same motion on the same arm
+            "case3a": fastest_speed(cases["case3a"], "mimo", ratio=_peak_ratio, iterations=it),
+            "case3b": fastest_speed(cases["case3b"], "mimo_payload", ratio=_peak_ratio, iterations=it),
+        }
+    timing["fastest_speed_s"] = time.perf_counter() - t_phase
 
-    # Case 3A: tune the SISO-based controller's learning rates so that its error in the first
-    # phase equals the MIMO controller's, then compare the second phase.
-    c3 = cases["case3a"]
-    w0, w1 = c3.meta.get("tune_window", [2.0, 8.0])
-    switch = float(c3.base["trajectory"]["switch_time"])
-    dur = float(QUICK["case3a"][0] if quick else c3.base["simulation"]["duration"])
-    eta0 = np.asarray(c3.base["controller"]["eta"], dtype=float)
+    # 3. every reading
+    t_phase = time.perf_counter()
+    by_reading: dict[str, list[Claim]] = {}
+    head: dict[str, Any] = {}
+    kept: dict[str, dict[str, Any]] = {}
+    for r in READINGS:
+        ev = evaluate_reading(r, cases, laws=laws, speeds=speeds, runs=runs,
+                              keep=r is HEADLINE or r.name == "long_horizon", headline=r is HEADLINE)
+        by_reading[r.name] = ev["claims"]
+        if r is HEADLINE:
+            head = ev
+        if ev["results"]:
+            kept[r.name] = ev["results"]
+    timing["readings_s"] = time.perf_counter() - t_phase
 
-    def phase1(variant: str) -> Callable[[float], float]:
-        def f(k: float) -> float:
-            extra = {
-                "controller": {"eta": (k * eta0).tolist()},
-                "simulation": {"duration": w1, "transient": w0},
-            }
-            res, _ = run("case3a", variant, extra=extra, save=False)
-            return float("inf") if res is None else ee_rms_mm(res, w0, w1)
-
-        return f
-
-    tuned = tune_to_equal_error(
-        phase1("siso"), phase1("mimo"), grid=3 if quick else 7, iterations=1 if quick else 5
-    )
-    run("case3a", "mimo", extra={"controller": {"eta": (tuned["mimo_eta_multiplier"] * eta0).tolist()}})
-    run("case3a", "siso", extra={"controller": {"eta": (tuned["siso_eta_multiplier"] * eta0).tolist()}})
-    tuning = {**tuned, "window_s": [w0, w1], "error_metric": "end-effector error norm, RMS (mm)"}
-
-    # Case 3B with the learning rates tuned in case 3A (the paper tunes once, then varies the
-    # conditions): at the untuned rates the SISO-based controller chatters.
-    eta_b = np.asarray(cases["case3b"].base["controller"]["eta"], dtype=float)
-    for v, (_, ov) in cases["case3b"].variants.items():
-        kind = ov.get("controller", {}).get("kind", "mrafsc")
-        k = tuned["siso_eta_multiplier"] if kind == "siso" else tuned["mimo_eta_multiplier"]
-        run("case3b", v, extra={"controller": {"eta": (k * eta_b).tolist()}})
-
+    # 4. baselines (Python engine)
+    t_phase = time.perf_counter()
     baseline_rows = run_baselines(cases, quick=quick, on_run=lambda what: bar.step(what))
+    timing["baselines_s"] = time.perf_counter() - t_phase
 
-    # Eq. (27) as printed, on case 1 (a short run: it runs away)
-    try:
-        _, printed_m = run_variant(
-            cases["case1"],
-            "with_layer",
-            quick=True,
-            extra={"controller": {"law": "printed"}, "simulation": {"duration": 3.0, "transient": 1.0}},
-        )
-    except FloatingPointError as exc:
-        printed_m = {"diverged": str(exc)}
-    bar.step("case1/printed-law")
     as_printed_rows = []
     if as_printed:
         for case, extra in (
@@ -261,24 +421,30 @@ def reproduce(
             bar.step(f"{case}/as-printed")
     bar.close()
 
-    claims: list[Claim] = report.compute_claims(
-        results,
-        metrics,
-        tuning=tuning,
-        printed=printed_m,
-        switch=switch,
-        duration=dur,
-        case1=cases["case1"],
+    claims = combine_readings(by_reading, READINGS, headline=HEADLINE.name)
+    t_phase = time.perf_counter()
+    figs = figures.make_figures(
+        kept.get(HEADLINE.name, {}), out, switch=float(cases["case3a"].base["trajectory"]["switch_time"]),
+        cases={n: c.meta for n, c in cases.items()}, long=kept.get("long_horizon", {}),
     )
-    figs = figures.make_figures(results, out, switch=switch)
+    timing["figures_s"] = time.perf_counter() - t_phase
     wall = time.perf_counter() - start
     summary = {
         "quick": quick,
         "wall_time_s": wall,
-        "metrics": metrics,
-        "tuning_case3a": tuning,
+        "timing": {**timing, "n_runs": runs.n_runs, "run_time_s": runs.sim_time},
+        "metrics": head.get("metrics", {}),
+        "tuning_case3a": head.get("tuning_case3a", {}),
+        "laws": laws,
+        "speeds": speeds,
+        "readings": [
+            {"name": r.name, "label": r.label, "law": r.law, "without": r.without, "plant": r.plant,
+             "controller": r.controller, "speed": r.speed, "horizon": r.horizon}
+            for r in READINGS
+        ],
+        "headline": HEADLINE.name,
         "baselines": baseline_rows,
-        "printed_law": printed_m,
+        "printed_law": head.get("printed", {}),
         "as_printed": as_printed_rows,
         "figures": [p.name for p in figs],
         "cases": {n: c.meta for n, c in cases.items()},
@@ -287,8 +453,10 @@ def reproduce(
     atomic_write_json(out / "summary.json", summary)
     report.write_report(out, summary, claims, figs)
     print(
-        f"mrafsc reproduce: {len(claims)} claims, {len(figs) // 2} figures, wall {wall:.1f} s -> {out / 'report.md'}"
+        f"mrafsc reproduce: {len(claims)} claims x {len(READINGS)} readings, {runs.n_runs} runs, "
+        f"{len(figs) // 2} figures, wall {wall:.1f} s -> {out / 'report.md'}"
     )
     for c in claims:
-        print(f"  [{c.verdict:>14s}] {c.id}: {c.claim}")
+        rob = "" if c.robust else " (not robust)"
+        print(f"  [{c.verdict:>14s}] {c.id}{rob}: {c.claim}")
     return summary

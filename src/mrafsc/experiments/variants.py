@@ -59,7 +59,14 @@ def load_case(name: str) -> Case:
     return Case(name, data, variants, dict(data.get("meta", {})))
 
 
-def scenario_dict(case: Case, variant: str, *, quick: bool, extra: dict[str, Any] | None = None) -> dict[str, Any]:
+def scenario_dict(
+    case: Case,
+    variant: str,
+    *,
+    quick: bool,
+    extra: dict[str, Any] | None = None,
+    under: dict[str, Any] | None = None,
+) -> dict[str, Any]:
     """The scenario table of one variant of a case.
 
     Parameters
@@ -73,14 +80,18 @@ def scenario_dict(case: Case, variant: str, *, quick: bool, extra: dict[str, Any
         in s.
     extra : dict, optional
         Overrides merged last, over the variant and the quick settings.
+    under : dict, optional
+        Overrides merged over the base *before* the variant, so that the variant's own settings
+        win (a reading's adaptive law and learning rates under the variant that sets
+        ``law = "gradient"``).
 
     Returns
     -------
     dict
-        ``case.base`` deep-merged with the variant's overrides, then the quick settings, then
-        ``extra``; a new dictionary (the case is not modified).
+        ``case.base`` deep-merged with ``under``, the variant's overrides, the quick settings,
+        then ``extra``; a new dictionary (the case is not modified).
     """
-    d = merge(case.base, case.variants[variant][1])
+    d = merge(merge(case.base, under or {}), case.variants[variant][1])
     if quick:
         dur, tr = QUICK[case.name]
         d = merge(d, {"simulation": {"duration": dur, "transient": tr}})
