@@ -35,9 +35,15 @@ def test_inconsistent_thresholds_are_refused():
         verdict(1.0, reproduced=1.0, partly=2.0)
 
 
-def test_claim_rejects_unknown_verdict():
+def test_claim_rejects_unknown_verdict_and_kind():
     with pytest.raises(ValueError, match="verdict must be one of"):
         Claim("x", "c", "m", {}, "t", "maybe")
+    with pytest.raises(ValueError, match="verdict must be one of"):  # a claim is not "confirmed"
+        Claim("x", "c", "m", {}, "t", "confirmed")
+    with pytest.raises(ValueError, match="verdict must be one of"):  # an erratum is not "reproduced"
+        Claim("x", "c", "m", {}, "t", "reproduced", kind="erratum")
+    with pytest.raises(ValueError, match="kind must be one of"):
+        Claim("x", "c", "m", {}, "t", "reproduced", kind="remark")
 
 
 @pytest.mark.parametrize(
@@ -121,15 +127,17 @@ def test_accuracy_and_bound_and_printed_law():
     assert report.claim_error_bound(0.008, 0.009, {}).verdict == "reproduced"
     assert report.claim_error_bound(0.012, 0.009, {}).verdict == "partly"
     assert report.claim_error_bound(0.02, 0.009, {}).verdict == "not reproduced"
-    assert report.claim_eq27({"max_error_deg": [0.5, 0.2, 0.1]}).verdict == "reproduced"
-    assert report.claim_eq27({"max_error_deg": [2000.0, 1.0, 1.0]}).verdict == "not reproduced"
+    assert report.claim_eq27({"max_error_deg": [0.5, 0.2, 0.1]}).verdict == "not confirmed"
+    assert report.claim_eq27({"max_error_deg": [2000.0, 1.0, 1.0]}).verdict == "confirmed"
+    assert report.claim_eq27({"diverged": "x"}).verdict == "confirmed"  # a run that ran away
+    assert report.claim_eq27({}).kind == "erratum"
 
 
-def test_p11_erratum_is_partly_reproduced():
+def test_p11_erratum_is_confirmed():
     # Computed by hand: Q = [[8000, 800 - P11], [800 - P11, 60]] > 0 iff |800 - P11| < sqrt(480000);
     # the printed lower bound 107.2 matches 800 - 692.8 = 107.18, the printed upper 907.2 does not.
     c = report.claim_p11()
-    assert c.verdict == "partly"
+    assert c.kind == "erratum" and c.verdict == "confirmed" and c.values["matches"] == 1
     lo, hi = c.values["computed"]
     assert lo == pytest.approx(800 - math.sqrt(480000), abs=1e-6)
     assert hi == pytest.approx(800 + math.sqrt(480000), abs=1e-6)
@@ -206,4 +214,66 @@ def test_claim_wiring_compares_the_right_variants():
     assert v["emod_tracking"] == "reproduced"
     assert v["mimo_payload_vs_siso"] == "reproduced"
     assert v["mimo_payload_holds"] == "reproduced"
-    assert v["erratum_eq27_sign"] == "reproduced"
+    assert v["erratum_eq27_sign"] == "not confirmed"  # a printed-law run within 0.5 deg: no erratum
+
+
+class _R:
+    def __init__(self, name, label):
+        self.name, self.label = name, label
+
+
+def _c(cid, v, value, kind="claim"):
+    return Claim(cid, "statement | with a bar", "m", {"max_error_deg": value}, "t", v, kind=kind)
+
+
+def test_combine_readings_robustness_and_cause_lines():
+    from mrafsc.experiments.claims import combine_readings
+
+    readings = [_R("headline", "headline"), _R("friction_off", "friction off"), _R("fast", "fastest")]
+    by = {
+        "headline": [_c("fig5_accuracy", "partly", 0.3), _c("emod_bounded", "reproduced", 0.0)],
+        "friction_off": [_c("fig5_accuracy", "reproduced", 0.069), _c("emod_bounded", "reproduced", 0.0)],
+        "fast": [_c("fig5_accuracy", "not reproduced", 4.7)],  # emod_bounded does not apply here
+    }
+    claims = {c.id: c for c in combine_readings(by, readings, headline="headline")}
+    acc = claims["fig5_accuracy"]
+    assert acc.verdict == "partly" and acc.headline_reading == "headline"
+    assert [r["reading"] for r in acc.readings] == ["headline", "friction_off", "fast"]
+    assert acc.robust is False
+    assert acc.causes == ["reproduced with friction off (max_error_deg = 0.069)"]
+    em = claims["emod_bounded"]
+    assert em.robust is True and em.causes == [] and len(em.readings) == 2
+
+
+def test_cause_line_when_no_reading_does_better():
+    from mrafsc.experiments.claims import combine_readings
+
+    readings = [_R("headline", "headline"), _R("b", "other")]
+    by = {"headline": [_c("fig5_accuracy", "not reproduced", 3.0)], "b": [_c("fig5_accuracy", "not reproduced", 2.0)]}
+    (c,) = combine_readings(by, readings, headline="headline")
+    assert c.robust and c.causes == [
+        "no reading does better than not reproduced (headline: max_error_deg = 3; other: max_error_deg = 2)"
+    ]
+
+
+def test_markdown_table_from_claims_json_escapes_bars(tmp_path):
+    import json
+
+    from mrafsc.experiments.claims import combine_readings, markdown_table
+
+    readings = [_R("headline", "headline"), _R("b", "other")]
+    by = {"headline": [_c("fig5_accuracy", "partly", 0.3), _c("erratum_eq27_sign", "confirmed", 900, "erratum")],
+          "b": [_c("fig5_accuracy", "reproduced", 0.1), _c("erratum_eq27_sign", "confirmed", 800, "erratum")]}
+    p = tmp_path / "claims.json"
+    p.write_text(json.dumps([c.to_dict() for c in combine_readings(by, readings, headline="headline")]))
+    table = markdown_table(p)
+    lines = table.strip().splitlines()
+    assert len(lines) == 4
+    assert "statement \\| with a bar" in lines[2]
+    assert "**partly**" in lines[2] and "| no |" in lines[2] and "1 of 2" in lines[2]
+    assert "**confirmed**" in lines[3] and "| yes |" in lines[3] and "2 of 2" in lines[3]
+    from mrafsc.experiments.report import _split_row
+
+    for line in lines:
+        assert len(_split_row(line)) == 6
+    assert _split_row(lines[2])[2] == "statement | with a bar"

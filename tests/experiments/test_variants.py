@@ -51,9 +51,22 @@ def test_unknown_variant_is_a_key_error():
 
 def test_shipped_case1_with_and_without_the_layer():
     case = load_case("case1")
-    assert set(case.variants) == {"with_layer", "without_layer"}
+    assert set(case.variants) == {"with_layer", "without_layer", "relay"}
+    # "without boundary layer" is Eq. (26); the Phi -> 0 relay of the saturated law is the extra variant
+    assert scenario_dict(case, "without_layer", quick=True)["controller"]["law"] == "gradient"
+    relay = scenario_dict(case, "relay", quick=True)["controller"]
+    assert (relay["law"], relay["Phi"]) == ("saturated", 0.001)
     assert case.meta["paper_omega"] == 8.0
     d = scenario_dict(case, "with_layer", quick=True)
     assert (d["simulation"]["duration"], d["simulation"]["transient"]) == (3.0, 1.0)
     assert d["simulation"]["control_rate"] == 200.0 and d["plant"]["model"] == "puma560"
     assert "variants" not in d
+
+
+def test_under_is_merged_before_the_variant():
+    case = load_case("case1")
+    under = {"controller": {"law": "sign_fix", "eta": [1.0, 2.0, 3.0]}}
+    d = scenario_dict(case, "without_layer", quick=True, under=under)
+    assert d["controller"]["law"] == "gradient" and d["controller"]["eta"] == [1.0, 2.0, 3.0]
+    d = scenario_dict(case, "with_layer", quick=True, under=under, extra={"controller": {"law": "deadzone"}})
+    assert d["controller"]["law"] == "deadzone"

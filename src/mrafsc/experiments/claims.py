@@ -163,8 +163,8 @@ def cause_lines(c: Claim) -> list[str]:
 
     One line per better verdict: the readings under which the claim reaches it, each with the
     decisive numbers (:data:`KEY_VALUES`), e.g. ``reproduced with friction off (max_error_deg =
-    0.069)``; if no reading does better, the range of those numbers across the readings. Empty for
-    a reproduced claim and for errata.
+    0.069)``; if no reading does better, those numbers under every reading. Empty for a reproduced
+    claim and for errata.
     """
     if c.kind != "claim" or c.verdict == VERDICTS[0]:
         return []
@@ -177,7 +177,7 @@ def cause_lines(c: Claim) -> list[str]:
             lines.append(f"{v} with {items}")
     if not lines:
         worded = [f"{r['label']}: {_quote(c.id, r['values'])}" for r in c.readings]
-        lines.append(f"{c.verdict} under every reading (" + "; ".join(worded) + ")")
+        lines.append(f"no reading does better than {c.verdict} (" + "; ".join(worded) + ")")
     return lines
 
 

@@ -2,8 +2,8 @@
 
 The paper draws its comparisons as a solid and a dotted line in stacked panels (a), (b), (c);
 every figure here does the same, with a legend, units on every axis and a title that says
-what is compared. No trace hides another: in every panel the busiest trace (largest total
-variation) is drawn first and translucent, the others over it, thinner and opaque. Files are
+what is compared. No trace hides another: in every figure the busiest series (largest total
+variation) is drawn first and translucent, the others over it, opaque. Files are
 written atomically as PNG and SVG.
 """
 
@@ -123,15 +123,16 @@ def plot_panels(
         panel_limits(series, k, t_range=t_range, ylim_after=ylim_after)
         if yscale == "linear" and ylim_after is not None else None
     )
+    masks = [_window(s, t_range) for s in series]
+    # the busiest series of the whole figure (total variation summed over its panels) goes underneath
+    tv = [float(np.nansum(np.abs(np.diff(s.y[m], axis=0)))) if np.count_nonzero(m) > 1 else 0.0
+          for s, m in zip(series, masks, strict=True)]
+    busiest = int(np.argmax(tv)) if len(series) > 1 and max(tv) > 1.5 * min(tv) else -1
     for i, ax in enumerate(axes[:, 0]):
-        masks = [_window(s, t_range) for s in series]
-        tv = [float(np.nansum(np.abs(np.diff(s.y[m, i])))) if np.count_nonzero(m) > 1 else 0.0
-              for s, m in zip(series, masks, strict=True)]
-        busiest = int(np.argmax(tv)) if len(series) > 1 and max(tv) > 1.5 * min(tv) else -1
         for j, s in enumerate(series):
             m = masks[j]
             if j == busiest:  # underneath, translucent: the smoother traces stay visible over it
-                style = {"lw": 0.9, "alpha": 0.55, "zorder": 1}
+                style = {"lw": 1.0, "alpha": 0.7, "zorder": 1}
             else:
                 style = {"lw": 1.1 if j == 0 else 1.4, "alpha": 1.0, "zorder": 2 + j}
             ax.plot(s.t[m], s.y[m, i], _STYLES[j % 4], color=_COLORS[j % 4], label=s.label, **style)

@@ -115,21 +115,19 @@ class Reading:
 
 _HEADLINE_LAW = "sign_fix"
 READINGS: tuple[Reading, ...] = (
-    Reading("headline", "headline: law sign_fix, without = Eq. 26, nominal plant"),
+    Reading("headline", "law sign_fix, without = Eq. 26, nominal plant (headline)"),
     Reading("saturated", "law saturated (eta w sat(s/Phi))", law="saturated"),
     Reading("gradient", "law gradient (Eq. 26)", law="gradient", excluded=_LAYER),
     Reading("deadzone", "law deadzone", law="deadzone"),
     Reading("relay", "law saturated, without = relay (Phi -> 0)", law="saturated", without="relay",
             claims=("boundary_layer_chattering", "boundary_layer_cost")),
-    Reading("friction_half", "friction halved", plant={"friction_scale": 0.5}, excluded=("erratum_P11_range",)),
-    Reading("friction_off", "friction off", plant={"friction": False}, excluded=("erratum_P11_range",)),
-    Reading("fastest", "fastest feasible speed", speed="fastest", excluded=("erratum_P11_range",)),
+    Reading("friction_half", "friction halved", plant={"friction_scale": 0.5}),
+    Reading("friction_off", "friction off", plant={"friction": False}),
+    Reading("fastest", "fastest feasible speed", speed="fastest"),
     Reading("long_horizon", "long horizon (60 s)", horizon="long", claims=_CASE12),
-    Reading("projection_off", "projection off", controller={"projection": False},
-            excluded=("emod_bounded", "erratum_P11_range")),
+    Reading("projection_off", "projection off", controller={"projection": False}, excluded=("emod_bounded",)),
 )
 HEADLINE: Reading = READINGS[0]
-_LAW_READINGS = {r.law for r in READINGS}
 assert HEADLINE.law == _HEADLINE_LAW
 
 

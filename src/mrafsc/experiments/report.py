@@ -430,7 +430,8 @@ def _markdown(summary: dict[str, Any], claims: list[Claim], figs: list[Path]) ->
         f"({len(readings)} readings).\n"
     )
     L.append(
-        f"**Headline reading:** {head['label']}, the shipped speeds, the paper's 12 s, projection on. It is the "
+        f"**Headline reading:** {head['label'].replace(' (headline)', '')}, the shipped speeds, the paper's 12 s, "
+        "projection on. It is the "
         "reading closest to the printed text: the minimal sign fix of Eq. (27), which tends to Eq. (26) as "
         "Phi -> 0, as the paper's with/without-layer comparison presupposes, with Eq. (26) as 'without'. "
         "A claim is *robust* when every reading gives it the same verdict.\n"
@@ -599,6 +600,16 @@ def _inline(text: str) -> str:
     return out
 
 
+_CELL_CLASS = {"yes": "ok", "reproduced": "ok", "confirmed": "ok", "partly": "part", "no": "bad",
+               "not reproduced": "bad", "not confirmed": "bad"}
+
+
+def _td(cell: str) -> str:
+    """A table cell; a verdict cell (yes / partly / no, confirmed / not confirmed) is coloured."""
+    cls = _CELL_CLASS.get(cell.replace("**", "").strip())
+    return f"<td class='{cls}'>{_inline(cell)}</td>" if cls else f"<td>{_inline(cell)}</td>"
+
+
 def _html(md: str, out: Path) -> str:
     """A small, dependency-free Markdown-to-HTML rendering with the PNGs embedded.
 
@@ -622,7 +633,7 @@ def _html(md: str, out: Path) -> str:
                 if len(cells) > n_head:
                     raise ValueError(f"A table row has {len(cells)} cells, its header {n_head}: {line!r}")
                 cells += [""] * (n_head - len(cells))
-                body.append("<tr>" + "".join(f"<td>{_inline(c)}</td>" for c in cells) + "</tr>")
+                body.append("<tr>" + "".join(_td(c) for c in cells) + "</tr>")
             continue
         if in_table:
             body.append("</table>")
@@ -648,6 +659,7 @@ def _html(md: str, out: Path) -> str:
         "table{border-collapse:collapse;font-size:12px;margin:6px 0}"
         "td,th{border:1px solid #bbb;padding:3px 6px;vertical-align:top}th{background:#eee}"
         "img{max-width:100%}p.item{margin:3px 0 3px 12px}code{font-size:90%}"
+        "td.ok{background:#dff0d8}td.part{background:#fcf8e3}td.bad{background:#f2dede}"
     )
     return (
         f"<!doctype html><html><head><meta charset='utf-8'><title>mrafsc report</title><style>{style}</style>"
