@@ -5,6 +5,7 @@
     mrafsc cases
     mrafsc reproduce --out DIR [--quick]
     mrafsc sweep --config SWEEP.toml --out DIR
+    mrafsc animate RESULT.npz --out FILE.gif [--config FILE.toml] [--renderer auto|stick|mujoco]
 
 Bad input (a malformed file, an unknown key, a value out of range, a folder that cannot be
 written) exits with code 2 and one line on stderr naming what was wrong; ``--debug`` shows
@@ -21,6 +22,8 @@ from pathlib import Path
 from typing import Any
 
 __all__ = ["main", "build_parser", "prepare_out_dir"]
+
+_MAX_MESSAGE = 440  # characters of an error message (the line stays under 500)
 
 
 def prepare_out_dir(path: str | Path) -> Path:
@@ -81,7 +84,8 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
     out = prepare_out_dir(args.out)
     return run_sweep_cli(
-        args.config, out, scheduler=args.scheduler, workers=args.workers, progress=not args.no_progress
+        args.config, out, scheduler=args.scheduler, workers=args.workers, progress=not args.no_progress,
+        engine=args.engine,
     )
 
 
@@ -89,6 +93,7 @@ def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``mrafsc`` command."""
     from . import __version__
     from .theory import _cli as certify_cli
+    from .viz import _cli as animate_cli
 
     parser = argparse.ArgumentParser(
         prog="mrafsc",
@@ -124,9 +129,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--config", required=True, help="sweep TOML file")
     p.add_argument("--out", required=True, help="output folder (results stream here; rerun to resume)")
     p.add_argument("--scheduler", default=None, help="dask.distributed scheduler address (default: local)")
-    p.add_argument("--workers", type=int, default=None, help="local worker processes (default: cores)")
+    p.add_argument("--workers", type=int, default=None,
+                   help="local worker processes (default: cores; 0: serially in this process)")
+    p.add_argument("--engine", choices=("auto", "compiled", "python"), default=None,
+                   help="loop engine of every run (default: the file's [sweep] engine, else auto)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_sweep)
+    animate_cli.add_parser(sub)
     return parser
 
 
@@ -153,6 +162,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 1
     except (ValueError, TypeError, OSError, KeyError, MemoryError) as exc:
         msg = str(exc) if not isinstance(exc, KeyError) else f"missing key {exc}"
+        msg = " ".join(msg.split())  # one line, whatever a library put into its message
+        if len(msg) > _MAX_MESSAGE:
+            msg = msg[: _MAX_MESSAGE - 3] + "..."
         print(f"mrafsc {args.command}: error: {msg}", file=sys.stderr)
         return 2
 

@@ -14,13 +14,10 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+from matplotlib.figure import Figure  # no pyplot: the user's backend and figures are left alone
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from ..io import atomic_write_bytes  # noqa: E402
+from ..io import atomic_write_bytes
 
 __all__ = ["Series", "plot_panels", "panel_limits", "save_figure"]
 
@@ -37,14 +34,13 @@ class Series:
     label: str
 
 
-def save_figure(fig: plt.Figure, out_dir: Path, name: str) -> list[Path]:
+def save_figure(fig: Figure, out_dir: Path, name: str) -> list[Path]:
     """Write ``name``.png (150 dpi) and ``name``.svg atomically; close the figure."""
     paths = []
     for ext, kw in (("png", {"dpi": 150}), ("svg", {})):
         buf = io.BytesIO()
         fig.savefig(buf, format=ext, bbox_inches="tight", **kw)
         paths.append(atomic_write_bytes(out_dir / f"{name}.{ext}", buf.getvalue()))
-    plt.close(fig)
     return paths
 
 
@@ -118,7 +114,8 @@ def plot_panels(
     """
     k = len(panel_labels)
     clipped = False
-    fig, axes = plt.subplots(k, 1, figsize=(7.5, 1.9 * k + 1.0), sharex=True, squeeze=False)
+    fig = Figure(figsize=(7.5, 1.9 * k + 1.0))
+    axes = fig.subplots(k, 1, sharex=True, squeeze=False)
     lims = list(ylims) if ylims is not None else (
         panel_limits(series, k, t_range=t_range, ylim_after=ylim_after)
         if yscale == "linear" and ylim_after is not None else None

@@ -17,7 +17,9 @@ from .._validation import FloatArray
 from ..io import atomic_save_npz, atomic_write_json, to_jsonable
 from .config import SimulationConfig
 
-__all__ = ["SimulationResult", "assemble_result", "full_rate_info", "end_effector_positions", "METRIC_KEYS"]
+__all__ = [
+    "SimulationResult", "assemble_result", "allocate_record", "full_rate_info", "end_effector_positions", "METRIC_KEYS"
+]
 
 METRIC_KEYS = (
     "rms_error_deg",
@@ -99,12 +101,20 @@ class SimulationResult:
         return self.ee_d - self.ee
 
     def rms_error(self) -> FloatArray:
-        """RMS of q_d - q after the transient, per joint (deg)."""
-        return np.degrees(_m.rms(self.tracking_error, self.mask))
+        """RMS of q_d - q after the transient, per joint (rad)."""
+        return _m.rms(self.tracking_error, self.mask)
 
     def max_error(self) -> FloatArray:
-        """Largest |q_d - q| after the transient, per joint (deg)."""
-        return np.degrees(_m.max_abs(self.tracking_error, self.mask))
+        """Largest |q_d - q| after the transient, per joint (rad)."""
+        return _m.max_abs(self.tracking_error, self.mask)
+
+    def rms_error_deg(self) -> FloatArray:
+        """:meth:`rms_error` in degrees (for reports; the metrics' ``rms_error_deg``)."""
+        return np.degrees(self.rms_error())
+
+    def max_error_deg(self) -> FloatArray:
+        """:meth:`max_error` in degrees (the metrics' ``max_error_deg``)."""
+        return np.degrees(self.max_error())
 
     def joint_limit_violation(self) -> bool:
         """Whether the true joint angles ever left [q_lower, q_upper]."""
@@ -343,3 +353,22 @@ def end_effector_positions(plant: Any, Q: FloatArray) -> FloatArray:
     for k in range(Q.shape[0]):
         out[k] = plant.forward_kinematics(Q[k])
     return out
+
+
+RECORDED = ("q", "qd", "q_meas", "q_d", "q_m", "e", "s", "volts", "torque")
+
+
+def allocate_record(config: SimulationConfig, n: int) -> tuple[dict[str, FloatArray], FloatArray, FloatArray, FloatArray]:
+    """Empty arrays for a run's record: the (N, n) signals of :data:`RECORDED` by name, then t,
+    theta_norm and theta_max_abs (N,); a MemoryError says how to ask for less."""
+    N = (config.n_steps + config.record_every - 1) // config.record_every
+    try:
+        rec = {k: np.empty((N, n)) for k in RECORDED}
+        return rec, np.empty(N), np.empty(N), np.empty(N)
+    except MemoryError:
+        gib = N * (9 * n + 3) * 8 / 2**30
+        raise MemoryError(
+            f"Recording {N} control steps ({config.duration:g} s at {config.control_rate:g} Hz, "
+            f"record_every = {config.record_every}) needs {gib:.3g} GiB; raise [simulation] record_every or "
+            "shorten the duration."
+        ) from None
