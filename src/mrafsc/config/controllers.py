@@ -134,7 +134,10 @@ def _ct_table() -> Table:
 
     keys = keys_of(ComputedTorqueParams, exclude=("n_joints", "torque_constant"),
                    defaults={"kp": 400.0, "kd": 40.0, "voltage_limit": _VLIM})
-    return Table("controller", {"kind": _kind_key(), **keys, "model_payload_mass": _PAYLOAD},
+    ff = own("friction_feedforward", Bool(), False,
+             "Feed the plant's drive friction F(qd_d) forward (the friction model the controller knows)")
+    return Table("controller", {"kind": _kind_key(), **keys, "model_payload_mass": _PAYLOAD,
+                                "friction_feedforward": ff},
                  owner=ComputedTorque.__name__,
                  doc="Computed torque on the plant's rigid body (mrafsc.controllers.ComputedTorque).")
 
@@ -142,13 +145,18 @@ def _ct_table() -> Table:
 def _build_ct(kw: dict[str, Any], plant: Any, dt: float) -> Any:
     from ..controllers import ComputedTorque, ComputedTorqueParams, drive_torque_constant
 
-    params = {k: v for k, v in kw.items() if k not in ("kind", "model_payload_mass")}
+    params = {k: v for k, v in kw.items() if k not in ("kind", "model_payload_mass", "friction_feedforward")}
     params.setdefault("kp", 400.0)
     params.setdefault("kd", 40.0)
     params.setdefault("voltage_limit", np.asarray(plant.voltage_limit, dtype=float))
     p = keyed("controller", ComputedTorqueParams, n_joints=plant.n_joints,
               torque_constant=drive_torque_constant(plant), **params)
-    return keyed("controller", ComputedTorque, p, _nominal_model(plant, kw), dt=dt)
+    friction = None
+    if kw.get("friction_feedforward", False):
+        if not hasattr(plant, "drives"):
+            raise ValueError(f"{where('controller', 'friction_feedforward')} = true needs a plant with drives (an Arm).")
+        friction = plant.drives
+    return keyed("controller", ComputedTorque, p, _nominal_model(plant, kw), dt=dt, friction_model=friction)
 
 
 def _smc_table() -> Table:
