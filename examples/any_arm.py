@@ -86,7 +86,7 @@ def arm_scenarios(duration: float) -> dict[str, dict[str, Any]]:
 
 def run_two_link(form: str, duration: float, controller: dict[str, Any]) -> Any:
     """The torque-driven two-link arm (a Python plant), defaults derived as for a scenario."""
-    from mrafsc.controllers.setup import mrafsc_from_table
+    from mrafsc.config.controllers import mrafsc_from_table
     from mrafsc.plants import Encoder
     from mrafsc.plants.planar import TwoLinkArm
     from mrafsc.simulation import SimulationConfig, simulate

@@ -23,13 +23,6 @@ Layers, lowest first. A module may import modules of its own layer or of lower l
 7. the command line: ``cli``.
 
 A layer entry names a top-level module or package; a package's submodules share its layer.
-
-Known exception: ``config`` imports ``controllers`` and ``faults``, and both import
-``reject_unknown`` back from ``config`` (also against the layering). Those two edges are left
-out of the enforced tests and checked on their own by
-:func:`test_config_controllers_faults_have_no_cycle`, marked ``xfail(strict=True)``: once the
-edges are gone it passes, strict xfail turns that into a failure, and the exception is removed
-here.
 """
 
 from __future__ import annotations
@@ -44,21 +37,15 @@ SRC = Path(__file__).resolve().parents[1] / "src"
 PACKAGE = "mrafsc"
 
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
-    ("foundation", (PACKAGE, "_validation", "io", "metrics")),
+    ("foundation", (PACKAGE, "_validation", "_jit", "io", "metrics")),
     ("equations", ("fuzzy", "reference", "adaptation", "theory")),
     ("components", ("plants", "controllers", "trajectories", "faults")),
     ("simulation", ("simulation",)),
     ("scenarios", ("config",)),
-    ("engine", ("fast",)),
     ("studies", ("experiments", "sweep", "tune")),
-    ("command line", ("cli",)),
+    ("presentation", ("viz",)),
+    ("command line", ("cli", "_fuzz")),
 )
-
-# (importer, imported): the cycle config -> controllers/faults -> config through reject_unknown
-KNOWN_EXCEPTIONS: frozenset[tuple[str, str]] = frozenset(
-    {("mrafsc.controllers", "mrafsc.config"), ("mrafsc.faults", "mrafsc.config")}
-)
-KNOWN_CYCLE_MODULES: frozenset[str] = frozenset({"mrafsc.config", "mrafsc.controllers", "mrafsc.faults"})
 
 Graph = dict[str, set[str]]
 
@@ -283,35 +270,13 @@ def test_every_module_has_a_layer(graph):
 
 
 def test_no_import_cycles(graph):
-    found = cycles(without(graph, KNOWN_EXCEPTIONS))
-    assert not found, f"import cycles: {_cycle_report(without(graph, KNOWN_EXCEPTIONS))}"
+    found = cycles(graph)
+    assert not found, f"import cycles: {_cycle_report(graph)}"
 
 
 def test_no_import_against_the_layering(graph):
-    bad = layer_violations(without(graph, KNOWN_EXCEPTIONS))
+    bad = layer_violations(graph)
     assert not bad, "imports of a higher layer:\n" + "\n".join(bad)
-
-
-def test_known_exceptions_are_edges_of_the_known_cycle(graph):
-    assert all(a in KNOWN_CYCLE_MODULES and b in KNOWN_CYCLE_MODULES for a, b in KNOWN_EXCEPTIONS)
-    # only those edges are excused: a new import of config from elsewhere in controllers is caught
-    g = {**graph, "mrafsc.controllers.pd": graph["mrafsc.controllers.pd"] | {"mrafsc.config"}}
-    found = cycles(without(g, KNOWN_EXCEPTIONS))
-    assert any({"mrafsc.config", "mrafsc.controllers.pd"} <= set(c) for c in found), found
-    assert layer_violations(without(g, KNOWN_EXCEPTIONS)) == [
-        "mrafsc.controllers.pd (components) imports mrafsc.config (scenarios)"
-    ]
-
-
-@pytest.mark.xfail(
-    strict=True,
-    reason="known exception: config imports controllers and faults, which import reject_unknown back from "
-    "config. When this passes, delete KNOWN_EXCEPTIONS and this test.",
-)
-def test_config_controllers_faults_have_no_cycle(graph):
-    sub = restricted(graph, KNOWN_CYCLE_MODULES)
-    assert not cycles(sub), f"import cycles: {_cycle_report(sub)}"
-    assert not layer_violations(sub)
 
 
 # --------------------------------------------------------------------------------------

@@ -56,5 +56,5 @@ def test_theta0_errors_name_the_key(tmp_path):
     np.savez(tmp_path / "bad.npz", other=np.zeros(3))
     with pytest.raises(ValueError, match="holds no consequents"):
         scenario_from_dict(_scenario({"theta0": str(tmp_path / "bad.npz")}))
-    with pytest.raises(TypeError, match="'theta0' parameter of \\[controller\\] must be a file path"):
+    with pytest.raises(TypeError, match=r"\[controller\] The 'theta0' parameter.*must be a string"):
         scenario_from_dict(_scenario({"theta0": 3}))

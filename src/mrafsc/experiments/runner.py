@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import tomllib
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..config import load_scenario
+from ..config import load_scenario, read_toml, short
 from ..io import atomic_write_json
 
 __all__ = ["CASES_DIR", "scenario_path", "list_cases", "run_scenario_to_dir", "feasibility_of"]
@@ -20,13 +19,17 @@ CASES_DIR = Path(str(resources.files("mrafsc.experiments") / "cases"))
 def scenario_path(name: str) -> Path:
     """Path of a shipped case by name (``case1``, ``case3a``, ...)."""
     path = CASES_DIR / f"{name}.toml"
-    if not path.is_file():
+    try:
+        found = len(name) <= 200 and "/" not in name and path.is_file()
+    except OSError:  # a name the file system refuses (too long, NUL)
+        found = False
+    if not found:
         names = [n for n, _ in list_cases()]
         import difflib
 
         near = difflib.get_close_matches(name, names, n=1)
         hint = f"; did you mean {near[0]!r}?" if near else "."
-        raise ValueError(f"Unknown case {name!r}{hint} Shipped cases: {', '.join(names)}.")
+        raise ValueError(f"Unknown case {short(name)}{hint} Shipped cases: {', '.join(names)}.")
     return path
 
 
@@ -34,8 +37,7 @@ def list_cases() -> list[tuple[str, str]]:
     """(name, description) of every shipped case."""
     out = []
     for p in sorted(CASES_DIR.glob("*.toml")):
-        with p.open("rb") as fh:
-            d = tomllib.load(fh)
+        d = read_toml(p, what="Case file")
         out.append((p.stem, str(d.get("meta", {}).get("description", ""))))
     return out
 

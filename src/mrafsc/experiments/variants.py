@@ -10,11 +10,10 @@ start from here.
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass
 from typing import Any
 
-from ..config import merge
+from ..config import merge, read_toml
 from .runner import CASES_DIR
 
 __all__ = ["QUICK", "Case", "load_case", "scenario_dict"]
@@ -48,8 +47,7 @@ class Case:
 def load_case(name: str) -> Case:
     """Read a shipped case: its base scenario, its variants (label, overrides) and its [meta]."""
     path = CASES_DIR / f"{name}.toml"
-    with path.open("rb") as fh:
-        data = tomllib.load(fh)
+    data = read_toml(path, what="Case file")
     variants_raw = data.pop("variants", {})
     variants = {}
     for vname, v in variants_raw.items():
@@ -59,7 +57,14 @@ def load_case(name: str) -> Case:
     return Case(name, data, variants, dict(data.get("meta", {})))
 
 
-def scenario_dict(case: Case, variant: str, *, quick: bool, extra: dict[str, Any] | None = None) -> dict[str, Any]:
+def scenario_dict(
+    case: Case,
+    variant: str,
+    *,
+    quick: bool,
+    extra: dict[str, Any] | None = None,
+    under: dict[str, Any] | None = None,
+) -> dict[str, Any]:
     """The scenario table of one variant of a case.
 
     Parameters
@@ -73,14 +78,18 @@ def scenario_dict(case: Case, variant: str, *, quick: bool, extra: dict[str, Any
         in s.
     extra : dict, optional
         Overrides merged last, over the variant and the quick settings.
+    under : dict, optional
+        Overrides merged over the base *before* the variant, so that the variant's own settings
+        win (a reading's adaptive law and learning rates under the variant that sets
+        ``law = "gradient"``).
 
     Returns
     -------
     dict
-        ``case.base`` deep-merged with the variant's overrides, then the quick settings, then
-        ``extra``; a new dictionary (the case is not modified).
+        ``case.base`` deep-merged with ``under``, the variant's overrides, the quick settings,
+        then ``extra``; a new dictionary (the case is not modified).
     """
-    d = merge(case.base, case.variants[variant][1])
+    d = merge(merge(case.base, under or {}), case.variants[variant][1])
     if quick:
         dur, tr = QUICK[case.name]
         d = merge(d, {"simulation": {"duration": dur, "transient": tr}})

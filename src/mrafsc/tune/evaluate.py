@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from ..config import build_plant, scenario_from_dict
+from ..config import plant_from_config, scenario_from_dict
 
 __all__ = ["Variation", "DEFAULT_VARIATIONS", "Evaluator", "scaled_urdf"]
 
@@ -111,7 +111,7 @@ class Evaluator:
             table["friction_scale"] = float(table.get("friction_scale", 1.0)) * v.friction
         if v.mass != 1.0:
             if table.get("model", "puma560") != "urdf":
-                return build_plant({**table}, base_dir=self.base_dir)  # friction only (see module notes)
+                return plant_from_config({**table}, base_dir=self.base_dir)  # friction only (see module notes)
             from ..plants.robots import resolve_urdf_path
 
             src = resolve_urdf_path(table["path"], base_dir=self.base_dir)
@@ -125,11 +125,11 @@ class Evaluator:
             table["path"] = str(dst)
         if v == Variation(1.0, 1.0):
             return self.scenario.plant
-        return build_plant(table, base_dir=self.base_dir)
+        return plant_from_config(table, base_dir=self.base_dir)
 
     def controller(self, table: Mapping[str, Any]) -> Any:
         """The MRAFSC of a ``[controller]`` table, gains derived from the *nominal* plant."""
-        from ..controllers.setup import mrafsc_from_table
+        from ..config.controllers import mrafsc_from_table
 
         sc = self.scenario
         return mrafsc_from_table(table, sc.plant, sc.simulation.dt, trajectory=sc.trajectory,
