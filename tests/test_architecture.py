@@ -42,8 +42,8 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("components", ("plants", "controllers", "trajectories", "faults")),
     ("simulation", ("simulation",)),
     ("scenarios", ("config",)),
-    ("studies", ("experiments", "sweep", "tune")),
     ("presentation", ("viz",)),
+    ("studies", ("experiments", "sweep", "tune")),
     ("command line", ("cli", "_fuzz")),
 )
 

@@ -563,6 +563,13 @@ def _markdown(summary: dict[str, Any], claims: list[Claim], figs: list[Path]) ->
         if p.suffix == ".png":
             L.append(f"![{p.stem}]({p.name})\n")
             L.append(f"*{p.stem}*: {_caption(p.stem, summary)}\n")
+    for p in figs:
+        if p.suffix == ".gif":
+            L.append("\n## Animation\n")
+            L.append(f"![{p.stem}]({p.name})\n")
+            L.append(f"*{p.stem}*: the arm (stick figure from the forward kinematics) following its reference, "
+                     "desired end-effector path dashed, actual solid, and the end-effector error in mm below "
+                     "(`mrafsc animate` draws any saved run).\n")
     return "\n".join(L) + "\n"
 
 
@@ -641,7 +648,8 @@ def _html(md: str, out: Path) -> str:
         if line.startswith("!["):
             name = line[line.index("(") + 1 : line.index(")")]
             data = base64.b64encode((out / name).read_bytes()).decode()
-            body.append(f'<figure><img src="data:image/png;base64,{data}" alt="{html.escape(name)}"/></figure>')
+            mime = "image/gif" if name.endswith(".gif") else "image/png"
+            body.append(f'<figure><img src="data:{mime};base64,{data}" alt="{html.escape(name)}"/></figure>')
         elif line.startswith("### "):
             body.append(f"<h3>{_inline(line[4:])}</h3>")
         elif line.startswith("## "):

@@ -27,9 +27,9 @@ from typing import Any
 import numpy as np
 
 from ..config import merge, scenario_from_dict
-from ..io import atomic_write_json
+from ..io import atomic_write_json, atomic_write_text
 from ..simulation import SimulationResult
-from .claims import Claim, ee_rms_mm
+from .claims import Claim, ee_rms_mm, markdown_table
 from .readings import CLAIM_CASES, HEADLINE, READINGS, Reading, applies, fastest_speed, speed_override, tune_law
 from .runner import feasibility_of
 from .variants import QUICK, Case, load_case, scenario_dict
@@ -428,6 +428,16 @@ def reproduce(
         cases={n: c.meta for n, c in cases.items()}, long=kept.get("long_horizon", {}),
     )
     timing["figures_s"] = time.perf_counter() - t_phase
+    # one animation of case 1: the headline run with the boundary layer
+    t_phase = time.perf_counter()
+    run1 = kept.get(HEADLINE.name, {}).get("case1", {}).get("with_layer")
+    if run1 is not None:
+        from ..viz.animate import animate_result
+
+        plant = scenario_from_dict(run1.meta["config"]).plant
+        figs.append(animate_result(run1, plant, out / "case1.gif", fps=8.0 if quick else 12.0, size=(640, 360),
+                                   dpi=80.0, title="case 1, with boundary layer (headline reading)"))
+    timing["animation_s"] = time.perf_counter() - t_phase
     wall = time.perf_counter() - start
     summary = {
         "quick": quick,
@@ -450,6 +460,7 @@ def reproduce(
         "cases": {n: c.meta for n, c in cases.items()},
     }
     atomic_write_json(out / "claims.json", [c.to_dict() for c in claims])
+    atomic_write_text(out / "claims.md", markdown_table(out / "claims.json"))
     atomic_write_json(out / "summary.json", summary)
     report.write_report(out, summary, claims, figs)
     print(

@@ -558,7 +558,8 @@ def sweep_from_dict(data: Mapping[str, Any], *, name: str = "sweep", base_dir: P
         if isinstance(n, bool) or not isinstance(n, int) or n < 1:
             raise ValueError(f"[sweep] 'n' must be an integer >= 1. Got {short(n)} instead.")
     if n > MAX_RUNS:
-        raise ValueError(f"The sweep has {n} runs; at most {MAX_RUNS} are supported.")
+        raise ValueError(f"[sweep] The sweep has {short(n)} runs; at most {MAX_RUNS} are supported "
+                         "(lower 'n' or the grid's lists).")
     overrides = data.get("overrides", {})
     if not isinstance(overrides, Mapping):
         raise ValueError("[overrides] must be a table of scenario sections.")
