@@ -108,12 +108,16 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--max-joints", type=int, default=7, help="random chains of 1..max-joints joints")
     args = ap.parse_args(argv)
     timer = time.thread_time if args.timer == "thread" else time.perf_counter
-    print(f"numba {numba.__version__}, Pinocchio {pin.__version__}, NumPy {np.__version__}; timer {args.timer}, "
-          f"median (min) of {args.repeat} repeats, compiled loops of {args.calls} calls\n")
+    print(
+        f"numba {numba.__version__}, Pinocchio {pin.__version__}, NumPy {np.__version__}; timer {args.timer}, "
+        f"median (min) of {args.repeat} repeats, compiled loops of {args.calls} calls\n"
+    )
     models = shipped_models()
     models.update({f"random chain, {n} joints": random_chain(n, seed=100 + n) for n in range(1, args.max_joints + 1)})
-    print("| model | pinocchio.aba from Python (us) | aba_ws from Python (us) | aba_ws in a compiled loop (us) "
-          "| pinocchio.aba / aba_ws in loop | max abs dqdd (rad/s^2) |")
+    print(
+        "| model | pinocchio.aba from Python (us) | aba_ws from Python (us) | aba_ws in a compiled loop (us) "
+        "| pinocchio.aba / aba_ws in loop | max abs dqdd (rad/s^2) |"
+    )
     print("|---|---:|---:|---:|---:|---:|")
     for label, model in models.items():
         r = bench_model(model, repeat=args.repeat, calls=args.calls, timer=timer)
@@ -122,8 +126,10 @@ def main(argv: list[str] | None = None) -> None:
             return f"{r[k] * 1e6:.3g} ({r[k + ' (min)'] * 1e6:.3g})"
 
         ratio = r["pinocchio.aba, from Python"] / r["aba_ws in a compiled loop"]
-        print(f"| {label} | {cell('pinocchio.aba, from Python')} | {cell('aba_ws, from Python')} | "
-              f"{cell('aba_ws in a compiled loop')} | {ratio:.2f} | {r['max_abs_dqdd']:.2g} |")
+        print(
+            f"| {label} | {cell('pinocchio.aba, from Python')} | {cell('aba_ws, from Python')} | "
+            f"{cell('aba_ws in a compiled loop')} | {ratio:.2f} | {r['max_abs_dqdd']:.2g} |"
+        )
 
 
 if __name__ == "__main__":

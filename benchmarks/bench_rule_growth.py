@@ -89,8 +89,15 @@ def measure(configs: list[tuple[str, int]], *, number: int, repeats: int) -> lis
             py[k].append(timeit.timeit(one, number=number) / number)
             jit[k].append(timeit.timeit(block, number=1) / number)
     return [
-        {"form": f, "n": n, "rules": m, "median_s": statistics.median(p), "min_s": min(p),
-         "loop_median_s": statistics.median(j), "loop_min_s": min(j)}
+        {
+            "form": f,
+            "n": n,
+            "rules": m,
+            "median_s": statistics.median(p),
+            "min_s": min(p),
+            "loop_median_s": statistics.median(j),
+            "loop_min_s": min(j),
+        }
         for (f, n, m, _, _), p, j in zip(steppers, py, jit, strict=True)
     ]
 
@@ -98,16 +105,16 @@ def measure(configs: list[tuple[str, int]], *, number: int, repeats: int) -> lis
 def table(rows: list[dict]) -> str:
     head = (
         "| form | n | rules per rule base | from Python: median (us) | min (us) | "
-        "compiled loop: median (us) | min (us) | "
-        + " | ".join(f"from Python / {k} period" for k in PERIODS)
-        + " |"
+        "compiled loop: median (us) | min (us) | " + " | ".join(f"from Python / {k} period" for k in PERIODS) + " |"
     )
     sep = "|---|---:|---:|---:|---:|---:|---:|" + "---:|" * len(PERIODS)
     lines = [head, sep]
     for r in rows:
         shares = " | ".join(f"{100 * r['median_s'] / p:.2f} %" for p in PERIODS.values())
-        us = (f"{1e6 * r['median_s']:.2f} | {1e6 * r['min_s']:.2f} | "
-              f"{1e6 * r['loop_median_s']:.3g} | {1e6 * r['loop_min_s']:.3g}")
+        us = (
+            f"{1e6 * r['median_s']:.2f} | {1e6 * r['min_s']:.2f} | "
+            f"{1e6 * r['loop_median_s']:.3g} | {1e6 * r['loop_min_s']:.3g}"
+        )
         lines.append(f"| {r['form']} | {r['n']} | {r['rules']} | {us} | {shares} |")
     return "\n".join(lines)
 

@@ -66,8 +66,9 @@ def stages(spec: sw.SweepSpec, n_runs: int, engine: str, clock: Any = time.perf_
     warmed = warm_up(spec.base_data, spec.base_dir, engine)
     if warmed not in ("compiled", "python"):
         raise SystemExit(f"the warm-up run failed: {warmed}")
-    rows: dict[str, list[float]] = {k: [] for k in ("apply_parameters", "scenario_from_dict", "run", "loop",
-                                                     "run_outside_loop", "metrics")}
+    rows: dict[str, list[float]] = {
+        k: [] for k in ("apply_parameters", "scenario_from_dict", "run", "loop", "run_outside_loop", "metrics")
+    }
     engines: set[str] = set()
     with warnings.catch_warnings(), np.errstate(all="ignore"):
         warnings.simplefilter("ignore")
@@ -95,8 +96,12 @@ def stages(spec: sw.SweepSpec, n_runs: int, engine: str, clock: Any = time.perf_
     # run_chunk itself, on the same runs (its own per-run wall time column)
     k = min(n_runs, spec.chunk_size)
     task = chunk_task(spec, 0)
-    task = {**task, "indices": task["indices"][:k], "params": {p: v[:k] for p, v in task["params"].items()},
-            "engine": engine}
+    task = {
+        **task,
+        "indices": task["indices"][:k],
+        "params": {p: v[:k] for p, v in task["params"].items()},
+        "engine": engine,
+    }
     t0 = clock()
     cols = sw.run_chunk(task)
     el = clock() - t0
@@ -121,10 +126,15 @@ def sweep(spec: sw.SweepSpec, workers: int) -> dict[str, float]:
     sim = cols["sim_time_s"]
     per_run_worker = rep.execution_s * rep.workers / runs
     return {
-        "runs": runs, "workers": rep.workers, "execution_s": rep.execution_s, "startup_s": rep.startup_s,
-        "runs_per_s": rep.runs_per_s, "plant_steps_per_s": rep.plant_steps_per_s,
+        "runs": runs,
+        "workers": rep.workers,
+        "execution_s": rep.execution_s,
+        "startup_s": rep.startup_s,
+        "runs_per_s": rep.runs_per_s,
+        "plant_steps_per_s": rep.plant_steps_per_s,
         "extrapolated_10000_runs_s": 10_000 / rep.runs_per_s,
-        "median_run_wall_ms": 1e3 * float(np.median(wall)), "median_loop_ms": 1e3 * float(np.nanmedian(sim)),
+        "median_run_wall_ms": 1e3 * float(np.median(wall)),
+        "median_loop_ms": 1e3 * float(np.nanmedian(sim)),
         "median_run_overhead_ms": 1e3 * float(np.nanmedian(wall - sim)),
         "worker_ms_per_run": 1e3 * per_run_worker,
         "outside_runs_ms_per_run": 1e3 * (per_run_worker - float(np.mean(wall))),
@@ -137,19 +147,33 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--runs", type=int, default=100, help="runs of the example sweep (default 100)")
     ap.add_argument("--sweep", action="store_true", help="also run the sweep on a LocalCluster")
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--engine", choices=("auto", "compiled", "python"), default="compiled",
-                    help="engine of every run (default compiled)")
+    ap.add_argument(
+        "--engine",
+        choices=("auto", "compiled", "python"),
+        default="compiled",
+        help="engine of every run (default compiled)",
+    )
     ap.add_argument("--json", type=Path, help="write the results here (atomically)")
-    ap.add_argument("--timer", choices=("wall", "thread"), default="wall",
-                    help="stages in wall time (default) or this thread's CPU time")
+    ap.add_argument(
+        "--timer",
+        choices=("wall", "thread"),
+        default="wall",
+        help="stages in wall time (default) or this thread's CPU time",
+    )
     a = ap.parse_args(argv)
     clock = time.perf_counter if a.timer == "wall" else time.thread_time
     spec = example_spec(a.runs, a.engine)
     load = os.getloadavg()
-    print(f"example sweep, {a.runs} runs of {spec.simulated_time_s:g} s ({spec.plant_steps_per_run} plant steps "
-          f"each); load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}")
-    res: dict[str, Any] = {"load_average": list(load), "timer": a.timer, "engine": a.engine,
-                          "stages_ms": stages(spec, a.runs, a.engine, clock)}
+    print(
+        f"example sweep, {a.runs} runs of {spec.simulated_time_s:g} s ({spec.plant_steps_per_run} plant steps "
+        f"each); load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}"
+    )
+    res: dict[str, Any] = {
+        "load_average": list(load),
+        "timer": a.timer,
+        "engine": a.engine,
+        "stages_ms": stages(spec, a.runs, a.engine, clock),
+    }
     print(f"\nper run, in-process, median ms ({a.timer} time; run_chunk_* from the chunk's columns):")
     for k, v in res["stages_ms"].items():
         print(f"  {k:32s} {v:9.3f}" if isinstance(v, float) else f"  {k:32s} {v:>9}")

@@ -37,17 +37,18 @@ def _rss_mib() -> float:
 def main(argv: list[str] | None = None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=3600.0, help="simulated time, s (default 3600)")
-    ap.add_argument("--record-every", type=int, default=20,
-                    help="record every k-th control step (default 20)")
-    ap.add_argument("--window", type=float, default=600.0,
-                    help="first/last window for the RMS, s (default 600)")
-    ap.add_argument("--engine", choices=("auto", "compiled", "python"), default="compiled",
-                    help="loop engine (default compiled)")
+    ap.add_argument("--record-every", type=int, default=20, help="record every k-th control step (default 20)")
+    ap.add_argument("--window", type=float, default=600.0, help="first/last window for the RMS, s (default 600)")
+    ap.add_argument(
+        "--engine", choices=("auto", "compiled", "python"), default="compiled", help="loop engine (default compiled)"
+    )
     ap.add_argument("--json", type=Path, default=None, help="also write the figures to this JSON file (atomically)")
     args = ap.parse_args(argv)
 
-    sc = load_scenario(CASES_DIR / "case1.toml", overrides={
-        "simulation": {"duration": args.duration, "record_every": args.record_every, "transient": 2.0}})
+    sc = load_scenario(
+        CASES_DIR / "case1.toml",
+        overrides={"simulation": {"duration": args.duration, "record_every": args.record_every, "transient": 2.0}},
+    )
     samples: list[tuple[float, float]] = []
     stop = threading.Event()
     t_start = time.perf_counter()
@@ -99,16 +100,25 @@ def main(argv: list[str] | None = None) -> dict:
         "rss_first_sixth_mean_mib": float(rss[:k, 1].mean()) if n else float("nan"),
         "rss_last_sixth_mean_mib": float(rss[-k:, 1].mean()) if n else float("nan"),
     }
-    print(f"simulated {args.duration:g} s in {wall:.1f} s wall ({out['steps_per_s']:.0f} control steps/s; "
-          f"{res.meta['engine']} engine, loop {res.wall_time_s:.1f} s), "
-          f"{out['recorded_samples']} samples recorded ({out['recorded_mib']:.2f} MiB)")
-    print(f"theta max |theta_kj| = {out['theta_max_abs']:.4f} (bound 2); joint limits kept: "
-          f"{not out['joint_limit_violation']}; max |V| = {out['max_abs_volts']:.2f}")
-    print("RMS error first {:g} s [{}] deg, last {:g} s [{}] deg".format(
-        w, ", ".join(f"{v:.4f}" for v in rms_first), w, ", ".join(f"{v:.4f}" for v in rms_last)))
-    print(f"memory: RSS before run {rss0:.0f} MiB, peak {out['rss_peak_mib']:.0f} MiB, "
-          f"mean over first/last sixth of the run {out['rss_first_sixth_mean_mib']:.1f} / "
-          f"{out['rss_last_sixth_mean_mib']:.1f} MiB")
+    print(
+        f"simulated {args.duration:g} s in {wall:.1f} s wall ({out['steps_per_s']:.0f} control steps/s; "
+        f"{res.meta['engine']} engine, loop {res.wall_time_s:.1f} s), "
+        f"{out['recorded_samples']} samples recorded ({out['recorded_mib']:.2f} MiB)"
+    )
+    print(
+        f"theta max |theta_kj| = {out['theta_max_abs']:.4f} (bound 2); joint limits kept: "
+        f"{not out['joint_limit_violation']}; max |V| = {out['max_abs_volts']:.2f}"
+    )
+    print(
+        "RMS error first {:g} s [{}] deg, last {:g} s [{}] deg".format(
+            w, ", ".join(f"{v:.4f}" for v in rms_first), w, ", ".join(f"{v:.4f}" for v in rms_last)
+        )
+    )
+    print(
+        f"memory: RSS before run {rss0:.0f} MiB, peak {out['rss_peak_mib']:.0f} MiB, "
+        f"mean over first/last sixth of the run {out['rss_first_sixth_mean_mib']:.1f} / "
+        f"{out['rss_last_sixth_mean_mib']:.1f} MiB"
+    )
     if args.json is not None:
         atomic_write_json(args.json, out)
     return out

@@ -103,11 +103,19 @@ class Table:
     def __init__(self) -> None:
         self.rows: list[dict[str, Any]] = []
 
-    def add(self, group: str, label: str, times: list[float], per: int = 1, *, ref: bool = False,
-            note: str = "") -> dict[str, Any]:
-        row = {"group": group, "label": label, "median_s": statistics.median(times) / per,
-               "min_s": min(times) / per, "repeats": len(times), "calls_per_repeat": per, "reference": ref,
-               "note": note}
+    def add(
+        self, group: str, label: str, times: list[float], per: int = 1, *, ref: bool = False, note: str = ""
+    ) -> dict[str, Any]:
+        row = {
+            "group": group,
+            "label": label,
+            "median_s": statistics.median(times) / per,
+            "min_s": min(times) / per,
+            "repeats": len(times),
+            "calls_per_repeat": per,
+            "reference": ref,
+            "note": note,
+        }
         self.rows.append(row)
         return row
 
@@ -115,16 +123,17 @@ class Table:
         groups: dict[str, list[dict[str, Any]]] = {}
         for r in self.rows:
             groups.setdefault(r["group"], []).append(r)
-        out = ["| group | what | median | min | ratio (median / *) | repeats |",
-               "|---|---|---:|---:|---:|---:|"]
+        out = ["| group | what | median | min | ratio (median / *) | repeats |", "|---|---|---:|---:|---:|---:|"]
         for g, rows in groups.items():
             ref = next((r for r in rows if r["reference"]), rows[0])
             for r in rows:
                 r["ratio"] = r["median_s"] / ref["median_s"]
                 mark = " *" if r is ref else ""
                 label = r["label"] + mark + (f" ({r['note']})" if r["note"] else "")
-                out.append(f"| {g} | {label} | {_fmt(r['median_s'])} | {_fmt(r['min_s'])} | "
-                           f"{r['ratio']:.3g} | {r['repeats']} |")
+                out.append(
+                    f"| {g} | {label} | {_fmt(r['median_s'])} | {_fmt(r['min_s'])} | "
+                    f"{r['ratio']:.3g} | {r['repeats']} |"
+                )
         return "\n".join(out)
 
     def median(self, group: str, label_start: str) -> float:
@@ -142,8 +151,14 @@ def _fmt(s: float) -> str:
     return f"{s * 1e9:.3g} ns"
 
 
-def round_robin(funcs: dict[str, Callable[[], Any]], repeats: int, number: int = 1, *,
-                setup: dict[str, Callable[[], Any]] | None = None, warm: bool = True) -> dict[str, list[float]]:
+def round_robin(
+    funcs: dict[str, Callable[[], Any]],
+    repeats: int,
+    number: int = 1,
+    *,
+    setup: dict[str, Callable[[], Any]] | None = None,
+    warm: bool = True,
+) -> dict[str, list[float]]:
     """``timeit`` each callable ``number`` times per repeat, the callables in turn every repeat.
 
     ``setup[k]`` (optional) runs before each repeat of ``k``, outside the timing.
@@ -182,8 +197,9 @@ def ur5(variant: str = "mimo", **sections: dict):
 
 
 def run(sc, engine: str):
-    return simulate(sc.plant, sc.controller, sc.trajectory, sc.simulation, encoder=sc.encoder,
-                    faults=sc.faults, engine=engine)
+    return simulate(
+        sc.plant, sc.controller, sc.trajectory, sc.simulation, encoder=sc.encoder, faults=sc.faults, engine=engine
+    )
 
 
 # ------------------------------------------------------------------------------ compiled loops
@@ -310,12 +326,21 @@ def bench_loop_case1(tab: Table, quick: bool) -> dict[str, Any]:
     dur = 1.2 if quick else 12.0
     sc_r = case1(dur)
     rtb_plant = RTBPuma3(sc_r.plant)
-    rtb_res = simulate(rtb_plant, sc_r.controller, sc_r.trajectory, sc_r.simulation, encoder=sc_r.encoder,
-                       engine="python")
-    tab.add(g, 'simulate(engine="python") on Robotics Toolbox accel, wall_time_s', [rtb_res.wall_time_s * 12.0 / dur],
-            note="1.2 s run x 10" if quick else "one run")
-    return {"compiled": last["compiled"], "python": last["python"],
-            "rms_error_deg_rtb_plant": rtb_res.rms_error_deg().tolist(), "rtb_loop_duration_s": dur}
+    rtb_res = simulate(
+        rtb_plant, sc_r.controller, sc_r.trajectory, sc_r.simulation, encoder=sc_r.encoder, engine="python"
+    )
+    tab.add(
+        g,
+        'simulate(engine="python") on Robotics Toolbox accel, wall_time_s',
+        [rtb_res.wall_time_s * 12.0 / dur],
+        note="1.2 s run x 10" if quick else "one run",
+    )
+    return {
+        "compiled": last["compiled"],
+        "python": last["python"],
+        "rms_error_deg_rtb_plant": rtb_res.rms_error_deg().tolist(),
+        "rtb_loop_duration_s": dur,
+    }
 
 
 def bench_loop_ur5(tab: Table, quick: bool) -> dict[str, Any]:
@@ -328,6 +353,7 @@ def bench_loop_ur5(tab: Table, quick: bool) -> dict[str, Any]:
         def f() -> None:
             last[k] = r = run(scs[k], "compiled")
             inner[k].append(r.wall_time_s)
+
         return f
 
     reps = 5 if quick else 15
@@ -335,8 +361,7 @@ def bench_loop_ur5(tab: Table, quick: bool) -> dict[str, Any]:
     inner = {k: v[-reps:] for k, v in inner.items()}
     tab.add(g, f"MIMO, {scs['mimo'].controller.n_rules} rules, compiled, wall_time_s", inner["mimo"], ref=True)
     tab.add(g, "MIMO, compiled, whole call", t["mimo"])
-    tab.add(g, f"SISO-based, {scs['siso'].controller.n_rules} rules per joint, compiled, wall_time_s",
-            inner["siso"])
+    tab.add(g, f"SISO-based, {scs['siso'].controller.n_rules} rules per joint, compiled, wall_time_s", inner["siso"])
     tab.add(g, "SISO-based, compiled, whole call", t["siso"])
     return {"mimo": last["mimo"], "siso": last["siso"]}
 
@@ -346,10 +371,16 @@ def agreement(loop1: dict[str, Any], loop6: dict[str, Any]) -> list[dict[str, An
     rows = []
 
     def add(name: str, enc: str, a, b) -> None:
-        rows.append({"case": name, "encoder": enc, "max_abs_dq_rad": float(np.max(np.abs(a.q - b.q))),
-                     "max_abs_du_V": float(np.max(np.abs(a.volts - b.volts))),
-                     "max_abs_drms_deg": float(np.max(np.abs(a.rms_error_deg() - b.rms_error_deg()))),
-                     "python_wall_time_s": float(b.wall_time_s)})
+        rows.append(
+            {
+                "case": name,
+                "encoder": enc,
+                "max_abs_dq_rad": float(np.max(np.abs(a.q - b.q))),
+                "max_abs_du_V": float(np.max(np.abs(a.volts - b.volts))),
+                "max_abs_drms_deg": float(np.max(np.abs(a.rms_error_deg() - b.rms_error_deg()))),
+                "python_wall_time_s": float(b.wall_time_s),
+            }
+        )
 
     for name, make in (("case 1", lambda **s: case1(**s)), ("UR5 6 joints, MIMO", lambda **s: ur5("mimo", **s))):
         sc = make(**IDEAL)
@@ -409,8 +440,9 @@ def simpful_system(grid: RuleGrid, theta: np.ndarray):
     for k in range(grid.n_rules):
         idx = [int(round(c)) + 1 for c in grid.centers[k]]
         fs.set_crisp_output_value(f"o{k}", float(theta[k, 0]))
-        rules.append(f"IF (s0 IS {labels[idx[0]]}) AND (s1 IS {labels[idx[1]]}) AND (s2 IS {labels[idx[2]]}) "
-                     f"THEN (u IS o{k})")
+        rules.append(
+            f"IF (s0 IS {labels[idx[0]]}) AND (s1 IS {labels[idx[1]]}) AND (s2 IS {labels[idx[2]]}) THEN (u IS o{k})"
+        )
     fs.add_rules(rules, verbose=False)
     return fs
 
@@ -441,8 +473,9 @@ def bench_control(tab: Table, quick: bool, rec) -> dict[str, Any]:
             U_py[k] = Q[k]
 
     reps = 5 if quick else 21
-    t = round_robin({"python": from_python, "loop": in_loop, "empty": empty}, reps,
-                    setup={"python": ctrl.reset, "loop": ctrl.reset})
+    t = round_robin(
+        {"python": from_python, "loop": in_loop, "empty": empty}, reps, setup={"python": ctrl.reset, "loop": ctrl.reset}
+    )
     tab.add(g, "MRAFSC.step, called from Python", t["python"], N)
     tab.add(g, "mrafsc_step in a compiled loop", t["loop"], N, ref=True)
     overhead = statistics.median(t["empty"]) / N
@@ -499,8 +532,12 @@ def bench_control(tab: Table, quick: bool, rec) -> dict[str, Any]:
     if sk is not None:
         c = round_robin({"skfuzzy": skfuzzy_one}, reps_a, number=n_sk)
         tab.add(g, "anchor: scikit-fuzzy control API, one inference", c["skfuzzy"], n_sk)
-    return {"python_loop_overhead_per_step_s": overhead, "max_abs_du_python_vs_compiled_loop_V": du,
-            "max_abs_du_compiled_loop_vs_recorded_run_V": du_rec, "steps": N}
+    return {
+        "python_loop_overhead_per_step_s": overhead,
+        "max_abs_du_python_vs_compiled_loop_V": du,
+        "max_abs_du_compiled_loop_vs_recorded_run_V": du_rec,
+        "steps": N,
+    }
 
 
 def bench_plant(tab: Table, quick: bool, rec) -> dict[str, Any]:
@@ -526,23 +563,29 @@ def bench_plant(tab: Table, quick: bool, rec) -> dict[str, Any]:
     number = 200 if quick else 2000
     reps = 5 if quick else 15
     n_rtb = max(10, number // 20)
-    t = round_robin({
-        "arm": lambda: arm.derivatives(0.5, x0, v0),
-        "pin": lambda: pin.aba(model, data, q0, qd0, tau0),
-    }, reps, number=number)
+    t = round_robin(
+        {
+            "arm": lambda: arm.derivatives(0.5, x0, v0),
+            "pin": lambda: pin.aba(model, data, q0, qd0, tau0),
+        },
+        reps,
+        number=number,
+    )
     r = round_robin({"rtb": lambda: puma.accel(q6, qd6, tau6)}, reps, number=n_rtb)
-    c = round_robin({
-        "aba": lambda: _aba_loop(K.bare, Qc, QDc, TAU, qdd),
-        "rk4": lambda: _rk4_loop(K, X, V, 1e-3, 5, xnext),
-    }, reps)
+    c = round_robin(
+        {
+            "aba": lambda: _aba_loop(K.bare, Qc, QDc, TAU, qdd),
+            "rk4": lambda: _rk4_loop(K, X, V, 1e-3, 5, xnext),
+        },
+        reps,
+    )
     tab.add(g, "Arm.derivatives (drives + compiled ABA), from Python", t["arm"], number)
     tab.add(g, "pinocchio.aba, from Python", t["pin"], number)
     tab.add(g, "Robotics Toolbox accel (6-joint DH, wrist at 0), from Python", r["rtb"], n_rtb)
     tab.add(g, "aba_ws in a compiled loop", c["aba"], N, ref=True)
     tab.add(g, "one RK4 stage (arm_rk4, 5 steps per call / 20) in a compiled loop", c["rk4"], N * 20)
     pin_qdd = np.array([pin.aba(model, data, Qc[k], QDc[k], TAU[k]) for k in range(N)])
-    return {"max_abs_dqdd_aba_ws_vs_pinocchio": float(np.max(np.abs(qdd - pin_qdd))),
-            "rk4_stages_per_control_step": 20}
+    return {"max_abs_dqdd_aba_ws_vs_pinocchio": float(np.max(np.abs(qdd - pin_qdd))), "rk4_stages_per_control_step": 20}
 
 
 # processes ------------------------------------------------------------------------------------
@@ -557,8 +600,10 @@ def _time_process(cmd: list[str], env: dict[str, str] | None = None) -> float:
 
 def bench_first_use(tab: Table, quick: bool) -> dict[str, Any]:
     g = "first use, 0.5 s case 1, new process"
-    code = (f"from mrafsc.config import load_scenario; load_scenario({str(CASE1)!r}, overrides={{'simulation': "
-            "{'duration': 0.5, 'transient': 0.1}}).run(engine='compiled')")
+    code = (
+        f"from mrafsc.config import load_scenario; load_scenario({str(CASE1)!r}, overrides={{'simulation': "
+        "{'duration': 0.5, 'transient': 0.1}}).run(engine='compiled')"
+    )
     imp = "import mrafsc.config, mrafsc.simulation"
     cold: list[float] = []
     warm: list[float] = []
@@ -594,8 +639,10 @@ def bench_commands(tab: Table, quick: bool, reproduce: bool) -> None:
         t_run = [_time_process([*cli, "run", "case1", "--out", f"{tmp}/run{i}"]) for i in range(3 if quick else 5)]
         tab.add(g, "mrafsc run case1 --out DIR", t_run, ref=True)
         if reproduce:
-            t_rep = [_time_process([*cli, "reproduce", "--quick", "--no-progress", "--out", f"{tmp}/rep{i}"])
-                     for i in range(1 if quick else 3)]
+            t_rep = [
+                _time_process([*cli, "reproduce", "--quick", "--no-progress", "--out", f"{tmp}/rep{i}"])
+                for i in range(1 if quick else 3)
+            ]
             tab.add(g, "mrafsc reproduce --quick --out DIR", t_rep)
 
 
@@ -611,18 +658,30 @@ def bench_sweep(tab: Table, runs: int) -> dict[str, Any]:
     serial = bs.sweep(spec, 0)
     cluster = bs.sweep(spec, 2)
     tab.add(g, "serial in this process (workers=0), per run", [serial["execution_s"]], serial["runs"], ref=True)
-    tab.add(g, "Dask LocalCluster, 2 workers, per run", [cluster["execution_s"]], cluster["runs"],
-            note=f"{cluster['workers']} workers, {cluster['runs_per_s']:.1f} runs/s, "
-                 f"{cluster['plant_steps_per_s']:.3g} plant steps/s, "
-                 f"10,000 runs in {cluster['extrapolated_10000_runs_s'] / 60:.1f} min at this rate")
+    tab.add(
+        g,
+        "Dask LocalCluster, 2 workers, per run",
+        [cluster["execution_s"]],
+        cluster["runs"],
+        note=f"{cluster['workers']} workers, {cluster['runs_per_s']:.1f} runs/s, "
+        f"{cluster['plant_steps_per_s']:.3g} plant steps/s, "
+        f"10,000 runs in {cluster['extrapolated_10000_runs_s'] / 60:.1f} min at this rate",
+    )
     return {"serial": serial, "cluster": cluster}
 
 
 # ------------------------------------------------------------------------------ report
 def machine() -> dict[str, Any]:
-    info = {"python": sys.version.split()[0], "platform": platform.platform(),
-            "processor": platform.processor(), "cpus": os.cpu_count(), "numpy": np.__version__,
-            "numba": numba.__version__, "pinocchio": pin.__version__, "mrafsc_cache": str(cache_dir())}
+    info = {
+        "python": sys.version.split()[0],
+        "platform": platform.platform(),
+        "processor": platform.processor(),
+        "cpus": os.cpu_count(),
+        "numpy": np.__version__,
+        "numba": numba.__version__,
+        "pinocchio": pin.__version__,
+        "mrafsc_cache": str(cache_dir()),
+    }
     try:
         with open("/proc/cpuinfo", encoding="utf-8") as fh:
             for line in fh:
@@ -635,11 +694,15 @@ def machine() -> dict[str, Any]:
 
 
 def render_agreement(rows: list[dict[str, Any]]) -> str:
-    out = ["| case, 12 s | encoder | max abs dq (rad) | max abs du (V) | max abs dRMS (deg) | python wall_time_s |",
-           "|---|---|---:|---:|---:|---:|"]
+    out = [
+        "| case, 12 s | encoder | max abs dq (rad) | max abs du (V) | max abs dRMS (deg) | python wall_time_s |",
+        "|---|---|---:|---:|---:|---:|",
+    ]
     for r in rows:
-        out.append(f"| {r['case']} | {r['encoder']} | {r['max_abs_dq_rad']:.3g} | {r['max_abs_du_V']:.3g} | "
-                   f"{r['max_abs_drms_deg']:.3g} | {_fmt(r['python_wall_time_s'])} |")
+        out.append(
+            f"| {r['case']} | {r['encoder']} | {r['max_abs_dq_rad']:.3g} | {r['max_abs_du_V']:.3g} | "
+            f"{r['max_abs_drms_deg']:.3g} | {_fmt(r['python_wall_time_s'])} |"
+        )
     return "\n".join(out)
 
 
@@ -650,20 +713,34 @@ def loop_split(tab: Table, steps: int) -> dict[str, float]:
     stage = tab.median("plant (one forward dynamics)", "one RK4 stage")
     step = tab.median("control step", "mrafsc_step in a compiled loop")
     aba = tab.median("plant (one forward dynamics)", "aba_ws in a compiled loop")
-    return {"loop_s": loop, "rk4_stages_s": 20 * steps * stage, "aba_in_stages_s": 20 * steps * aba,
-            "controller_s": steps * step, "rest_s": loop - 20 * steps * stage - steps * step}
+    return {
+        "loop_s": loop,
+        "rk4_stages_s": 20 * steps * stage,
+        "aba_in_stages_s": 20 * steps * aba,
+        "controller_s": steps * step,
+        "rest_s": loop - 20 * steps * stage - steps * step,
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer repeats and a 1.2 s Robotics Toolbox loop (x 10)")
     ap.add_argument("--reproduce", action="store_true", help="also time `mrafsc reproduce --quick` (minutes)")
-    ap.add_argument("--sweep-runs", type=int, default=0, metavar="N",
-                    help="also time the example sweep cut to N runs, serially and on 2 workers (default 0: not)")
+    ap.add_argument(
+        "--sweep-runs",
+        type=int,
+        default=0,
+        metavar="N",
+        help="also time the example sweep cut to N runs, serially and on 2 workers (default 0: not)",
+    )
     ap.add_argument("--json", metavar="OUT", help="write the results to this JSON file (atomically)")
-    ap.add_argument("--timer", choices=("wall", "thread"), default="wall",
-                    help="wall: time.perf_counter (default); thread: time.thread_time, this thread's CPU time, "
-                         "for the in-process rows timed here (wall_time_s and the process rows stay wall clock)")
+    ap.add_argument(
+        "--timer",
+        choices=("wall", "thread"),
+        default="wall",
+        help="wall: time.perf_counter (default); thread: time.thread_time, this thread's CPU time, "
+        "for the in-process rows timed here (wall_time_s and the process rows stay wall clock)",
+    )
     args = ap.parse_args(argv)
     TIMER[0] = time.perf_counter if args.timer == "wall" else time.thread_time
     load0 = os.getloadavg()
@@ -682,32 +759,56 @@ def main(argv: list[str] | None = None) -> int:
     bench_calibration(tab, args.quick, "end")
     load1 = os.getloadavg()
     split = loop_split(tab, extra["control"]["steps"])
-    extra.update(agreement=agree, loop_split=split, rms_error_deg_rtb_plant=loop1["rms_error_deg_rtb_plant"],
-                 rms_error_deg_case1=rec.rms_error_deg().tolist())
+    extra.update(
+        agreement=agree,
+        loop_split=split,
+        rms_error_deg_rtb_plant=loop1["rms_error_deg_rtb_plant"],
+        rms_error_deg_case1=rec.rms_error_deg().tolist(),
+    )
 
     print(tab.render())
     print()
     print(render_agreement(agree))
     print()
-    print(f"load average (1, 5, 15 min) before: {load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f}, "
-          f"after: {load1[0]:.2f} {load1[1]:.2f} {load1[2]:.2f}; {os.cpu_count()} CPUs; "
-          f"{'quick' if args.quick else 'full'} run, timer {args.timer}, {time.perf_counter() - t_start:.0f} s")
+    print(
+        f"load average (1, 5, 15 min) before: {load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f}, "
+        f"after: {load1[0]:.2f} {load1[1]:.2f} {load1[2]:.2f}; {os.cpu_count()} CPUs; "
+        f"{'quick' if args.quick else 'full'} run, timer {args.timer}, {time.perf_counter() - t_start:.0f} s"
+    )
     c, p = extra["control"], extra["plant"]
-    print(f"same kernel from Python and in a compiled loop: max |du| "
-          f"{c['max_abs_du_python_vs_compiled_loop_V']:.3g} V, "
-          f"against the recorded run {c['max_abs_du_compiled_loop_vs_recorded_run_V']:.3g} V; "
-          f"max |dqdd| aba_ws vs pinocchio.aba {p['max_abs_dqdd_aba_ws_vs_pinocchio']:.3g} rad/s^2")
-    print(f"Python loop overhead included in the 'from Python' step row: "
-          f"{c['python_loop_overhead_per_step_s'] * 1e9:.0f} ns per step")
-    print(f"compiled case-1 loop {_fmt(split['loop_s'])} = 48,000 RK4 stages {_fmt(split['rk4_stages_s'])} "
-          f"(of which ABA {_fmt(split['aba_in_stages_s'])}) + 2,400 controller steps {_fmt(split['controller_s'])} "
-          f"+ rest (trajectory, encoder, record) {_fmt(split['rest_s'])}, from the rows measured on their own")
-    print(f"RMS error (deg): case 1 {np.round(rec.rms_error_deg(), 4).tolist()}, on the Robotics Toolbox plant "
-          f"{np.round(loop1['rms_error_deg_rtb_plant'], 4).tolist()}")
+    print(
+        f"same kernel from Python and in a compiled loop: max |du| "
+        f"{c['max_abs_du_python_vs_compiled_loop_V']:.3g} V, "
+        f"against the recorded run {c['max_abs_du_compiled_loop_vs_recorded_run_V']:.3g} V; "
+        f"max |dqdd| aba_ws vs pinocchio.aba {p['max_abs_dqdd_aba_ws_vs_pinocchio']:.3g} rad/s^2"
+    )
+    print(
+        f"Python loop overhead included in the 'from Python' step row: "
+        f"{c['python_loop_overhead_per_step_s'] * 1e9:.0f} ns per step"
+    )
+    print(
+        f"compiled case-1 loop {_fmt(split['loop_s'])} = 48,000 RK4 stages {_fmt(split['rk4_stages_s'])} "
+        f"(of which ABA {_fmt(split['aba_in_stages_s'])}) + 2,400 controller steps {_fmt(split['controller_s'])} "
+        f"+ rest (trajectory, encoder, record) {_fmt(split['rest_s'])}, from the rows measured on their own"
+    )
+    print(
+        f"RMS error (deg): case 1 {np.round(rec.rms_error_deg(), 4).tolist()}, on the Robotics Toolbox plant "
+        f"{np.round(loop1['rms_error_deg_rtb_plant'], 4).tolist()}"
+    )
     if args.json:
-        atomic_write_json(args.json, {"machine": machine(), "quick": args.quick, "timer": args.timer,
-                                      "load_before": list(load0), "load_after": list(load1),
-                                      "elapsed_s": time.perf_counter() - t_start, "rows": tab.rows, "extra": extra})
+        atomic_write_json(
+            args.json,
+            {
+                "machine": machine(),
+                "quick": args.quick,
+                "timer": args.timer,
+                "load_before": list(load0),
+                "load_after": list(load1),
+                "elapsed_s": time.perf_counter() - t_start,
+                "rows": tab.rows,
+                "extra": extra,
+            },
+        )
         print(f"wrote {args.json}")
     return 0
 

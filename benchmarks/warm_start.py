@@ -47,12 +47,18 @@ def main(argv: list[str] | None = None) -> int:
     sine = traj["base"] if traj.get("kind") == "shifted" else traj
     omega = float(sine["omega"][0])
     period = 2 * np.pi / omega
-    at_rest = {"kind": "sine", "amplitude": sine["amplitude"], "omega": sine["omega"],
-               "phase": [p + np.pi / 2 for p in sine["phase"]],
-               "offset": (np.asarray(sine["offset"]) + np.asarray(traj.get("offset", 0.0))).tolist()}
+    at_rest = {
+        "kind": "sine",
+        "amplitude": sine["amplitude"],
+        "omega": sine["omega"],
+        "phase": [p + np.pi / 2 for p in sine["phase"]],
+        "offset": (np.asarray(sine["offset"]) + np.asarray(traj.get("offset", 0.0))).tolist(),
+    }
     fmt = lambda a: " ".join(f"{v:.3f}" for v in a)  # noqa: E731
-    for label, ov in (("as shipped (starts at full speed)", {}), ("started at a turning point (at rest)",
-                                                              {"trajectory": at_rest})):
+    for label, ov in (
+        ("as shipped (starts at full speed)", {}),
+        ("started at a turning point (at rest)", {"trajectory": at_rest}),
+    ):
         first = load_scenario(path, overrides={**ov, "simulation": {"duration": 6 * period}}).run()
         first.save(out / "first.npz")
         cold = load_scenario(path, overrides=ov or None).run()

@@ -27,8 +27,10 @@ RUNS = [
 
 
 def main() -> None:
-    print(f"{'law / gains':34s} {'RMS err (deg)':>22s} {'max err (deg)':>22s} {'EE RMS (mm)':>20s} "
-          f"{'TV (V/s)':>18s} {'HF frac':>16s}")
+    print(
+        f"{'law / gains':34s} {'RMS err (deg)':>22s} {'max err (deg)':>22s} {'EE RMS (mm)':>20s} "
+        f"{'TV (V/s)':>18s} {'HF frac':>16s}"
+    )
     for label, ctrl in RUNS:
         sc = load_scenario(scenario_path("case1"), overrides={"controller": ctrl})
         try:
@@ -37,9 +39,12 @@ def main() -> None:
             print(f"{label:34s} diverged")
             continue
         f = lambda v, d: np.array2string(np.asarray(v), precision=d, separator=" ")  # noqa: E731
-        print(f"{label:34s} {f(m['rms_error_deg'], 3):>22s} {f(m['max_error_deg'], 3):>22s} "
-              f"{f(m['ee_rms_error_mm'], 2):>20s} {f(m['chattering_tv'], 0):>18s} "
-              f"{f(m['chattering_hf_fraction'], 2):>16s}", flush=True)
+        print(
+            f"{label:34s} {f(m['rms_error_deg'], 3):>22s} {f(m['max_error_deg'], 3):>22s} "
+            f"{f(m['ee_rms_error_mm'], 2):>20s} {f(m['chattering_tv'], 0):>18s} "
+            f"{f(m['chattering_hf_fraction'], 2):>16s}",
+            flush=True,
+        )
 
 
 if __name__ == "__main__":

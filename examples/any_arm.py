@@ -53,8 +53,13 @@ def _urdf(path: str, joints: list[str], ee: str, locked: dict[str, float], drive
 
 
 def _drives(n: int, G: float, Jm: float, B: float, Tc: float) -> dict[str, Any]:
-    return {"gear_ratio": [G] * n, "motor_inertia": [Jm] * n, "viscous": [B] * n,
-            "coulomb_pos": [Tc] * n, "coulomb_neg": [-Tc] * n}
+    return {
+        "gear_ratio": [G] * n,
+        "motor_inertia": [Jm] * n,
+        "viscous": [B] * n,
+        "coulomb_pos": [Tc] * n,
+        "coulomb_neg": [-Tc] * n,
+    }
 
 
 def arm_scenarios(duration: float) -> dict[str, dict[str, Any]]:
@@ -64,20 +69,33 @@ def arm_scenarios(duration: float) -> dict[str, dict[str, Any]]:
     for name, omega in (("ur5_3dof", [2.0, 1.5, 2.5]), ("ur5_6dof", [2.0, 1.5, 2.5, 3.0, 2.5, 3.0])):
         with scenario_path(name).open("rb") as fh:
             case = tomllib.load(fh)
-        out[name] = {"simulation": sim, "plant": case["plant"], "sensor": case["sensor"],
-                     "trajectory": _sine(omega, case["trajectory"]["offset"], case["trajectory"].get("phase"))}
+        out[name] = {
+            "simulation": sim,
+            "plant": case["plant"],
+            "sensor": case["sensor"],
+            "trajectory": _sine(omega, case["trajectory"]["offset"], case["trajectory"].get("phase")),
+        }
     out["panda_3dof"] = {
         "simulation": sim,
-        "plant": _urdf("panda_description/urdf/panda.urdf", ["panda_joint1", "panda_joint2", "panda_joint4"],
-                       "panda_link8", {"panda_joint6": 1.57, "panda_joint7": 0.785},
-                       _drives(3, 100.0, 1e-5, 1e-4, 0.02)),
+        "plant": _urdf(
+            "panda_description/urdf/panda.urdf",
+            ["panda_joint1", "panda_joint2", "panda_joint4"],
+            "panda_link8",
+            {"panda_joint6": 1.57, "panda_joint7": 0.785},
+            _drives(3, 100.0, 1e-5, 1e-4, 0.02),
+        ),
         "sensor": {"counts_per_rev": 4000},
         "trajectory": _sine([2.0, 1.5, 2.5], [0.0, 0.3, -1.8], [0.0, 0.0, 3.14159]),
     }
     out["z1_3dof"] = {
         "simulation": sim,
-        "plant": _urdf("z1_description/urdf/z1.urdf", ["joint1", "joint2", "joint3"], "link06", {},
-                       _drives(3, 100.0, 5e-6, 5e-5, 0.01)),
+        "plant": _urdf(
+            "z1_description/urdf/z1.urdf",
+            ["joint1", "joint2", "joint3"],
+            "link06",
+            {},
+            _drives(3, 100.0, 5e-6, 5e-5, 0.01),
+        ),
         "sensor": {"counts_per_rev": 4000},
         "trajectory": _sine([2.0, 1.5, 2.5], [0.0, 1.2, -1.2], [0.0, 0.0, 3.14159]),
     }
@@ -95,10 +113,10 @@ def run_two_link(form: str, duration: float, controller: dict[str, Any]) -> Any:
     plant = TwoLinkArm(input="torque")
     sim = SimulationConfig(duration=duration, control_rate=200.0, substeps=5, seed=0, transient=min(2.0, duration / 3))
     traj = trajectory_from_config(_sine([2.0, 3.0], [-1.0, 1.0]), 2)
-    ctrl = mrafsc_from_table({"kind": "mrafsc", **controller, "form": form}, plant, sim.dt, trajectory=traj,
-                             duration=duration)
-    return simulate(plant, ctrl, traj, sim, encoder=Encoder(plant.gear_ratio, counts_per_rev=4000),
-                    meta=ctrl.info)
+    ctrl = mrafsc_from_table(
+        {"kind": "mrafsc", **controller, "form": form}, plant, sim.dt, trajectory=traj, duration=duration
+    )
+    return simulate(plant, ctrl, traj, sim, encoder=Encoder(plant.gear_ratio, counts_per_rev=4000), meta=ctrl.info)
 
 
 def run_arm(name: str, form: str, duration: float, controller: dict[str, Any] | None = None) -> Any:
@@ -121,8 +139,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--arms", nargs="+", default=list(ARMS), choices=ARMS)
     ap.add_argument("--forms", nargs="+", default=["mimo", "siso"], choices=["mimo", "siso"])
     ap.add_argument("--duration", type=float, default=12.0, help="simulated time (s)")
-    ap.add_argument("--controller", default=None,
-                    help="a TOML file with a [controller] table (e.g. mrafsc tune's best_controller.toml)")
+    ap.add_argument(
+        "--controller",
+        default=None,
+        help="a TOML file with a [controller] table (e.g. mrafsc tune's best_controller.toml)",
+    )
     args = ap.parse_args(argv)
     extra: dict[str, Any] = {}
     if args.controller:
@@ -141,9 +162,11 @@ def main(argv: list[str] | None = None) -> int:
             d = res.meta.get("derived_gains", {}).get("derived", {})
             n = len(rms)
             rules = 3**n if form == "mimo" else 3
-            print(f"{name:16s} {form:5s} {rules:6d}  {' '.join(f'{v:.3f}' for v in rms):44s} "
-                  f"{100 * hf:11.2f}%  {'ok' if ok else 'MISSED'}"
-                  + (f"   S = {np.round(d['scale'], 3).tolist()}" if "scale" in d else ""))
+            print(
+                f"{name:16s} {form:5s} {rules:6d}  {' '.join(f'{v:.3f}' for v in rms):44s} "
+                f"{100 * hf:11.2f}%  {'ok' if ok else 'MISSED'}"
+                + (f"   S = {np.round(d['scale'], 3).tolist()}" if "scale" in d else "")
+            )
     return 0 if ok_all else 1
 
 

@@ -50,9 +50,7 @@ def main(argv: list[str] | None = None) -> int:
     # [plant]: any object with the Plant protocol's methods; here the closed-form two-link arm.
     plant = TwoLinkArm()  # 2 + 1 kg, 0.5 + 0.4 m, 40 / 15 N m at 10 V, G = 50
     # [simulation]: 200 Hz controller, RK4 at 1 kHz
-    sim = SimulationConfig(
-        duration=args.duration, control_rate=200.0, substeps=5, seed=0, transient=transient
-    )
+    sim = SimulationConfig(duration=args.duration, control_rate=200.0, substeps=5, seed=0, transient=transient)
     # [trajectory]: the same table a TOML file would hold
     traj = trajectory_from_config(
         {"kind": "sine", "amplitude": [0.8, 1.0], "omega": [2.0, 3.0], "offset": [-1.0, 1.0]}, plant.n_joints
@@ -61,16 +59,12 @@ def main(argv: list[str] | None = None) -> int:
     feas = feasibility(plant, traj, t, plant.torque_limit)
     rng = joint_range_ok(traj, t, plant.q_lower, plant.q_upper)
     if not (feas.feasible and rng.all_ok):
-        raise SystemExit(
-            f"trajectory outside the arm's envelope: torque ratio {feas.ratio}, limits ok {rng.all_ok}"
-        )
+        raise SystemExit(f"trajectory outside the arm's envelope: torque ratio {feas.ratio}, limits ok {rng.all_ok}")
 
     # [controller]: the MIMO MRAFSC (3**2 = 9 rules), scale from the loop-gain rule
     K, theta_max = 5.0, 2.0
     scale = loop_gain_scale(plant, traj, t, output_gain=K, theta_max=theta_max, dt=sim.dt)
-    params = MRAFSCParams(
-        n_joints=plant.n_joints, form="mimo", scale=scale, output_gain=K, theta_max=theta_max
-    )
+    params = MRAFSCParams(n_joints=plant.n_joints, form="mimo", scale=scale, output_gain=K, theta_max=theta_max)
     controller = MRAFSC(params, dt=sim.dt)
     # [sensor]: 4000-count encoders on the motor shafts
     encoder = Encoder(plant.gear_ratio, counts_per_rev=4000)

@@ -63,9 +63,6 @@ def fuzzy_basis(s: FloatArray, centers: FloatArray, sigma: FloatArray) -> FloatA
     return w / w.sum()
 
 
-
-
-
 def _drive(law: str, s: FloatArray, Phi: FloatArray) -> FloatArray:
     """The factor that multiplies eta w in each law (shape (n,))."""
     if law == "gradient":

@@ -33,8 +33,16 @@ def kernel_update(law, s, W, theta, eta, mu, Phi, dt, theta_max):
     Wt = np.ascontiguousarray(np.asarray(W, dtype=np.float64).T)
     for j in range(rows.shape[0]):
         adapt_column(
-            LAW_CODES[law], float(s[j]), Wt[j], rows[j], float(eta[j]), float(mu[j]), float(Phi[j]), float(dt),
-            theta_max is not None, 0.0 if theta_max is None else float(theta_max[j]),
+            LAW_CODES[law],
+            float(s[j]),
+            Wt[j],
+            rows[j],
+            float(eta[j]),
+            float(mu[j]),
+            float(Phi[j]),
+            float(dt),
+            theta_max is not None,
+            0.0 if theta_max is None else float(theta_max[j]),
         )
     return rows.T.copy()
 
@@ -139,13 +147,10 @@ def test_projection_never_lets_theta_exceed_theta_max(theta, s, law, dt, eta, up
 
 def test_unknown_law_is_named():
     match = (
-        "'law' parameter .*must be one of 'gradient', 'printed', 'saturated', 'deadzone', 'sign_fix'. "
-        "Got 'sat' instead"
+        "'law' parameter .*must be one of 'gradient', 'printed', 'saturated', 'deadzone', 'sign_fix'. Got 'sat' instead"
     )
     with pytest.raises(ValueError, match=match):
-        theta_rate(
-            "sat", np.zeros(3), np.zeros((27, 3)), np.zeros((27, 3)), np.ones(3), np.ones(3), np.ones(3)
-        )
+        theta_rate("sat", np.zeros(3), np.zeros((27, 3)), np.zeros((27, 3)), np.ones(3), np.ones(3), np.ones(3))
     # the package takes the law by name in the controller's parameters (the kernel by its code)
     with pytest.raises(ValueError, match=match):
         MRAFSCParams(n_joints=3, law="sat")
@@ -227,8 +232,18 @@ def test_adapt_column_updates_in_place_and_only_its_column():
     s, W, theta, eta, mu, Phi, dt, theta_max = next(_law_cases(3))
     rows = np.ascontiguousarray(theta.T)
     before = rows.copy()
-    adapt_column(LAW_CODES["saturated"], float(s[1]), np.ascontiguousarray(W[:, 1]), rows[1], eta[1], mu[1], Phi[1],
-                 dt, True, theta_max[1])
+    adapt_column(
+        LAW_CODES["saturated"],
+        float(s[1]),
+        np.ascontiguousarray(W[:, 1]),
+        rows[1],
+        eta[1],
+        mu[1],
+        Phi[1],
+        dt,
+        True,
+        theta_max[1],
+    )
     ref = update_theta("saturated", s, W, theta, eta, mu, Phi, dt, theta_max)
     np.testing.assert_allclose(rows[1], ref[:, 1], rtol=1e-13, atol=1e-13)
     np.testing.assert_array_equal(np.delete(rows, 1, axis=0), np.delete(before, 1, axis=0))

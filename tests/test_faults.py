@@ -26,8 +26,7 @@ THETA_MAX, V_LIMIT = 2.0, 10.0
 
 
 def scenario(faults=None, *, record_theta=False, plant=None, sensor=None, seed=0):
-    ov: dict = {"simulation": {"duration": DURATION, "transient": 1.0, "record_theta": record_theta,
-                               "seed": seed}}
+    ov: dict = {"simulation": {"duration": DURATION, "transient": 1.0, "record_theta": record_theta, "seed": seed}}
     if faults:
         ov["faults"] = faults
     if plant:
@@ -72,7 +71,7 @@ def test_encoder_freeze_all_joints_0p1s(baseline):
     samples = 20
     res = scenario({"encoder_freeze": {"start": T_FAULT, "samples": samples}}).run()
     k0 = round(T_FAULT / T)
-    frozen = res.q_meas[k0:k0 + samples]
+    frozen = res.q_meas[k0 : k0 + samples]
     assert np.all(frozen == res.q_meas[k0 - 1])  # the reading before the fault, repeated
     assert not np.array_equal(res.q_meas[k0 + samples], res.q_meas[k0 - 1])
     assert_safe(res)
@@ -85,8 +84,8 @@ def test_encoder_freeze_one_joint(baseline):
     _, bound = baseline
     res = scenario({"encoder_freeze": {"start": T_FAULT, "samples": 20, "joints": [1]}}).run()
     k0 = round(T_FAULT / T)
-    assert np.all(res.q_meas[k0:k0 + 20, 0] == res.q_meas[k0 - 1, 0])
-    assert np.all(res.q_meas[k0:k0 + 20, 1:] != res.q_meas[k0 - 1, 1:])  # joints 2, 3 keep moving
+    assert np.all(res.q_meas[k0 : k0 + 20, 0] == res.q_meas[k0 - 1, 0])
+    assert np.all(res.q_meas[k0 : k0 + 20, 1:] != res.q_meas[k0 - 1, 1:])  # joints 2, 3 keep moving
     assert_safe(res)
     assert recovery_time(res, bound, T_FAULT, T_FAULT + 0.1) <= 0.6  # measured 0.34 s
 
@@ -135,8 +134,7 @@ def test_drive_dropout_zero_joint1_0p5s(baseline):
 
 def test_drive_dropout_saturate_joint2_0p1s(baseline):
     _, bound = baseline
-    res = scenario({"drive_dropout": {"start": T_FAULT, "duration": 0.1, "mode": "saturate",
-                                      "joints": [2]}}).run()
+    res = scenario({"drive_dropout": {"start": T_FAULT, "duration": 0.1, "mode": "saturate", "joints": [2]}}).run()
     during = (res.t >= T_FAULT - 1e-9) & (res.t < T_FAULT + 0.1 - 1e-9)
     assert np.all(np.abs(res.volts[during, 1]) == V_LIMIT)
     assert len(set(np.sign(res.volts[during, 1]))) == 1  # stuck at one rail
@@ -176,8 +174,10 @@ def test_impulse_150Nm_joint2_0p1s(baseline):
 
 
 def test_impulse_adds_to_the_plant_disturbance():
-    sc = scenario({"impulse": {"times": [1.0], "torque": [5.0, 7.0], "width": 0.01, "joints": [1, 3]}},
-                  plant={"disturbance": {"bias": [1.0, 2.0, 3.0]}})
+    sc = scenario(
+        {"impulse": {"times": [1.0], "torque": [5.0, 7.0], "width": 0.01, "joints": [1, 3]}},
+        plant={"disturbance": {"bias": [1.0, 2.0, 3.0]}},
+    )
     plant = sc.faults[0].prepare(sc.plant)
     x = np.zeros(6)
     assert plant.disturbance_torque(0.999, x).tolist() == [1.0, 2.0, 3.0]
@@ -193,7 +193,7 @@ def test_nan_measurement_never_reaches_theta(baseline, samples, limit):
     res = scenario({"nan_measurement": {"start": T_FAULT, "samples": samples}}, record_theta=True).run()
     k0 = round(T_FAULT / T)
     win = slice(k0, k0 + samples)
-    assert np.all(np.isnan(res.q_meas[win])) and np.all(np.isfinite(res.q_meas[k0 + samples:]))
+    assert np.all(np.isnan(res.q_meas[win])) and np.all(np.isfinite(res.q_meas[k0 + samples :]))
     assert np.all(res.theta[win] == res.theta[k0 - 1])  # theta frozen during the NaN samples
     assert np.all(res.volts[win] == res.volts[k0 - 1])  # the last command is held
     assert not np.array_equal(res.theta[k0 + samples], res.theta[k0 - 1])  # adaptation resumes
@@ -204,8 +204,14 @@ def test_nan_measurement_never_reaches_theta(baseline, samples, limit):
 
 
 def test_controller_counts_nan_and_inf_and_recovers():
-    sc = scenario({"nan_measurement": [{"start": 1.5, "samples": 3, "value": "inf", "joints": [2]},
-                                       {"start": 2.5, "samples": 4, "value": "-inf"}]})
+    sc = scenario(
+        {
+            "nan_measurement": [
+                {"start": 1.5, "samples": 3, "value": "inf", "joints": [2]},
+                {"start": 2.5, "samples": 4, "value": "-inf"},
+            ]
+        }
+    )
     res = sc.run()
     assert sc.controller.n_faults_ == 7 and res.n_faults == 7
     assert np.isposinf(res.q_meas[300:303, 1]).all() and np.isneginf(res.q_meas[500:504]).all()
@@ -223,8 +229,14 @@ def test_all_kinds_from_toml_and_back():
         "nan_measurement": {"start": 1.0, "samples": 2},
     }
     out = faults_from_config(table, 3)
-    assert [type(f) for f in out] == [F.EncoderFreeze, F.Spikes, F.DriveDropout, F.PayloadDrop, F.Impulse,
-                                      F.NaNMeasurement]
+    assert [type(f) for f in out] == [
+        F.EncoderFreeze,
+        F.Spikes,
+        F.DriveDropout,
+        F.PayloadDrop,
+        F.Impulse,
+        F.NaNMeasurement,
+    ]
     assert set(F.FAULT_KINDS) == set(table)
     assert out[0].joint_indices == (0,) and out[2].joint_indices == (1, 2)  # 1-based in TOML
     assert out[1].times.tolist() == [0.5, 1.0]

@@ -128,9 +128,7 @@ def test_bad_parameters_are_named(kwargs, match):
 
 
 def test_basis_rejects_wrong_shape():
-    with pytest.raises(
-        ValueError, match=r"'s' parameter of RuleGrid.basis must have shape \(3,\). Got shape \(2,\)"
-    ):
+    with pytest.raises(ValueError, match=r"'s' parameter of RuleGrid.basis must have shape \(3,\). Got shape \(2,\)"):
         RuleGrid(3).basis(np.zeros(2))
 
 

@@ -18,8 +18,10 @@ CASE1 = CASES_DIR / "case1.toml"
 NOISY_FAULTY = {
     "simulation": {"duration": 1.5, "transient": 0.5, "seed": 11, "record_theta": True},
     "sensor": {"noise_std": 2e-4},
-    "faults": {"spikes": {"rate": 6.0, "magnitude": 0.1, "sign": "random"},
-               "nan_measurement": {"start": 0.8, "samples": 3}},
+    "faults": {
+        "spikes": {"rate": 6.0, "magnitude": 0.1, "sign": "random"},
+        "nan_measurement": {"start": 0.8, "samples": 3},
+    },
 }
 
 
@@ -109,8 +111,7 @@ def test_result_round_trips(tmp_path, result):
     assert leftovers(tmp_path) == []
 
 
-def test_save_interrupted_between_the_two_files_is_detected_and_a_rerun_repairs_it(tmp_path, monkeypatch,
-                                                                                   result):
+def test_save_interrupted_between_the_two_files_is_detected_and_a_rerun_repairs_it(tmp_path, monkeypatch, result):
     import mrafsc.simulation.result as sim
 
     old = short_run(simulation={"duration": 1.0, "seed": 1})
@@ -176,8 +177,11 @@ def test_atomic_files_get_the_mode_of_the_umask(tmp_path, umask, mode):
 
     old = os.umask(umask)
     try:
-        paths = [atomic_write_text(tmp_path / "a.txt", "x"), atomic_write_json(tmp_path / "m.json", {"a": 1}),
-                 atomic_save_npz(tmp_path / "r.npz", {"q": np.zeros(3)})]
+        paths = [
+            atomic_write_text(tmp_path / "a.txt", "x"),
+            atomic_write_json(tmp_path / "m.json", {"a": 1}),
+            atomic_save_npz(tmp_path / "r.npz", {"q": np.zeros(3)}),
+        ]
         plain = tmp_path / "plain.txt"
         plain.write_text("x")
     finally:

@@ -15,28 +15,41 @@ def _package(root: Path, decorator_import: str, decorator: str) -> None:
     pkg = root / "kpkg"
     pkg.mkdir()
     (pkg / "__init__.py").write_text("")
-    (pkg / "a.py").write_text(textwrap.dedent(f"""
+    (pkg / "a.py").write_text(
+        textwrap.dedent(f"""
         {decorator_import}
         from .b import g
 
         @{decorator}
         def f(x):
             return g(x) + 1.0
-        """))
-    (pkg / "b.py").write_text(textwrap.dedent(f"""
+        """)
+    )
+    (pkg / "b.py").write_text(
+        textwrap.dedent(f"""
         {decorator_import}
 
         @{decorator}
         def g(x):
             return x * 2.0
-        """))
+        """)
+    )
 
 
 def _run(root: Path, cache: Path) -> float:
-    env = {**os.environ, "PYTHONPATH": f"{root}{os.pathsep}{os.environ.get('PYTHONPATH', '')}",
-           "MRAFSC_CACHE_DIR": str(cache), "NUMBA_CACHE_DIR": str(cache / "numba-own")}
-    out = subprocess.run([sys.executable, "-c", "from kpkg.a import f; print(f(1.0))"], env=env,
-                         capture_output=True, text=True, check=True)
+    env = {
+        **os.environ,
+        "PYTHONPATH": f"{root}{os.pathsep}{os.environ.get('PYTHONPATH', '')}",
+        "MRAFSC_CACHE_DIR": str(cache),
+        "NUMBA_CACHE_DIR": str(cache / "numba-own"),
+    }
+    out = subprocess.run(
+        [sys.executable, "-c", "from kpkg.a import f; print(f(1.0))"],
+        env=env,
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     return float(out.stdout.strip())
 
 

@@ -37,8 +37,11 @@ def long_run():
 def test_long_run_records_the_decimated_size(long_run):
     res = long_run
     assert res.t.size == 120 * 200 // 20
-    assert all(a.shape[0] == res.t.size for k, a in res.arrays().items()
-               if k not in ("voltage_limit", "q_lower", "q_upper", "theta_final"))
+    assert all(
+        a.shape[0] == res.t.size
+        for k, a in res.arrays().items()
+        if k not in ("voltage_limit", "q_lower", "q_upper", "theta_final")
+    )
     assert np.allclose(np.diff(res.t), 0.1)
     assert res.metrics()["n_faults"] == 0
 

@@ -76,9 +76,7 @@ UR5_RUNS = [("ur5_3dof", None, 0.1), ("ur5_6dof", None, 0.15), ("ur5_6dof", "sis
 
 
 @needs_erd
-@pytest.mark.parametrize(
-    ("case", "variant", "rms_max"), UR5_RUNS, ids=["3dof-mimo", "6dof-mimo", "6dof-siso"]
-)
+@pytest.mark.parametrize(("case", "variant", "rms_max"), UR5_RUNS, ids=["3dof-mimo", "6dof-mimo", "6dof-siso"])
 def test_ur5_scenarios_track_through_the_cli(case, variant, rms_max, tmp_path, capsys):
     cfg = CASES_DIR / f"{case}.toml" if variant is None else case_with_variant(case, variant, tmp_path)
     out = tmp_path / "out"
@@ -135,9 +133,7 @@ def test_ur5_trajectories_inside_limits_and_envelope():
         assert joint_range_ok(sc.trajectory, t, sc.plant.q_lower, sc.plant.q_upper).all_ok
         qd = sc.trajectory.sample_many(t)[1]
         assert np.max(np.abs(qd)) < 3.15  # the URDF velocity limits (3.15 / 3.2 rad/s)
-        np.testing.assert_allclose(
-            sc.plant.torque_limit, sc.plant.rigid_body.effort_limit
-        )  # URDF <limit effort>
+        np.testing.assert_allclose(sc.plant.torque_limit, sc.plant.rigid_body.effort_limit)  # URDF <limit effort>
 
 
 # ---------------------------------------------------------------------------- package paths

@@ -141,9 +141,16 @@ def controller_and_sequence(draw, allow_nonfinite):
     law = draw(st.sampled_from(LAWS))
     vlim = draw(arrays(np.float64, n, elements=st.floats(0.1, 24.0)))
     gain = draw(st.floats(0.1, 1e3))
-    p = MRAFSCParams(n_joints=n, form=form, law=law, voltage_limit=vlim, output_gain=gain,
-                     eta=draw(st.floats(1e-2, 1e4)), derivative_filter=draw(st.sampled_from([0.0, 0.01])),
-                     reference_mode=draw(st.sampled_from(["feedforward", "filter"])))
+    p = MRAFSCParams(
+        n_joints=n,
+        form=form,
+        law=law,
+        voltage_limit=vlim,
+        output_gain=gain,
+        eta=draw(st.floats(1e-2, 1e4)),
+        derivative_filter=draw(st.sampled_from([0.0, 0.01])),
+        reference_mode=draw(st.sampled_from(["feedforward", "filter"])),
+    )
     k = draw(st.integers(1, 25))
     el = st.floats(-1e6, 1e6, allow_nan=False, allow_infinity=False)
     if allow_nonfinite:
@@ -197,14 +204,18 @@ def measurement_fault(draw):
         f = F.EncoderFreeze(start, draw(st.integers(1, 10)), joint_indices=idx)
     elif kind == "spikes":
         times = draw(st.lists(st.floats(0.0, 0.2), min_size=1, max_size=5))
-        f = F.Spikes(times=times, magnitude=draw(st.floats(1e-3, 1.0)),
-                     sign=draw(st.sampled_from(["positive", "negative", "random"])), joint_indices=idx)
+        f = F.Spikes(
+            times=times,
+            magnitude=draw(st.floats(1e-3, 1.0)),
+            sign=draw(st.sampled_from(["positive", "negative", "random"])),
+            joint_indices=idx,
+        )
     elif kind == "rate":
-        f = F.Spikes(rate=draw(st.floats(1.0, 100.0)), magnitude=0.5, sign="random", start=start,
-                     joint_indices=idx)
+        f = F.Spikes(rate=draw(st.floats(1.0, 100.0)), magnitude=0.5, sign="random", start=start, joint_indices=idx)
     else:
-        f = F.NaNMeasurement(start, draw(st.integers(1, 10)), joint_indices=idx,
-                             value=draw(st.sampled_from(["nan", "inf", "-inf"])))
+        f = F.NaNMeasurement(
+            start, draw(st.integers(1, 10)), joint_indices=idx, value=draw(st.sampled_from(["nan", "inf", "-inf"]))
+        )
     return n, idx, f
 
 

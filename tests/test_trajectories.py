@@ -59,9 +59,7 @@ def _cases() -> dict[str, tuple[Trajectory, list[float]]]:
         "time_scaled_schedule": (TimeScaled(sched, 2.0), [4.0]),
         "shifted_quintic": (Shifted(quin, [0.5, 0.0, -1.0]), [0.5, 2.5]),
         "from_config": (
-            trajectory_from_config(
-                {"kind": "paper", "omega": 6, "time_scale": 1.5, "home": [0.1, 0.2, 0.3]}, 3
-            ),
+            trajectory_from_config({"kind": "paper", "omega": 6, "time_scale": 1.5, "home": [0.1, 0.2, 0.3]}, 3),
             [],
         ),
     }

@@ -37,10 +37,21 @@ from typing import Any
 __all__ = ["CLASSES", "Mutant", "Outcome", "seeds", "mutants", "check", "fuzz", "table", "main"]
 
 #: Mutation classes. Those in :data:`MUST_REFUSE` always make the file invalid.
-CLASSES = ("delete_key", "wrong_type", "nan_inf", "huge", "negative", "wrong_length", "ragged",
-           "deep_nesting", "unknown_key", "long_string", "broken_syntax", "bad_path")
-MUST_REFUSE = {"wrong_type", "nan_inf", "huge", "ragged", "deep_nesting", "unknown_key", "broken_syntax",
-               "bad_path"}
+CLASSES = (
+    "delete_key",
+    "wrong_type",
+    "nan_inf",
+    "huge",
+    "negative",
+    "wrong_length",
+    "ragged",
+    "deep_nesting",
+    "unknown_key",
+    "long_string",
+    "broken_syntax",
+    "bad_path",
+)
+MUST_REFUSE = {"wrong_type", "nan_inf", "huge", "ragged", "deep_nesting", "unknown_key", "broken_syntax", "bad_path"}
 #: Tables whose content is free-form (mutations there may be accepted).
 _FREE = ("meta",)
 
@@ -262,8 +273,20 @@ def _mutate(data: dict[str, Any], text: str, cls: str, rng: random.Random) -> tu
         p = pick(_leaves(d, lambda p, v: p[-1] in ("path", "base") and isinstance(v, str)))
         if p is None:
             return None
-        put(p[0], rng.choice(["/proc/self/mem", "/nonexistent/robot.urdf", "/tmp", "no_such_case",
-                              "missing.toml", "example-robot-data:nope.urdf", ""]))
+        put(
+            p[0],
+            rng.choice(
+                [
+                    "/proc/self/mem",
+                    "/nonexistent/robot.urdf",
+                    "/tmp",
+                    "no_such_case",
+                    "missing.toml",
+                    "example-robot-data:nope.urdf",
+                    "",
+                ]
+            ),
+        )
         return dumps(d), dotted(p[0]), True
     raise ValueError(cls)  # pragma: no cover
 
@@ -389,8 +412,10 @@ def main(argv: list[str] | None = None) -> int:
     for o in bad[:50]:
         print(f"- {o.result}: {o.mutant.source} {o.mutant.cls} {o.mutant.where}: {o.message[:300]}")
     slowest = max(outcomes, key=lambda o: o.seconds)
-    print(f"{len(outcomes)} mutants in {time.perf_counter() - t0:.0f} s (slowest {slowest.seconds:.1f} s: "
-          f"{slowest.mutant.cls} {slowest.mutant.where}); {len(bad)} failures of the oracle")
+    print(
+        f"{len(outcomes)} mutants in {time.perf_counter() - t0:.0f} s (slowest {slowest.seconds:.1f} s: "
+        f"{slowest.mutant.cls} {slowest.mutant.where}); {len(bad)} failures of the oracle"
+    )
     return 1 if bad else 0
 
 

@@ -81,8 +81,7 @@ def check_scalar(
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         kind = "an integer" if integer else "a real number"
         raise TypeError(
-            f"The {name!r} parameter{where} must be {kind}. Got {fmt_value(value)} "
-            f"({type(value).__name__}) instead."
+            f"The {name!r} parameter{where} must be {kind}. Got {fmt_value(value)} ({type(value).__name__}) instead."
         )
     if integer:
         if isinstance(value, (float, np.floating)) and not float(value).is_integer():
@@ -148,9 +147,7 @@ def as_vector(
     """
     where = _where(owner)
     if isinstance(value, (str, bytes)):
-        raise TypeError(
-            f"The {name!r} parameter{where} must be an array of real numbers. Got {value!r} instead."
-        )
+        raise TypeError(f"The {name!r} parameter{where} must be an array of real numbers. Got {value!r} instead.")
     raw = np.asarray(value) if not isinstance(value, np.ndarray) else value
     if isinstance(value, (list, tuple)) and raw.dtype.kind != "b" and _has_bool(value):
         raw = np.asarray(value, dtype=object)  # a bool among numbers: refuse below
@@ -171,13 +168,9 @@ def as_vector(
         arr = np.full(n, float(arr))
     if arr.ndim != 1:
         expected = f"({n},)" if n is not None else "(n,)"
-        raise ValueError(
-            f"The {name!r} parameter{where} must have shape {expected}. Got shape {arr.shape} instead."
-        )
+        raise ValueError(f"The {name!r} parameter{where} must have shape {expected}. Got shape {arr.shape} instead.")
     if n is not None and arr.shape[0] != n:
-        raise ValueError(
-            f"The {name!r} parameter{where} must have shape ({n},). Got shape {arr.shape} instead."
-        )
+        raise ValueError(f"The {name!r} parameter{where} must have shape ({n},). Got shape {arr.shape} instead.")
     if arr.shape[0] == 0:
         raise ValueError(f"The {name!r} parameter{where} must not be empty.")
     if not allow_nonfinite and not np.all(np.isfinite(arr)):
@@ -215,9 +208,7 @@ def as_matrix(
         ) from None
     exp = "(" + ", ".join("n" if s is None else str(s) for s in shape) + ")"
     if arr.ndim != 2 or any(s is not None and a != s for a, s in zip(arr.shape, shape, strict=True)):
-        raise ValueError(
-            f"The {name!r} parameter{where} must have shape {exp}. Got shape {arr.shape} instead."
-        )
+        raise ValueError(f"The {name!r} parameter{where} must have shape {exp}. Got shape {arr.shape} instead.")
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"The {name!r} parameter{where} must be finite. Got {fmt_value(arr)} instead.")
     out = arr.copy()
@@ -229,7 +220,5 @@ def check_choice(value: Any, name: str, choices: Sequence[str], *, owner: str | 
     """Validate that ``value`` is one of ``choices`` (strings)."""
     if not isinstance(value, str) or value not in choices:
         opts = ", ".join(repr(c) for c in choices)
-        raise ValueError(
-            f"The {name!r} parameter{_where(owner)} must be one of {opts}. Got {value!r} instead."
-        )
+        raise ValueError(f"The {name!r} parameter{_where(owner)} must be one of {opts}. Got {value!r} instead.")
     return value

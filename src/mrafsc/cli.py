@@ -45,9 +45,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from .experiments.runner import run_scenario_to_dir, scenario_path
 
     if (args.case is None) == (args.config is None):
-        raise ValueError(
-            "Give a case name (mrafsc run case1 ...) or --config FILE.toml, not both and not neither."
-        )
+        raise ValueError("Give a case name (mrafsc run case1 ...) or --config FILE.toml, not both and not neither.")
     path = Path(args.config) if args.config else scenario_path(args.case)
     out = prepare_out_dir(args.out)
     metrics = run_scenario_to_dir(path, out, quick=args.quick, engine=args.engine)
@@ -85,7 +83,11 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
     out = prepare_out_dir(args.out)
     return run_sweep_cli(
-        args.config, out, scheduler=args.scheduler, workers=args.workers, progress=not args.no_progress,
+        args.config,
+        out,
+        scheduler=args.scheduler,
+        workers=args.workers,
+        progress=not args.no_progress,
         engine=args.engine,
     )
 
@@ -93,14 +95,18 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 def _cmd_tune(args: argparse.Namespace) -> int:
     from .tune import TuneSettings, run_tune
 
-    settings = TuneSettings(args.config, args.out, trials=args.trials, workers=args.workers,
-                            duration=args.duration, seed=args.seed)
+    settings = TuneSettings(
+        args.config, args.out, trials=args.trials, workers=args.workers, duration=args.duration, seed=args.seed
+    )
     settings.out = prepare_out_dir(args.out)
     try:
         rep = run_tune(settings, progress=not args.no_progress)
     except KeyboardInterrupt:
-        print(f"mrafsc tune: interrupted; the finished trials are in {settings.out / 'study.db'}, "
-              "rerun the same command to resume", file=sys.stderr)
+        print(
+            f"mrafsc tune: interrupted; the finished trials are in {settings.out / 'study.db'}, "
+            "rerun the same command to resume",
+            file=sys.stderr,
+        )
         return 130
     ch = rep["chosen"]["evaluation"]
     de = rep["defaults"]["evaluation"]
@@ -136,8 +142,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--config", help="scenario TOML file")
     p.add_argument("--out", required=True, help="output folder (metrics.json, result.npz)")
     p.add_argument("--quick", action="store_true", help="shortened run (for tests)")
-    p.add_argument("--engine", choices=("auto", "compiled", "python"), default=None,
-                   help="loop engine (default: the scenario's [simulation] engine, else auto)")
+    p.add_argument(
+        "--engine",
+        choices=("auto", "compiled", "python"),
+        default=None,
+        help="loop engine (default: the scenario's [simulation] engine, else auto)",
+    )
     p.set_defaults(func=_cmd_run)
 
     p = sub.add_parser("cases", help="list the shipped cases")
@@ -154,10 +164,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--config", required=True, help="sweep TOML file")
     p.add_argument("--out", required=True, help="output folder (results stream here; rerun to resume)")
     p.add_argument("--scheduler", default=None, help="dask.distributed scheduler address (default: local)")
-    p.add_argument("--workers", type=int, default=None,
-                   help="local worker processes (default: cores; 0: serially in this process)")
-    p.add_argument("--engine", choices=("auto", "compiled", "python"), default=None,
-                   help="loop engine of every run (default: the file's [sweep] engine, else auto)")
+    p.add_argument(
+        "--workers", type=int, default=None, help="local worker processes (default: cores; 0: serially in this process)"
+    )
+    p.add_argument(
+        "--engine",
+        choices=("auto", "compiled", "python"),
+        default=None,
+        help="loop engine of every run (default: the file's [sweep] engine, else auto)",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_sweep)
 

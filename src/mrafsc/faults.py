@@ -88,12 +88,9 @@ def _check_indices(joint_indices: Any, owner: str, n: int | None = None) -> tupl
             f"The 'joint_indices' parameter of {owner} must be a sequence of int (0-based) or None. "
             f"Got {fmt_value(joint_indices)} instead."
         )
-    out = tuple(int(check_scalar(j, "joint_indices", owner=owner, low=0, integer=True))
-                for j in joint_indices)
+    out = tuple(int(check_scalar(j, "joint_indices", owner=owner, low=0, integer=True)) for j in joint_indices)
     if not out:
-        raise ValueError(
-            f"The 'joint_indices' parameter of {owner} must not be empty (None means every joint)."
-        )
+        raise ValueError(f"The 'joint_indices' parameter of {owner} must not be empty (None means every joint).")
     if len(set(out)) != len(out):
         raise ValueError(f"The 'joint_indices' parameter of {owner} lists a joint twice. Got {list(out)!r}.")
     if n is not None and max(out) >= n:
@@ -240,13 +237,11 @@ class Spikes(_Fault):
         if (times is None) == (rate is None):
             raise ValueError(f"Give either 'times' or 'rate' to {o}, not both and not neither.")
         self.times = None if times is None else _times(times, "times", o)
-        self.rate = (None if rate is None
-                     else check_scalar(rate, "rate", owner=o, low=0.0, low_inclusive=False))
+        self.rate = None if rate is None else check_scalar(rate, "rate", owner=o, low=0.0, low_inclusive=False)
         self.magnitude = check_scalar(magnitude, "magnitude", owner=o, low=0.0, low_inclusive=False)
         self.sign = check_choice(sign, "sign", ("positive", "negative", "random"), owner=o)
         self.start = check_scalar(start, "start", owner=o, low=0.0)
-        self.stop = None if stop is None else check_scalar(stop, "stop", owner=o, low=self.start,
-                                                           low_inclusive=False)
+        self.stop = None if stop is None else check_scalar(stop, "stop", owner=o, low=self.start, low_inclusive=False)
         if self.times is not None and (start != 0.0 or stop is not None):
             raise ValueError(f"The 'start' and 'stop' parameters of {o} go with 'rate', not with 'times'.")
         self.joint_indices = _check_indices(joint_indices, o)
@@ -301,8 +296,9 @@ class DriveDropout(_Fault):
 
     kind = "drive_dropout"
 
-    def __init__(self, start: float, duration: float, *, mode: str = "zero",
-                 joint_indices: Sequence[int] | None = None) -> None:
+    def __init__(
+        self, start: float, duration: float, *, mode: str = "zero", joint_indices: Sequence[int] | None = None
+    ) -> None:
         o = self._owner()
         self.start = check_scalar(start, "start", owner=o, low=0.0)
         self.duration = check_scalar(duration, "duration", owner=o, low=0.0, low_inclusive=False)
@@ -335,8 +331,7 @@ class DriveDropout(_Fault):
             out[m] = 0.0
             return out
         if self._vlim is None:
-            raise RuntimeError("DriveDropout(mode='saturate') needs prepare(plant) first "
-                               "(simulate() calls it).")
+            raise RuntimeError("DriveDropout(mode='saturate') needs prepare(plant) first (simulate() calls it).")
         if self._sign is None:
             self._sign = np.where(out < 0.0, -1.0, 1.0)
         out[m] = self._sign[m] * self._vlim[m]
@@ -361,8 +356,7 @@ class PayloadDrop(_Fault):
     def __init__(self, time: float, mass: float | None = None) -> None:
         o = self._owner()
         self.time = check_scalar(time, "time", owner=o, low=0.0, low_inclusive=False)
-        self.mass = (None if mass is None
-                     else check_scalar(mass, "mass", owner=o, low=0.0, low_inclusive=False))
+        self.mass = None if mass is None else check_scalar(mass, "mass", owner=o, low=0.0, low_inclusive=False)
         self.joint_indices = None
 
     def prepare(self, plant: Any) -> Any:
@@ -370,8 +364,7 @@ class PayloadDrop(_Fault):
 
         o = self._owner()
         if not hasattr(plant, "with_changes"):
-            raise TypeError(f"{o} needs an Arm plant (with a payload schedule). "
-                            f"Got a {type(plant).__name__}.")
+            raise TypeError(f"{o} needs an Arm plant (with a payload schedule). Got a {type(plant).__name__}.")
         payload = plant.payload
         if payload is None:
             if self.mass is None:
@@ -419,8 +412,9 @@ class Impulse(_Fault):
 
     kind = "impulse"
 
-    def __init__(self, times: Sequence[float], torque: Any, width: float, *,
-                 joint_indices: Sequence[int] | None = None) -> None:
+    def __init__(
+        self, times: Sequence[float], torque: Any, width: float, *, joint_indices: Sequence[int] | None = None
+    ) -> None:
         o = self._owner()
         self.times = _times(times, "times", o)
         self.width = check_scalar(width, "width", owner=o, low=0.0, low_inclusive=False)
@@ -464,8 +458,9 @@ class Impulse(_Fault):
 
     def prepare(self, plant: Any) -> Any:
         if not hasattr(plant, "with_changes"):
-            raise TypeError(f"{self._owner()} needs an Arm plant (with a disturbance input). "
-                            f"Got a {type(plant).__name__}.")
+            raise TypeError(
+                f"{self._owner()} needs an Arm plant (with a disturbance input). Got a {type(plant).__name__}."
+            )
         n = int(plant.n_joints)
         pulse = self._tau_vector(n)
         zero = np.zeros(n)
@@ -473,9 +468,11 @@ class Impulse(_Fault):
         active = self.active
 
         if base is None:
+
             def tau_d(t: float, x: FloatArray) -> FloatArray:
                 return pulse if active(t) else zero
         else:
+
             def tau_d(t: float, x: FloatArray) -> FloatArray:
                 d = base(t, x)
                 return d + pulse if active(t) else d
@@ -505,8 +502,9 @@ class NaNMeasurement(_Fault):
 
     kind = "nan_measurement"
 
-    def __init__(self, start: float, samples: int, *, value: str = "nan",
-                 joint_indices: Sequence[int] | None = None) -> None:
+    def __init__(
+        self, start: float, samples: int, *, value: str = "nan", joint_indices: Sequence[int] | None = None
+    ) -> None:
         o = self._owner()
         self.start = check_scalar(start, "start", owner=o, low=0.0)
         self.samples = int(check_scalar(samples, "samples", owner=o, low=1, integer=True))

@@ -32,9 +32,7 @@ def total_variation_rate(u: FloatArray, t: FloatArray, mask: np.ndarray) -> Floa
     return np.sum(np.abs(np.diff(uu, axis=0)), axis=0) / span
 
 
-def high_frequency_fraction(
-    u: FloatArray, dt: float, mask: np.ndarray, cutoff_hz: float = 20.0
-) -> FloatArray:
+def high_frequency_fraction(u: FloatArray, dt: float, mask: np.ndarray, cutoff_hz: float = 20.0) -> FloatArray:
     """Fraction of the command's power (mean removed) above ``cutoff_hz``, per joint, in [0, 1].
 
     A periodogram of the masked samples; the power of a chattering command sits near the

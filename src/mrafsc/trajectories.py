@@ -325,9 +325,7 @@ class SpeedSchedule(_TrajectoryBase):
             raise TypeError(
                 f"The 'base' parameter of {owner} must be a Sinusoid. Got {type(self.base).__name__} instead."
             )
-        object.__setattr__(
-            self, "switch_time", check_scalar(self.switch_time, "switch_time", owner=owner, low=0.0)
-        )
+        object.__setattr__(self, "switch_time", check_scalar(self.switch_time, "switch_time", owner=owner, low=0.0))
         object.__setattr__(
             self, "factor", check_scalar(self.factor, "factor", owner=owner, low=0.0, low_inclusive=False)
         )
@@ -774,9 +772,7 @@ def _required_torque(plant: Any, traj: Trajectory, t: FloatArray, n: int) -> Flo
     for k in range(t.shape[0]):
         tau = np.asarray(plant.inverse_dynamics(q[k], qd[k], qdd[k], t=float(t[k])), dtype=np.float64)
         if tau.shape != (n,):
-            raise ValueError(
-                f"plant.inverse_dynamics must return shape ({n},). Got shape {tau.shape} at t = {t[k]!r}."
-            )
+            raise ValueError(f"plant.inverse_dynamics must return shape ({n},). Got shape {tau.shape} at t = {t[k]!r}.")
         out[k] = tau
     return as_matrix(out, "plant.inverse_dynamics output", (None, n))
 
@@ -825,9 +821,7 @@ def feasibility(
     )
 
 
-def joint_range_ok(
-    traj: Trajectory, t: ArrayLike, q_lower: ArrayLike, q_upper: ArrayLike
-) -> JointRangeReport:
+def joint_range_ok(traj: Trajectory, t: ArrayLike, q_lower: ArrayLike, q_upper: ArrayLike) -> JointRangeReport:
     """Check that a sampled trajectory stays inside the joint limits.
 
     Parameters

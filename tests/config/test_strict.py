@@ -89,8 +89,12 @@ CASES = [
     ("400-digit-seed", "simulation", f"seed = {HUGE}", ["[simulation]", "'seed'", "19 digits"]),
     ("5000-digit-integer", "controller", "eta = " + "7" * 5000, ["[controller]", "eta", "digits"]),
     ("deep-nesting", "trajectory", "home = " + "[" * 1000 + "]" * 1000, ["[trajectory]", "home", "nested"]),
-    ("ragged-home", "trajectory", "home = [[0.0], [0.0, 0.5, -0.5]]",
-     ["[trajectory]", "'home'", "list of 3 real numbers", "list holding lists"]),
+    (
+        "ragged-home",
+        "trajectory",
+        "home = [[0.0], [0.0, 0.5, -0.5]]",
+        ["[trajectory]", "'home'", "list of 3 real numbers", "list holding lists"],
+    ),
     ("kind-a-list", "controller", 'kind = ["mrafsc"]', ["[controller]", "'kind'", "one of"]),
     ("kind-a-table", "trajectory", "kind = { a = 1 }", ["[trajectory]", "kind"]),
     ("control-rate-1e30", "simulation", "control_rate = 1e30", ["[simulation]", "'control_rate'", "1e+12"]),
@@ -98,8 +102,12 @@ CASES = [
     ("substeps-1e8", "simulation", "substeps = 100000000", ["[simulation]", "plant steps", "substeps"]),
     ("delay-1e9", "sensor", "delay_samples = 1000000000", ["[sensor]", "'delay_samples'", "control steps"]),
     ("labels-an-int", "controller", "labels = 5", ["[controller]", "'labels'", "list", "Got 5"]),
-    ("labels-too-many-rules", "controller", "labels = [" + ", ".join(str(i) for i in range(60)) + "]",
-     ["[controller]", "rules"]),
+    (
+        "labels-too-many-rules",
+        "controller",
+        "labels = [" + ", ".join(str(i) for i in range(60)) + "]",
+        ["[controller]", "rules"],
+    ),
     ("seed-a-float", "simulation", "seed = 0.0", ["[simulation]", "'seed'", "an integer", "0.0"]),
     ("duration-nan", "simulation", "duration = nan", ["[simulation]", "'duration'", "finite"]),
     ("duration-negative", "simulation", "duration = -12", ["[simulation]", "'duration'", "> 0"]),
@@ -159,9 +167,11 @@ def test_baselines_read_values_strictly(tmp_path, capfd, table, needles):
 
 def test_baselines_accept_booleans_and_every_field_of_their_parameters():
     data = parse_toml(BASE)
-    for ctrl in ({"kind": "pd", "gravity_compensation": True, "kp": 50.0, "kd": 2.0, "voltage_limit": 8.0},
-                 {"kind": "smc", "use_model": False, "lam": 5.0},
-                 {"kind": "computed_torque", "viscous_friction": 0.1, "friction_smoothing": 0.02}):
+    for ctrl in (
+        {"kind": "pd", "gravity_compensation": True, "kp": 50.0, "kd": 2.0, "voltage_limit": 8.0},
+        {"kind": "smc", "use_model": False, "lam": 5.0},
+        {"kind": "computed_torque", "viscous_friction": 0.1, "friction_smoothing": 0.02},
+    ):
         data["controller"] = ctrl
         sc = scenario_from_dict(data)
         assert type(sc.controller).__name__ in ("PD", "SlidingModeController", "ComputedTorque")
@@ -193,18 +203,24 @@ def test_an_unreadable_urdf_is_one_line(tmp_path, capfd):
 
 def test_urdfdom_error_lines_do_not_reach_the_terminal(tmp_path, capfd):
     bad = tmp_path / "bad.urdf"
-    bad.write_text('<?xml version="1.0"?>\n<robot name="r"><link name="a"/><joint name="j" type="revolute">'
-                   '<parent link="a"/><child link="missing"/></joint></robot>\n')
-    text = (_urdf_scenario(str(bad), "torque_limit = [10.0]\n").replace('"joint1", "joint2", "joint3"', '"j"')
-            .replace("locked_pose = { joint4 = 0.0, joint5 = 0.0, joint6 = 0.0 }", ""))
+    bad.write_text(
+        '<?xml version="1.0"?>\n<robot name="r"><link name="a"/><joint name="j" type="revolute">'
+        '<parent link="a"/><child link="missing"/></joint></robot>\n'
+    )
+    text = (
+        _urdf_scenario(str(bad), "torque_limit = [10.0]\n")
+        .replace('"joint1", "joint2", "joint3"', '"j"')
+        .replace("locked_pose = { joint4 = 0.0, joint5 = 0.0, joint6 = 0.0 }", "")
+    )
     code, err, _ = run(tmp_path, text, capfd)
     line = assert_refused(code, err, "[plant]", "'path'")
     assert "bad.urdf" in line
 
 
 def test_a_urdf_plant_takes_backlash_and_defaults_ee_frame_to_the_tip():
-    text = _urdf_scenario(str(PUMA560_URDF), "backlash = 0.001\nmotor_inertia = [2e-4, 2e-4, 2e-4]\n"
-                          "gear_ratio = [-62.6, 107.8, -53.7]\n")
+    text = _urdf_scenario(
+        str(PUMA560_URDF), "backlash = 0.001\nmotor_inertia = [2e-4, 2e-4, 2e-4]\ngear_ratio = [-62.6, 107.8, -53.7]\n"
+    )
     sc = scenario_from_dict(parse_toml(text))
     assert sc.plant.rigid_body.ee_frame == "wrist_center"
     assert sc.plant.drives.backlash.tolist() == [0.001] * 3
@@ -213,9 +229,11 @@ def test_a_urdf_plant_takes_backlash_and_defaults_ee_frame_to_the_tip():
 def test_a_chain_with_two_ends_asks_for_ee_frame_naming_them():
     from mrafsc.plants.robots import RobotDataNotFoundError
 
-    text = _urdf_scenario("example-robot-data:ur_description/urdf/ur5_robot.urdf").replace(
-        '"joint1", "joint2", "joint3"', '"shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint"').replace(
-        "locked_pose = { joint4 = 0.0, joint5 = 0.0, joint6 = 0.0 }", "")
+    text = (
+        _urdf_scenario("example-robot-data:ur_description/urdf/ur5_robot.urdf")
+        .replace('"joint1", "joint2", "joint3"', '"shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint"')
+        .replace("locked_pose = { joint4 = 0.0, joint5 = 0.0, joint6 = 0.0 }", "")
+    )
     try:
         with pytest.raises(ValueError, match=r"\[plant\] The 'ee_frame' parameter.*'ee_link', 'tool0'"):
             scenario_from_dict(parse_toml(text))
@@ -224,8 +242,11 @@ def test_a_chain_with_two_ends_asks_for_ee_frame_naming_them():
 
 
 def test_the_library_raises_the_same_message():
-    data = parse_toml(with_("controller", 'kind = "pd"\ngravity_compensation = "no"').replace(
-        "eta = [1000.0, 300.0, 300.0]\nPhi = 0.3\n", ""))
+    data = parse_toml(
+        with_("controller", 'kind = "pd"\ngravity_compensation = "no"').replace(
+            "eta = [1000.0, 300.0, 300.0]\nPhi = 0.3\n", ""
+        )
+    )
     with pytest.raises(TypeError, match=r"\[controller\] The 'gravity_compensation' parameter must be true or false"):
         scenario_from_dict(data)
 

@@ -46,8 +46,11 @@ def test_refused_quickly_in_one_line(tmp_path, param, seed, needle):
 
 def test_a_base_name_the_file_system_refuses(tmp_path):
     f = tmp_path / "s.toml"
-    f.write_text(QUICK.format(param='"plant.payload_mass" = { uniform = [0.0, 5.0] }')
-                 .replace('base = "case1"', 'base = "' + "x" * 5000 + '"'))
+    f.write_text(
+        QUICK.format(param='"plant.payload_mass" = { uniform = [0.0, 5.0] }').replace(
+            'base = "case1"', 'base = "' + "x" * 5000 + '"'
+        )
+    )
     with pytest.raises(ValueError) as info:
         load_sweep(f)
     msg = str(info.value)

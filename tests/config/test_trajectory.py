@@ -14,9 +14,7 @@ def test_config_kinds() -> None:
     sine = trajectory_from_config(
         {"kind": "sine", "amplitude": [1, 0.5], "omega": [2, 3], "phase": [0, 1], "offset": [0, 0.2]}, 2
     )
-    np.testing.assert_allclose(
-        sine.sample(0.37).q, [math.sin(0.74), 0.2 + 0.5 * math.sin(1.11 + 1)], atol=1e-15
-    )
+    np.testing.assert_allclose(sine.sample(0.37).q, [math.sin(0.74), 0.2 + 0.5 * math.sin(1.11 + 1)], atol=1e-15)
     paper = trajectory_from_config({"kind": "paper", "omega": 8}, 3)
     np.testing.assert_allclose(paper.sample_many(t)[0], Sinusoid.paper(8.0).sample_many(t)[0], atol=0)
     nested = trajectory_from_config(
@@ -41,13 +39,9 @@ def test_config_kinds() -> None:
 
 
 def test_config_time_scale_and_home() -> None:
-    traj = trajectory_from_config(
-        {"kind": "paper", "omega": 8, "time_scale": 0.5, "home": [0.1, 0.2, -0.3]}, 3
-    )
+    traj = trajectory_from_config({"kind": "paper", "omega": 8, "time_scale": 0.5, "home": [0.1, 0.2, -0.3]}, 3)
     s = traj.sample(0.6)
-    np.testing.assert_allclose(
-        s.q, [0.1 + math.sin(2.4), 0.2 + math.sin(2.4), -0.3 + math.sin(math.pi + 2.4)]
-    )
+    np.testing.assert_allclose(s.q, [0.1 + math.sin(2.4), 0.2 + math.sin(2.4), -0.3 + math.sin(math.pi + 2.4)])
     np.testing.assert_allclose(s.qd[0], 4 * math.cos(2.4), atol=1e-13)
 
 
@@ -114,5 +108,3 @@ def test_bad_config_types() -> None:
         trajectory_from_config({"kind": "paper", "omega": "fast"}, 3)
     with pytest.raises(ValueError, match=r"'n'"):
         trajectory_from_config({"kind": "paper"}, 0)
-
-

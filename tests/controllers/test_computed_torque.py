@@ -77,8 +77,15 @@ def test_model_without_the_payload_leaves_a_steady_error(perfect):
 
 def test_friction_compensation_by_hand():
     # tau = M (qdd_d + Kd de + Kp e) + N + b qd_d + fc sat(qd_d / v_s), volts = tau / k
-    p = ComputedTorqueParams(n_joints=1, kp=KP, kd=KD, torque_constant=10.0, viscous_friction=0.2,
-                             coulomb_friction=0.3, friction_smoothing=0.1)
+    p = ComputedTorqueParams(
+        n_joints=1,
+        kp=KP,
+        kd=KD,
+        torque_constant=10.0,
+        viscous_friction=0.2,
+        coulomb_friction=0.3,
+        friction_smoothing=0.1,
+    )
     assert p.friction_compensation
     assert not ComputedTorqueParams(n_joints=1, kp=KP, kd=KD, torque_constant=10.0).friction_compensation
     c = ComputedTorque(p, PendulumModel(PLANT), dt=0.01)
@@ -175,8 +182,13 @@ def test_puma_friction_feedforward_from_the_plants_drives():
         {
             "simulation": {"duration": 0.1, "transient": 0.0},
             "plant": {"model": "puma560"},
-            "controller": {"kind": "computed_torque", "friction_feedforward": True, "ki": 2000.0,
-                           "kp": 600.0, "kd": 45.0},
+            "controller": {
+                "kind": "computed_torque",
+                "friction_feedforward": True,
+                "ki": 2000.0,
+                "kp": 600.0,
+                "kd": 45.0,
+            },
             "trajectory": {"kind": "paper", "omega": 1.0},
         }
     )

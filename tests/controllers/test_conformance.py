@@ -31,16 +31,26 @@ class CoupledModel:
 
 FACTORIES = {
     "PD": lambda n: PD(PDParams(n_joints=n, kp=40.0, kd=2.0), dt=DT),
-    "PD+gravity": lambda n: PD(PDParams(n_joints=n, kp=40.0, kd=2.0, torque_constant=5.0), dt=DT,
-                               gravity_model=_Gravity(CoupledModel(n))),
+    "PD+gravity": lambda n: PD(
+        PDParams(n_joints=n, kp=40.0, kd=2.0, torque_constant=5.0), dt=DT, gravity_model=_Gravity(CoupledModel(n))
+    ),
     "ComputedTorque": lambda n: ComputedTorque(
-        ComputedTorqueParams(n_joints=n, kp=400.0, kd=40.0, torque_constant=5.0, velocity_filter=0.01,
-                             viscous_friction=0.1, coulomb_friction=0.2), CoupledModel(n), dt=DT),
-    "SMC": lambda n: SlidingModeController(SlidingModeParams(n_joints=n, lam=10.0, k_s=3.0, phi=0.5, kd=0.5),
-                                           dt=DT),
+        ComputedTorqueParams(
+            n_joints=n,
+            kp=400.0,
+            kd=40.0,
+            torque_constant=5.0,
+            velocity_filter=0.01,
+            viscous_friction=0.1,
+            coulomb_friction=0.2,
+        ),
+        CoupledModel(n),
+        dt=DT,
+    ),
+    "SMC": lambda n: SlidingModeController(SlidingModeParams(n_joints=n, lam=10.0, k_s=3.0, phi=0.5, kd=0.5), dt=DT),
     "SMC+model": lambda n: SlidingModeController(
-        SlidingModeParams(n_joints=n, lam=10.0, k_s=3.0, phi=0.5, torque_constant=5.0), dt=DT,
-        model=CoupledModel(n)),
+        SlidingModeParams(n_joints=n, lam=10.0, k_s=3.0, phi=0.5, torque_constant=5.0), dt=DT, model=CoupledModel(n)
+    ),
     "MRAFSC-mimo": lambda n: MRAFSC(MRAFSCParams(n_joints=n, form="mimo"), dt=DT),
     "MRAFSC-siso": lambda n: MRAFSC(MRAFSCParams(n_joints=n, form="siso"), dt=DT),
 }

@@ -93,8 +93,12 @@ def test_bad_rule_names_the_parameter():
 def _scenario(controller):
     return {
         "simulation": {"duration": 1.0, "control_rate": 200.0, "substeps": 5, "transient": 0.2},
-        "plant": {"model": "urdf", "path": "mrafsc:puma560.urdf", "joints": ["joint1", "joint2", "joint3"],
-                  "ee_frame": "link6"},
+        "plant": {
+            "model": "urdf",
+            "path": "mrafsc:puma560.urdf",
+            "joints": ["joint1", "joint2", "joint3"],
+            "ee_frame": "link6",
+        },
         "controller": {"kind": "mrafsc", **controller},
         "trajectory": {"kind": "sine", "amplitude": [0.3] * 3, "omega": [2.0] * 3, "offset": [0.0, 0.5, -0.5]},
     }

@@ -122,8 +122,10 @@ def test_nonfinite_measurement_never_reaches_theta():
         ({"projection": 1}, "'projection' parameter of MRAFSCParams must be a bool"),
         ({"theta_max": -2.0}, "'theta_max' parameter of MRAFSCParams must be > 0"),
         ({"n_joints": 0}, "'n_joints' parameter of MRAFSCParams must be >= 1"),
-        ({"law": "deadzone", "Phi": [0.3, 1.0, 0.3]},
-         r"'Phi' parameter of MRAFSCParams must be < 1 with law='deadzone'.*joint 2 would never adapt"),
+        (
+            {"law": "deadzone", "Phi": [0.3, 1.0, 0.3]},
+            r"'Phi' parameter of MRAFSCParams must be < 1 with law='deadzone'.*joint 2 would never adapt",
+        ),
     ],
 )
 def test_bad_parameters_are_named(kwargs, match):

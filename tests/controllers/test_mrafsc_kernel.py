@@ -6,11 +6,11 @@ import zlib
 
 import numpy as np
 import pytest
-from oracles import OracleMRAFSC
 
 from mrafsc.adaptation import LAWS
 from mrafsc.controllers import MRAFSC, MRAFSCParams
 from mrafsc.controllers.base import ReferenceSample
+from oracles import OracleMRAFSC
 
 
 def _run(params: MRAFSCParams, seed: int, steps: int = 60, q0=None) -> None:
@@ -30,8 +30,9 @@ def _run(params: MRAFSCParams, seed: int, steps: int = 60, q0=None) -> None:
         u, v = ctrl.step(k * 0.005, q, ref), oracle.step(k * 0.005, q, ref)
         np.testing.assert_allclose(u, v, rtol=1e-12, atol=1e-12, err_msg=f"u at step {k}")
         for name in ("theta_", "s_", "e_", "q_m_"):
-            np.testing.assert_allclose(getattr(ctrl, name), getattr(oracle, name), rtol=1e-12, atol=1e-12,
-                                       err_msg=f"{name} at step {k}")
+            np.testing.assert_allclose(
+                getattr(ctrl, name), getattr(oracle, name), rtol=1e-12, atol=1e-12, err_msg=f"{name} at step {k}"
+            )
     assert ctrl.n_faults_ == oracle.n_faults_ == len(nan_at | ref_nan_at)
 
 
@@ -40,8 +41,15 @@ def _run(params: MRAFSCParams, seed: int, steps: int = 60, q0=None) -> None:
 @pytest.mark.parametrize("flags", [(True, True), (False, True), (True, False)])
 def test_step_equals_the_numpy_oracle(form: str, law: str, flags: tuple[bool, bool]) -> None:
     emod, proj = flags
-    params = MRAFSCParams(form=form, law=law, e_modification=emod, projection=proj, eta=[1000.0, 300.0, 50.0],
-                          Phi=0.3, theta_max=[2.0, 1.0, 0.5])
+    params = MRAFSCParams(
+        form=form,
+        law=law,
+        e_modification=emod,
+        projection=proj,
+        eta=[1000.0, 300.0, 50.0],
+        Phi=0.3,
+        theta_max=[2.0, 1.0, 0.5],
+    )
     _run(params, zlib.crc32(f"{form}-{law}-{flags}".encode()))
 
 
@@ -51,8 +59,10 @@ def test_other_sizes_filter_mode_and_q0(n: int) -> None:
     _run(params, n, q0=np.full(n, 0.1))
 
 
-@pytest.mark.parametrize(("labels", "sigma"), [((-1.0, 0.0, 1.0), 1.0), ((-1.0, 1.0), 0.1),
-                                               ((-1.0, -0.3, 0.2, 1.0), 0.5), ((-1.0, -0.5, 0.0, 0.5, 1.0), 0.3)])
+@pytest.mark.parametrize(
+    ("labels", "sigma"),
+    [((-1.0, 0.0, 1.0), 1.0), ((-1.0, 1.0), 0.1), ((-1.0, -0.3, 0.2, 1.0), 0.5), ((-1.0, -0.5, 0.0, 0.5, 1.0), 0.3)],
+)
 def test_label_sets(labels: tuple[float, ...], sigma: float) -> None:
     _run(MRAFSCParams(labels=labels, sigma=sigma), int(1000 * sigma) + len(labels))
 

@@ -55,8 +55,9 @@ def step_error(rate: float, r: float = 0.05) -> float:
         q(t) = r [1 - exp(-zeta wn t) (cos(wd t) + zeta / sqrt(1 - zeta^2) sin(wd t))].
     """
     plant = Pendulum(inertia=J, torque_constant=K, damping=B, mass=0.0)
-    params = PDParams.from_bandwidth(n_joints=1, bandwidth=WN, inertia=J, torque_constant=K,
-                                     damping_ratio=ZETA, damping=B)
+    params = PDParams.from_bandwidth(
+        n_joints=1, bandwidth=WN, inertia=J, torque_constant=K, damping_ratio=ZETA, damping=B
+    )
     cfg = SimulationConfig(duration=0.4, control_rate=rate, substeps=1, transient=0.0)
     res = simulate(plant, PD(params, dt=cfg.dt), Constant(r), cfg, q0=np.zeros(1))
     assert np.max(np.abs(res.volts)) < plant.voltage_limit  # linear: the drive never saturates
@@ -68,8 +69,7 @@ def step_error(rate: float, r: float = 0.05) -> float:
 
 
 def test_from_bandwidth_places_the_poles():
-    p = PDParams.from_bandwidth(n_joints=1, bandwidth=WN, inertia=J, torque_constant=K, damping_ratio=ZETA,
-                                damping=B)
+    p = PDParams.from_bandwidth(n_joints=1, bandwidth=WN, inertia=J, torque_constant=K, damping_ratio=ZETA, damping=B)
     assert p.kp[0] == pytest.approx(J * WN**2 / K)  # 100 V/rad
     assert p.kd[0] == pytest.approx((2 * ZETA * WN * J - B) / K)  # 4.75 V s/rad
     # closed-loop characteristic polynomial J l^2 + (b + k Kd) l + k Kp

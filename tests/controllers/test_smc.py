@@ -82,8 +82,7 @@ def test_pure_switching_ends_in_the_layer(kd):
 
 
 def test_law_by_hand():
-    p = SlidingModeParams(n_joints=2, lam=[10.0, 5.0], k_s=[1.0, 2.0], phi=[0.5, 1.0], kd=[0.0, 0.5],
-                          voltage_limit=3.0)
+    p = SlidingModeParams(n_joints=2, lam=[10.0, 5.0], k_s=[1.0, 2.0], phi=[0.5, 1.0], kd=[0.0, 0.5], voltage_limit=3.0)
     c = SlidingModeController(p, dt=0.01)
     c.reset(q0=np.zeros(2))
     r = ReferenceSample(q=np.array([0.01, 1.0]), qd=np.array([0.1, 0.0]), qdd=np.zeros(2))

@@ -23,9 +23,7 @@ def test_verdict_higher_is_better(value, expected):
     assert verdict(value, reproduced=2.0, partly=1.2) == expected
 
 
-@pytest.mark.parametrize(
-    ("value", "expected"), [(0.1, "reproduced"), (0.3, "partly"), (0.6, "not reproduced")]
-)
+@pytest.mark.parametrize(("value", "expected"), [(0.1, "reproduced"), (0.3, "partly"), (0.6, "not reproduced")])
 def test_verdict_lower_is_better(value, expected):
     assert verdict(value, reproduced=0.15, partly=0.5, higher_is_better=False) == expected
 
@@ -205,9 +203,7 @@ def test_claim_wiring_compares_the_right_variants():
         },
     }
     tuning = {"window_s": [2.0, 8.0], "siso_eta_multiplier": 0.2, "mimo_eta_multiplier": 1.0, "mismatch": 0.0}
-    claims = report.compute_claims(
-        {}, m, tuning=tuning, printed={"max_error_deg": [0.5]}, switch=8.0, duration=12.0
-    )
+    claims = report.compute_claims({}, m, tuning=tuning, printed={"max_error_deg": [0.5]}, switch=8.0, duration=12.0)
     v = {c.id: c.verdict for c in claims}
     assert v["boundary_layer_chattering"] == "reproduced"
     assert v["boundary_layer_cost"] == "reproduced"
@@ -262,8 +258,10 @@ def test_markdown_table_from_claims_json_escapes_bars(tmp_path):
     from mrafsc.experiments.claims import combine_readings, markdown_table
 
     readings = [_R("headline", "headline"), _R("b", "other")]
-    by = {"headline": [_c("fig5_accuracy", "partly", 0.3), _c("erratum_eq27_sign", "confirmed", 900, "erratum")],
-          "b": [_c("fig5_accuracy", "reproduced", 0.1), _c("erratum_eq27_sign", "confirmed", 800, "erratum")]}
+    by = {
+        "headline": [_c("fig5_accuracy", "partly", 0.3), _c("erratum_eq27_sign", "confirmed", 900, "erratum")],
+        "b": [_c("fig5_accuracy", "reproduced", 0.1), _c("erratum_eq27_sign", "confirmed", 800, "erratum")],
+    }
     p = tmp_path / "claims.json"
     p.write_text(json.dumps([c.to_dict() for c in combine_readings(by, readings, headline="headline")]))
     table = markdown_table(p)

@@ -22,8 +22,18 @@ from mrafsc.experiments.variants import load_case
 
 def test_the_readings_cover_what_the_paper_leaves_open():
     names = {r.name for r in READINGS}
-    assert {"headline", "saturated", "gradient", "deadzone", "relay", "friction_half", "friction_off", "fastest",
-            "long_horizon", "projection_off"} <= names
+    assert {
+        "headline",
+        "saturated",
+        "gradient",
+        "deadzone",
+        "relay",
+        "friction_half",
+        "friction_off",
+        "fastest",
+        "long_horizon",
+        "projection_off",
+    } <= names
     assert HEADLINE.law == "sign_fix" and HEADLINE.without == "without_layer"
     assert {r.law for r in READINGS} == {"sign_fix", "saturated", "gradient", "deadzone"}
     assert all(r.law in LAWS for r in READINGS)
@@ -41,7 +51,9 @@ def test_applicability():
     assert applies(g, "mimo_speed_doubling")
     # the relay is a meaning of "without boundary layer": only the layer claims
     assert {cid for cid in CLAIM_CASES if applies(reading("relay"), cid)} == {
-        "boundary_layer_chattering", "boundary_layer_cost"}
+        "boundary_layer_chattering",
+        "boundary_layer_cost",
+    }
     # the P11 erratum is algebra: one reading
     assert [r.name for r in READINGS if applies(r, "erratum_P11_range")] == ["headline"]
     # case 2's boundedness claim is always tested with projection off
@@ -58,8 +70,8 @@ def test_tune_law_takes_the_best_rate_that_does_not_chatter():
         return {"rms_error_deg": [1.0 / k, 0.0, 0.0], "chattering_hf_fraction": [0.5 if k > 3.2 else 0.01] * 3}
 
     t = tune_law(case1, "sign_fix", quick=False, run=run)
-    assert t["multiplier"] == pytest.approx(10 ** 0.5)
-    assert t["eta"] == pytest.approx([1000 * 10 ** 0.5, 300 * 10 ** 0.5, 300 * 10 ** 0.5])
+    assert t["multiplier"] == pytest.approx(10**0.5)
+    assert t["eta"] == pytest.approx([1000 * 10**0.5, 300 * 10**0.5, 300 * 10**0.5])
     assert t["feasible"] and t["hf_max"] <= CHATTER_HF and len(t["history"]) == len(TUNE_GRID)
     assert t["window_s"] == [2.0, 8.0]
     # a diverged run is an infinite error, never chosen; if every k chatters the smallest is taken
@@ -78,7 +90,7 @@ def test_speed_override_and_fastest_speed():
         return 0.8 * f * f
 
     s = fastest_speed(c1, "with_layer", ratio=ratio, iterations=30)
-    assert s["factor"] == pytest.approx(1.25 ** 0.5, rel=1e-6) and s["ratio"] <= 1.0
+    assert s["factor"] == pytest.approx(1.25**0.5, rel=1e-6) and s["ratio"] <= 1.0
     assert s["time_scale"] == pytest.approx(0.43 * s["factor"])
     # feasible at the printed speed: the printed speed
     s = fastest_speed(c1, "with_layer", ratio=lambda d: 0.5)

@@ -80,8 +80,20 @@ def test_claims_follow_the_schema(out):
     ):
         assert needed in ids
     for c in claims:
-        assert set(c) >= {"id", "claim", "metric", "values", "threshold", "verdict", "detail", "kind", "readings",
-                          "robust", "headline_reading", "causes"}
+        assert set(c) >= {
+            "id",
+            "claim",
+            "metric",
+            "values",
+            "threshold",
+            "verdict",
+            "detail",
+            "kind",
+            "readings",
+            "robust",
+            "headline_reading",
+            "causes",
+        }
         assert c["kind"] in ("claim", "erratum")
         words = VERDICTS if c["kind"] == "claim" else ("confirmed", "not confirmed")
         assert c["verdict"] in words
@@ -113,8 +125,16 @@ def test_every_figure_is_written_with_labelled_axes(out):
 
 def test_report_embeds_figures_and_lists_claims(out):
     md = (out / "report.md").read_text()
-    for section in ("## Claims", "## Errata", "## Verdict matrix", "## Readings", "## Reinterpretations",
-                    "## Baselines", "deviations.md", "Tuning protocol"):
+    for section in (
+        "## Claims",
+        "## Errata",
+        "## Verdict matrix",
+        "## Readings",
+        "## Reinterpretations",
+        "## Baselines",
+        "deviations.md",
+        "Tuning protocol",
+    ):
         assert section in md, section
     assert "fig05.png" in md
     html = (out / "report.html").read_text()
@@ -183,10 +203,21 @@ def test_report_html_renders_in_a_headless_browser(out, tmp_path):
     if exe is None:
         pytest.skip("no chromium on this machine")
     png = tmp_path / "report.png"
-    cmd = [exe, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-           "--disable-background-networking", "--disable-component-update", "--disable-sync",
-           f"--user-data-dir={tmp_path / 'profile'}", f"--screenshot={png}", "--window-size=1400,4000",
-           (out / "report.html").as_uri()]
+    cmd = [
+        exe,
+        "--headless",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--disable-quic",
+        "--no-first-run",
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+        f"--user-data-dir={tmp_path / 'profile'}",
+        f"--screenshot={png}",
+        "--window-size=1400,4000",
+        (out / "report.html").as_uri(),
+    ]
     subprocess.run(cmd, check=True, capture_output=True, timeout=120)
     from PIL import Image
 

@@ -53,6 +53,7 @@ def test_fuzz(n, capsys):
         print()
         print(_fuzz.table(outcomes))
     bad = [o for o in outcomes if o.result not in _fuzz.GOOD]
-    assert not bad, "\n".join(f"{o.result}: {o.mutant.source} {o.mutant.cls} {o.mutant.where}: {o.message[:200]}"
-                              for o in bad[:20])
+    assert not bad, "\n".join(
+        f"{o.result}: {o.mutant.source} {o.mutant.cls} {o.mutant.where}: {o.message[:200]}" for o in bad[:20]
+    )
     assert max(o.seconds for o in outcomes) < 30.0

@@ -71,9 +71,7 @@ def test_smooth_friction_is_dissipative_and_zero_at_rest():
     full = abs(PUMA560_MOTORS["gear_ratio"][0]) * PUMA560_MOTORS["coulomb_pos"][0]
     viscous = PUMA560_MOTORS["viscous"][0] * PUMA560_MOTORS["gear_ratio"][0] ** 2 * v
     c1 = (
-        abs(PUMA560_MOTORS["gear_ratio"][0])
-        * (PUMA560_MOTORS["coulomb_pos"][0] - PUMA560_MOTORS["coulomb_neg"][0])
-        / 2
+        abs(PUMA560_MOTORS["gear_ratio"][0]) * (PUMA560_MOTORS["coulomb_pos"][0] - PUMA560_MOTORS["coulomb_neg"][0]) / 2
     )
     c2 = full - c1
     s = np.tanh(1.0)
@@ -166,9 +164,23 @@ def test_scaled_friction_is_replace_without_revalidation(k):
         fast = d.scaled_friction(k)
         slow = d.replace(viscous=d.viscous * k, coulomb_pos=d.coulomb_pos * k, coulomb_neg=d.coulomb_neg * k)
         assert fast is not d
-        for name in ("gear_ratio", "motor_inertia", "torque_limit", "voltage_limit", "viscous", "coulomb_pos",
-                     "coulomb_neg", "coulomb_velocity", "backlash", "_gain", "_visc", "_c1", "_c2", "_inv_v",
-                     "_kernel_params"):
+        for name in (
+            "gear_ratio",
+            "motor_inertia",
+            "torque_limit",
+            "voltage_limit",
+            "viscous",
+            "coulomb_pos",
+            "coulomb_neg",
+            "coulomb_velocity",
+            "backlash",
+            "_gain",
+            "_visc",
+            "_c1",
+            "_c2",
+            "_inv_v",
+            "_kernel_params",
+        ):
             a, b = getattr(fast, name), getattr(slow, name)
             assert a.dtype == b.dtype and np.array_equal(a, b) and np.array_equal(np.signbit(a), np.signbit(b))
         assert (fast._bl_w2 is None) == (slow._bl_w2 is None)

@@ -76,14 +76,10 @@ def test_disturbance_opposes_the_drive():
     x = np.array([0.2, 0.4, -0.6, 0.3, 0.0, -0.1])
     k = quiet.drives.torque_constant
     v = tau_d / k  # the drive exactly cancels the disturbance
-    np.testing.assert_allclose(
-        disturbed.derivatives(1.5, x, v), quiet.derivatives(1.5, x, np.zeros(3)), atol=1e-10
-    )
+    np.testing.assert_allclose(disturbed.derivatives(1.5, x, v), quiet.derivatives(1.5, x, np.zeros(3)), atol=1e-10)
     assert calls == [1.5]
     np.testing.assert_array_equal(disturbed.disturbance_torque(0.0, x), tau_d)
-    np.testing.assert_allclose(
-        disturbed.checked_derivatives(1.5, x, v), quiet.derivatives(1.5, x, np.zeros(3))
-    )
+    np.testing.assert_allclose(disturbed.checked_derivatives(1.5, x, v), quiet.derivatives(1.5, x, np.zeros(3)))
 
 
 def test_payload_switch_in_derivatives():
@@ -95,9 +91,7 @@ def test_payload_switch_in_derivatives():
     before, after = arm.derivatives(1.999, x, v), arm.derivatives(2.0, x, v)
     tau = -arm.drives.friction(x[3:])
     np.testing.assert_allclose(before[3:], body.forward_dynamics(x[:3], x[3:], tau), atol=1e-12)
-    np.testing.assert_allclose(
-        after[3:], body.with_payload(pm).forward_dynamics(x[:3], x[3:], tau), atol=1e-12
-    )
+    np.testing.assert_allclose(after[3:], body.with_payload(pm).forward_dynamics(x[:3], x[3:], tau), atol=1e-12)
     # inverse dynamics for a feasibility check: payload included unless t is before attachment
     q, qd, qdd = x[:3], x[3:], np.array([1.0, -2.0, 3.0])
     assert not np.allclose(arm.inverse_dynamics(q, qd, qdd), arm.inverse_dynamics(q, qd, qdd, t=0.0))

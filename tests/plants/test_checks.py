@@ -42,17 +42,23 @@ class Broken:
         return np.array([np.cos(q[0]), np.sin(q[0]), 0.0])
 
 
-@pytest.mark.parametrize(("change", "match"), [
-    ({"voltage_limit": 10.0}, r"'voltage_limit' must have shape \(2,\).*Got shape \(\)"),
-    ({"voltage_limit": np.array([10.0, -1.0])}, r"'voltage_limit' must be finite and > 0"),
-    ({"q_lower": np.array([0.0, 4.0])}, r"q_lower < q_upper"),
-    ({"joint_names": ("a",)}, r"'joint_names' must be 2 strings"),
-    ({"n_joints": 2.0}, r"'n_joints' must be a positive int"),
-    ({"mass_matrix": lambda self, q: np.array([[1.0, 0.5], [0.0, 1.0]])}, r"not symmetric"),
-    ({"mass_matrix": lambda self, q: np.array([[1.0, 2.0], [2.0, 1.0]])}, r"not positive definite"),
-    ({"derivatives": lambda self, t, x, v: np.full(4, np.nan)}, r"non-finite value from derivatives"),
-    ({"forward_kinematics": lambda self, q: np.zeros(2)}, r"shape \(2,\) from forward_kinematics\(\); expected \(3,\)"),
-])
+@pytest.mark.parametrize(
+    ("change", "match"),
+    [
+        ({"voltage_limit": 10.0}, r"'voltage_limit' must have shape \(2,\).*Got shape \(\)"),
+        ({"voltage_limit": np.array([10.0, -1.0])}, r"'voltage_limit' must be finite and > 0"),
+        ({"q_lower": np.array([0.0, 4.0])}, r"q_lower < q_upper"),
+        ({"joint_names": ("a",)}, r"'joint_names' must be 2 strings"),
+        ({"n_joints": 2.0}, r"'n_joints' must be a positive int"),
+        ({"mass_matrix": lambda self, q: np.array([[1.0, 0.5], [0.0, 1.0]])}, r"not symmetric"),
+        ({"mass_matrix": lambda self, q: np.array([[1.0, 2.0], [2.0, 1.0]])}, r"not positive definite"),
+        ({"derivatives": lambda self, t, x, v: np.full(4, np.nan)}, r"non-finite value from derivatives"),
+        (
+            {"forward_kinematics": lambda self, q: np.zeros(2)},
+            r"shape \(2,\) from forward_kinematics\(\); expected \(3,\)",
+        ),
+    ],
+)
 def test_each_defect_is_named(change, match):
     cls = type("Plant2", (Broken,), dict(change))
     with pytest.raises(PlantCheckError, match=match):

@@ -145,9 +145,7 @@ def test_ur5_chain_arrays(ur5_full):
     np.testing.assert_array_equal(chain.armature, ur5_full.armature)
     np.testing.assert_array_equal(chain.gravity, [0.0, 0.0, -9.81])
     # UR5: shoulder_pan RZ, then RY, RY, RY, RZ, RY
-    np.testing.assert_array_equal(
-        chain.axis, [[0, 0, 1], [0, 1, 0], [0, 1, 0], [0, 1, 0], [0, 0, 1], [0, 1, 0]]
-    )
+    np.testing.assert_array_equal(chain.axis, [[0, 0, 1], [0, 1, 0], [0, 1, 0], [0, 1, 0], [0, 0, 1], [0, 1, 0]])
     for i in range(6):
         np.testing.assert_array_equal(chain.p[i], ur5_full.jointPlacements[i + 1].translation)
         np.testing.assert_array_equal(chain.inertia[i], ur5_full.inertias[i + 1].inertia)
@@ -392,9 +390,7 @@ _TWO_LINK = """<?xml version="1.0"?>
 
 
 def _two_link_text(axis: str, joint2: str = "revolute") -> str:
-    return _TWO_LINK.format(
-        lc1=LC1, lc2=LC2, m1=M1, m2=M2, i1=I1, i2=I2, l1=L1, l2=L2, axis=axis, joint2=joint2
-    )
+    return _TWO_LINK.format(lc1=LC1, lc2=LC2, m1=M1, m2=M2, i1=I1, i2=I2, l1=L1, l2=L2, axis=axis, joint2=joint2)
 
 
 @pytest.fixture(scope="module", params=["0 1 0", "0 0 1"], ids=["axis_y", "axis_z"])
@@ -428,9 +424,7 @@ def _two_link_closed_form(axis: str, q, qd, armature):
         tip = np.array([L1 * c1 + L2 * c12, 0.0, -(L1 * np.sin(q[0]) + L2 * np.sin(q[0] + q[1]))])
     else:
         gravity = np.zeros(2)
-        tip = np.array(
-            [L1 * np.cos(q[0]) + L2 * np.cos(q[0] + q[1]), L1 * np.sin(q[0]) + L2 * np.sin(q[0] + q[1]), 0]
-        )
+        tip = np.array([L1 * np.cos(q[0]) + L2 * np.cos(q[0] + q[1]), L1 * np.sin(q[0]) + L2 * np.sin(q[0] + q[1]), 0])
     return mass, coriolis, gravity, tip
 
 
@@ -654,5 +648,6 @@ def test_arm_without_compiled_form_falls_back_to_pinocchio(tmp_path):
     assert arm.kernel is None
     assert "joint2" in arm.kernel_reason and "JointModelP" in arm.kernel_reason
     for k, (x, v) in enumerate(_arm_states(2, 94, 10)):
-        np.testing.assert_allclose(arm.derivatives(0.0, x, v), arm.checked_derivatives(0.0, x, v), **ARM_TOL,
-                                   err_msg=f"sample {k}")
+        np.testing.assert_allclose(
+            arm.derivatives(0.0, x, v), arm.checked_derivatives(0.0, x, v), **ARM_TOL, err_msg=f"sample {k}"
+        )

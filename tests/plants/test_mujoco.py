@@ -8,7 +8,6 @@ carrying the same correction, and with the shipped URDF where the correction can
 
 from __future__ import annotations
 
-import re
 from pathlib import Path
 
 import numpy as np

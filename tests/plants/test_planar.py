@@ -46,9 +46,7 @@ def test_closed_forms_equal_pinocchio(pin_arm):
         np.testing.assert_allclose(ARM.mass_matrix(q), pin_arm.mass_matrix(q), rtol=0, atol=1e-12)
         np.testing.assert_allclose(ARM.bias(q, qd), pin_arm.bias(q, qd), rtol=0, atol=1e-11)
         np.testing.assert_allclose(ARM.gravity(q), pin_arm.gravity(q), rtol=0, atol=1e-11)
-        np.testing.assert_allclose(
-            ARM.forward_kinematics(q), pin_arm.forward_kinematics(q), rtol=0, atol=1e-12
-        )
+        np.testing.assert_allclose(ARM.forward_kinematics(q), pin_arm.forward_kinematics(q), rtol=0, atol=1e-12)
         tau = ARM.inverse_dynamics(q, qd, qdd, friction=False)
         np.testing.assert_allclose(tau, pin_arm.inverse_dynamics(q, qd, qdd, friction=False), atol=1e-10)
         np.testing.assert_allclose(ARM.forward_dynamics(q, qd, tau), qdd, rtol=1e-12, atol=1e-10)
@@ -58,15 +56,11 @@ def test_closed_forms_equal_pinocchio(pin_arm):
 
 def test_derivatives_match_pinocchio_with_the_same_drive(pin_arm):
     # same drive law once the friction is the same (joint-side viscous b = B G^2 in Drives)
-    arm = TwoLinkArm(
-        masses=ARM.masses, lengths=ARM.lengths, com=ARM.com, inertias=ARM.inertias, viscous=(0.0, 0.0)
-    )
+    arm = TwoLinkArm(masses=ARM.masses, lengths=ARM.lengths, com=ARM.com, inertias=ARM.inertias, viscous=(0.0, 0.0))
     for q, qd, _ in _states(4):
         x = np.concatenate([q, qd])
         v = np.array([3.0, -12.0])  # joint 2 saturates
-        np.testing.assert_allclose(
-            arm.derivatives(0.0, x, v), pin_arm.derivatives(0.0, x, v), rtol=1e-12, atol=1e-10
-        )
+        np.testing.assert_allclose(arm.derivatives(0.0, x, v), pin_arm.derivatives(0.0, x, v), rtol=1e-12, atol=1e-10)
         np.testing.assert_allclose(arm.joint_torque(0.0, x, v), [0.3 * 40.0, -15.0])
 
 
@@ -96,16 +90,12 @@ def test_power_balance_with_drive_torque():
     eps = 1e-6
     xp, xm = x + eps * dx, x - eps * dx
     energy = [ARM.kinetic_energy(y[:2], y[2:]) + ARM.potential_energy(y[:2]) for y in (xp, xm)]
-    np.testing.assert_allclose(
-        (energy[0] - energy[1]) / (2 * eps), x[2:] @ ARM.joint_torque(0.0, x, v), rtol=1e-7
-    )
+    np.testing.assert_allclose((energy[0] - energy[1]) / (2 * eps), x[2:] @ ARM.joint_torque(0.0, x, v), rtol=1e-7)
 
 
 def test_forward_kinematics_closed_form():
     np.testing.assert_allclose(ARM.forward_kinematics(np.zeros(2)), [1.05, 0.0, 0.0])
-    np.testing.assert_allclose(
-        ARM.forward_kinematics(np.array([np.pi / 2, -np.pi / 2])), [0.45, 0.6, 0.0], atol=1e-15
-    )
+    np.testing.assert_allclose(ARM.forward_kinematics(np.array([np.pi / 2, -np.pi / 2])), [0.45, 0.6, 0.0], atol=1e-15)
 
 
 @pytest.mark.parametrize(

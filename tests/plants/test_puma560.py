@@ -154,11 +154,7 @@ def test_payload_point_mass_gravity_closed_form():
 def test_default_coulomb_width_is_rk4_safe_at_1khz():
     drives = puma560_drives()
     arm = Puma560(friction=False)
-    Ms = [
-        arm.mass_matrix([0.0, a, b])
-        for a in np.linspace(-np.pi, np.pi, 25)
-        for b in np.linspace(-np.pi, np.pi, 25)
-    ]
+    Ms = [arm.mass_matrix([0.0, a, b]) for a in np.linspace(-np.pi, np.pi, 25) for b in np.linspace(-np.pi, np.pi, 25)]
     ratio = friction_step_ratio(drives, Ms, 1e-3)
     assert 0.1 < ratio < 0.3  # documented: ~0.24, RK4's real stability limit is 2.785
 

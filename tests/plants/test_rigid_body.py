@@ -82,10 +82,7 @@ def test_jacobian_is_the_derivative_of_forward_kinematics(body):
     J = body.jacobian(q)
     h = 1e-6
     Jfd = np.column_stack(
-        [
-            (body.forward_kinematics(q + h * e) - body.forward_kinematics(q - h * e)) / (2 * h)
-            for e in np.eye(3)
-        ]
+        [(body.forward_kinematics(q + h * e) - body.forward_kinematics(q - h * e)) / (2 * h) for e in np.eye(3)]
     )
     np.testing.assert_allclose(J, Jfd, atol=1e-8)
 
@@ -128,8 +125,12 @@ def test_point_mass_validation(body):
 # ------------------------------------------------------------------ per-process URDF caches
 def _model_arrays(model: pin.Model) -> list[np.ndarray]:
     """Everything of a pinocchio Model the dynamics read, as arrays."""
-    out = [np.asarray(model.armature), np.asarray(model.gravity.vector), np.asarray(model.lowerPositionLimit),
-           np.asarray(model.upperPositionLimit)]
+    out = [
+        np.asarray(model.armature),
+        np.asarray(model.gravity.vector),
+        np.asarray(model.lowerPositionLimit),
+        np.asarray(model.upperPositionLimit),
+    ]
     for inertia in model.inertias:
         out.append(np.asarray(inertia.toDynamicParameters()))
     for placement in model.jointPlacements:
@@ -141,8 +142,9 @@ def _model_arrays(model: pin.Model) -> list[np.ndarray]:
 
 def _build(path=PUMA560_URDF, **kw) -> URDFRigidBody:
     kw.setdefault("armature", puma560_drives().armature)
-    return URDFRigidBody(path, PUMA560_JOINTS, locked_pose={"joint4": 0.1, "joint5": 0.0, "joint6": -0.2},
-                         ee_frame="wrist_center", **kw)
+    return URDFRigidBody(
+        path, PUMA560_JOINTS, locked_pose={"joint4": 0.1, "joint5": 0.0, "joint6": -0.2}, ee_frame="wrist_center", **kw
+    )
 
 
 def test_cached_build_is_bit_identical_to_a_cold_one_and_independent():

@@ -27,8 +27,15 @@ def test_torque_driven_two_link_matches_its_urdf_arm(tmp_path):
     closed = TwoLinkArm(input="torque", viscous=(0.0, 0.0))
     path = tmp_path / "two_link.urdf"
     path.write_text(closed.urdf())
-    arm = load_urdf_arm(path, ["shoulder", "elbow"], ee_frame="tip", gravity=(0.0, -9.81, 0.0),
-                        gear_ratio=closed.gear_ratio, motor_inertia=closed.motor_inertia, input="torque")
+    arm = load_urdf_arm(
+        path,
+        ["shoulder", "elbow"],
+        ee_frame="tip",
+        gravity=(0.0, -9.81, 0.0),
+        gear_ratio=closed.gear_ratio,
+        motor_inertia=closed.motor_inertia,
+        input="torque",
+    )
     assert arm.input == "torque" and closed.input == "torque"
     np.testing.assert_array_equal(arm.voltage_limit, closed.torque_limit)
     rng = np.random.default_rng(0)
@@ -45,8 +52,15 @@ def test_torque_driven_arm_runs_compiled_with_derived_gains():
 
     data = {
         "simulation": {"duration": 6.0, "control_rate": 200.0, "substeps": 5, "transient": 2.0},
-        "plant": {"model": "urdf", "path": "mrafsc:puma560.urdf", "joints": ["joint1", "joint2", "joint3"],
-                  "ee_frame": "link6", "input": "torque", "gear_ratio": [50.0] * 3, "motor_inertia": [2e-5] * 3},
+        "plant": {
+            "model": "urdf",
+            "path": "mrafsc:puma560.urdf",
+            "joints": ["joint1", "joint2", "joint3"],
+            "ee_frame": "link6",
+            "input": "torque",
+            "gear_ratio": [50.0] * 3,
+            "motor_inertia": [2e-5] * 3,
+        },
         "sensor": {"counts_per_rev": 4000},
         "controller": {"kind": "mrafsc"},
         "trajectory": {"kind": "sine", "amplitude": [0.3] * 3, "omega": [2.0] * 3, "offset": [0.0, 0.5, -0.5]},

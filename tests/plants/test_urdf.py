@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import re
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -67,9 +66,7 @@ def test_packaged_urdf_structure():
         assert float(j.find("limit").get("effort")) == TORQUE_LIMITS[i - 1]
     assert joints["wrist_center_joint"].get("type") == "fixed"
     assert any(link.get("name") == "wrist_center" for link in root.iter("link"))
-    np.testing.assert_array_equal(
-        urdf_effort_limits(PUMA560_URDF, ["joint1", "joint2", "joint3"]), [97.6, 186.4, 89.4]
-    )
+    np.testing.assert_array_equal(urdf_effort_limits(PUMA560_URDF, ["joint1", "joint2", "joint3"]), [97.6, 186.4, 89.4])
     text = PUMA560_URDF.read_text()
     assert "Corke" in text and "Armstrong" in text and "_make_puma560_urdf" in text
 

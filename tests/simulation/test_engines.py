@@ -15,8 +15,22 @@ from mrafsc.simulation import SimulationConfig, compiled_support, simulate
 from mrafsc.trajectories import Shifted, Sinusoid
 
 CASES = Path(mrafsc.__file__).parent / "experiments" / "cases"
-ARRAYS = ("t", "q", "qd", "q_meas", "q_d", "q_m", "e", "s", "volts", "torque", "theta_norm", "theta_max_abs",
-          "ee", "ee_d")
+ARRAYS = (
+    "t",
+    "q",
+    "qd",
+    "q_meas",
+    "q_d",
+    "q_m",
+    "e",
+    "s",
+    "volts",
+    "torque",
+    "theta_norm",
+    "theta_max_abs",
+    "ee",
+    "ee_d",
+)
 
 
 def _scenario(case: str, duration: float, **sections: dict):
@@ -61,8 +75,9 @@ def test_engines_agree_on_the_puma_over_12_s(form: str, law: str) -> None:
 def test_engines_agree_on_the_ur5_with_six_joints_over_12_s(variant: str) -> None:
     sc = _scenario("ur5_6dof", 12.0, sensor={"enabled": False})
     if variant == "siso":
-        sc = scenario_from_dict(merge(sc.source, {"controller": {"kind": "siso", "form": "siso", "eta": 53.0,
-                                                                  "mu": 0.11}}))
+        sc = scenario_from_dict(
+            merge(sc.source, {"controller": {"kind": "siso", "form": "siso", "eta": 53.0, "mu": 0.11}})
+        )
     a, b = _both(sc)
     _agree(a, b)
     assert a.theta_norm[-1] > 0.1  # it adapted: the agreement is not that of two idle loops
@@ -70,7 +85,8 @@ def test_engines_agree_on_the_ur5_with_six_joints_over_12_s(variant: str) -> Non
 
 def test_engines_agree_with_quantization_noise_delay_payload_and_filter() -> None:
     sc = _scenario(
-        "case1", 3.0,
+        "case1",
+        3.0,
         sensor={"noise_std": 2e-4, "delay_samples": 2},
         plant={"payload_mass": 5.0, "payload_attach_time": 1.0},
         controller={"reference_mode": "filter", "derivative_filter": 0.01},

@@ -45,8 +45,11 @@ def python_quick():
 
 def write_toml(path, d):
     def val(v):
-        return json.dumps(v) if not isinstance(v, dict) else "{ " + ", ".join(
-            f"{k} = {val(x)}" for k, x in v.items()) + " }"
+        return (
+            json.dumps(v)
+            if not isinstance(v, dict)
+            else "{ " + ", ".join(f"{k} = {val(x)}" for k, x in v.items()) + " }"
+        )
 
     lines = []
     for sec, table in d.items():

@@ -21,9 +21,24 @@ def test_cli_entry_point_serial_exits_0(tmp_path):
     d = quick_dict()
     d["sweep"]["engine"] = "python"
     cfg = write_toml(tmp_path / "q.toml", d)
-    proc = subprocess.run([sys.executable, "-m", "mrafsc.cli", "sweep", "--config", str(cfg), "--out",
-                           str(tmp_path / "out"), "--workers", "0", "--no-progress"],
-                          capture_output=True, text=True, timeout=120)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "mrafsc.cli",
+            "sweep",
+            "--config",
+            str(cfg),
+            "--out",
+            str(tmp_path / "out"),
+            "--workers",
+            "0",
+            "--no-progress",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert proc.returncode == 0, proc.stderr
     assert "6/6 runs" in proc.stdout and "engine python 6" in proc.stdout
     assert len(list((tmp_path / "out" / "chunks").glob("chunk_*.npz"))) == 3
@@ -44,8 +59,7 @@ def test_cli_quick_exits_0_and_uses_the_best_engine(tmp_path, capsys, reference)
 
 def test_cli_bad_spec_exits_2(tmp_path, capsys):
     bad = tmp_path / "bad.toml"
-    bad.write_text('[sweep]\nbase = "case1"\nn = 2\n[parameters]\n'
-                   '"plant.payload_mas" = { uniform = [0, 1] }\n')
+    bad.write_text('[sweep]\nbase = "case1"\nn = 2\n[parameters]\n"plant.payload_mas" = { uniform = [0, 1] }\n')
     assert main(["sweep", "--config", str(bad), "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
     assert "plant.payload_mas" in err and "plant.payload_mass" in err and err.count("\n") == 1
@@ -53,8 +67,18 @@ def test_cli_bad_spec_exits_2(tmp_path, capsys):
 
 def test_cli_engine_option_overrides_the_file(tmp_path, capsys, reference):
     _, _, ref = reference
-    args = ["sweep", "--config", "quick", "--out", str(tmp_path), "--workers", "0", "--no-progress",
-            "--engine", "python"]
+    args = [
+        "sweep",
+        "--config",
+        "quick",
+        "--out",
+        str(tmp_path),
+        "--workers",
+        "0",
+        "--no-progress",
+        "--engine",
+        "python",
+    ]
     assert main(args) == 0
     assert "engine python 6" in capsys.readouterr().out
     assert_same_rows(sw.load_results(tmp_path), ref)  # the same spec as the file with engine = "python"
@@ -73,10 +97,22 @@ def test_ctrl_c_exits_130_with_one_line_and_a_rerun_completes_the_same_rows(tmp_
     d["overrides"]["simulation"].update(duration=0.5, transient=0.1)
     cfg = write_toml(tmp_path / "sixteen.toml", d)
     out = tmp_path / "out"
-    cmd = [sys.executable, "-m", "mrafsc.cli", "sweep", "--config", str(cfg), "--out", str(out),
-           "--workers", "2", "--no-progress"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)  # its own process group, as a terminal's job
+    cmd = [
+        sys.executable,
+        "-m",
+        "mrafsc.cli",
+        "sweep",
+        "--config",
+        str(cfg),
+        "--out",
+        str(out),
+        "--workers",
+        "2",
+        "--no-progress",
+    ]
+    proc = subprocess.Popen(
+        cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
+    )  # its own process group, as a terminal's job
     try:
         deadline = time.monotonic() + 120
         while not list(out.glob("chunks/chunk_*.npz")):

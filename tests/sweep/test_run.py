@@ -12,15 +12,26 @@ from mrafsc.sweep import run as sweep_run
 
 from .helpers import python_quick, spec_from
 
-_METRIC_COLUMNS = ("rms_error_deg", "max_error_deg", "ee_rms_error_mm", "ee_max_error_mm", "chattering_tv",
-                   "saturation_fraction", "theta_max_abs", "final_theta_norm", "joint_limit_violation")
+_METRIC_COLUMNS = (
+    "rms_error_deg",
+    "max_error_deg",
+    "ee_rms_error_mm",
+    "ee_max_error_mm",
+    "chattering_tv",
+    "saturation_fraction",
+    "theta_max_abs",
+    "final_theta_norm",
+    "joint_limit_violation",
+)
 
 
 def _wide_quick(engine: str) -> sw.SweepSpec:
     """The quick sweep with every kind of per-run change of the example sweep (Phi, speed too)."""
+
     def mod(d):
         d["parameters"]["controller.Phi"] = {"choice": [0.1, 0.3, 0.6]}
         d["parameters"]["trajectory_speed"] = {"uniform": [0.8, 1.1]}
+
     return spec_from(mod, engine=engine)
 
 
@@ -48,8 +59,7 @@ def _cold_rows(spec: sw.SweepSpec, engine: str) -> dict[str, np.ndarray]:
 def test_chunks_equal_runs_built_cold_bit_for_bit_in_any_order(engine):
     spec = _wide_quick(engine)
     task = sweep_run.chunk_task(spec, 0)
-    task = {**task, "indices": list(range(spec.n_runs)),
-            "params": {k: col.tolist() for k, col in spec.table.items()}}
+    task = {**task, "indices": list(range(spec.n_runs)), "params": {k: col.tolist() for k, col in spec.table.items()}}
     warm = sw.run_chunk(task)  # one chunk: every run after the first reuses the caches
     assert warm["engine"].tolist() == [engine] * spec.n_runs
     cold = _cold_rows(spec, engine)
@@ -122,8 +132,11 @@ def test_engine_columns_come_from_the_result_meta(monkeypatch):
 
     monkeypatch.setattr(Scenario, "run", run)
     spec = spec_from()  # engine auto
-    task = {**sweep_run.chunk_task(spec, 0), "indices": list(range(spec.n_runs)),
-            "params": {k: col.tolist() for k, col in spec.table.items()}}
+    task = {
+        **sweep_run.chunk_task(spec, 0),
+        "indices": list(range(spec.n_runs)),
+        "params": {k: col.tolist() for k, col in spec.table.items()},
+    }
     cols = sw.run_chunk(task)
     assert asked == ["auto"] * spec.n_runs
     slow = spec.table["plant.friction_scale"] == 1.5
@@ -163,8 +176,11 @@ def test_a_run_diverged_under_auto_has_no_engine(monkeypatch):
 
     monkeypatch.setattr(Scenario, "run", run)
     spec = spec_from()  # engine auto
-    task = {**sweep_run.chunk_task(spec, 0), "indices": list(range(spec.n_runs)),
-            "params": {k: col.tolist() for k, col in spec.table.items()}}
+    task = {
+        **sweep_run.chunk_task(spec, 0),
+        "indices": list(range(spec.n_runs)),
+        "params": {k: col.tolist() for k, col in spec.table.items()},
+    }
     cols = sw.run_chunk(task)
     bad = spec.table["plant.payload_mass"] > 3.0
     assert bad.any() and (~bad).any()

@@ -29,9 +29,11 @@ def test_same_seed_gives_the_same_table_and_a_new_seed_another():
 def test_grid_is_the_cartesian_product_last_key_fastest():
     def grid(d):
         d["sweep"].pop("n")
-        d["parameters"] = {"plant.payload_mass": [0.0, 2.0],
-                           "plant.friction_scale": {"linspace": [0.5, 1.5, 3]},
-                           "trajectory_speed": [1.0]}
+        d["parameters"] = {
+            "plant.payload_mass": [0.0, 2.0],
+            "plant.friction_scale": {"linspace": [0.5, 1.5, 3]},
+            "trajectory_speed": [1.0],
+        }
 
     spec = spec_from(grid, mode="grid")
     assert spec.n_runs == 6 and spec.n_chunks == 3
@@ -44,8 +46,11 @@ def test_grid_is_the_cartesian_product_last_key_fastest():
 def test_apply_parameters_sets_each_key():
     base = quick_dict()
     spec = sw.load_sweep("quick")
-    d = sw.apply_parameters(spec.base_data, {"controller.eta": 500.0, "trajectory_speed": 0.5,
-                                             "sensor.noise_std": 1e-4, "simulation.seed": 3}, 3)
+    d = sw.apply_parameters(
+        spec.base_data,
+        {"controller.eta": 500.0, "trajectory_speed": 0.5, "sensor.noise_std": 1e-4, "simulation.seed": 3},
+        3,
+    )
     assert d["controller"]["eta"] == 500.0 and d["sensor"]["noise_std"] == 1e-4
     assert d["simulation"]["seed"] == 3
     assert d["trajectory"]["omega"] == pytest.approx(3.44 * 0.5) and "time_scale" not in d["trajectory"]
@@ -64,43 +69,47 @@ def _param(key, value):
     return lambda d: d["parameters"].update({key: value})
 
 
-@pytest.mark.parametrize(("mod", "match"), [
-    (_param("plant.payload_mas", {"uniform": [0, 1]}),
-     r"'plant\.payload_mas'.*did you mean 'plant\.payload_mass'"),
-    (_param("controller.etaa", {"uniform": [1, 2]}), r"'controller\.etaa'.*'controller\.eta'"),
-    (_param("plant.payload_mass", {"gamma": [1, 2]}), r"'plant\.payload_mass': unknown distribution 'gamma'"),
-    (_param("plant.payload_mass", {"unifrom": [1, 2]}), r"'plant\.payload_mass'.*did you mean 'uniform'"),
-    (_param("plant.payload_mass", {"uniform": [2, 1]}), r"'plant\.payload_mass'.*lo < hi"),
-    (_param("plant.payload_mass", {"uniform": [-1, 1]}), r"'plant\.payload_mass'.*\[0, 50\]"),
-    (_param("plant.payload_mass", {"uniform": [0, float("nan")]}), r"'plant\.payload_mass'.*finite"),
-    (_param("plant.payload_mass", {"uniform": [0]}), r"'plant\.payload_mass'.*list of 2 numbers"),
-    (_param("plant.payload_mass", {"uniform": [0, 1], "choice": [1]}), r"'plant\.payload_mass'.*exactly one"),
-    (_param("plant.payload_mass", [0.0, 1.0]), r"'plant\.payload_mass'.*distribution table"),
-    (_param("plant.friction_scale", {"normal": [1.0, 0.0]}), r"'plant\.friction_scale'.*sd > 0"),
-    (_param("plant.friction_scale", {"normal": [0.1, 1.0]}), r"'plant\.friction_scale'.*outside its range"),
-    (_param("plant.friction_scale", {"uniform": [0, 1], "truncate": [0, 1]}),
-     r"'plant\.friction_scale'.*normal"),
-    (_param("controller.eta", {"uniform": [0.0, 10.0]}), r"'controller\.eta'.*\(0, "),
-    (_param("controller.Phi", {"choice": []}), r"'controller\.Phi'.*non-empty"),
-    (_param("simulation.seed", {"uniform": [0, 10]}), r"'simulation\.seed' takes integers"),
-    (_param("sensor.noise_std", {"choice": ["a"]}), r"'sensor\.noise_std'.*finite numbers"),
-])
+@pytest.mark.parametrize(
+    ("mod", "match"),
+    [
+        (_param("plant.payload_mas", {"uniform": [0, 1]}), r"'plant\.payload_mas'.*did you mean 'plant\.payload_mass'"),
+        (_param("controller.etaa", {"uniform": [1, 2]}), r"'controller\.etaa'.*'controller\.eta'"),
+        (_param("plant.payload_mass", {"gamma": [1, 2]}), r"'plant\.payload_mass': unknown distribution 'gamma'"),
+        (_param("plant.payload_mass", {"unifrom": [1, 2]}), r"'plant\.payload_mass'.*did you mean 'uniform'"),
+        (_param("plant.payload_mass", {"uniform": [2, 1]}), r"'plant\.payload_mass'.*lo < hi"),
+        (_param("plant.payload_mass", {"uniform": [-1, 1]}), r"'plant\.payload_mass'.*\[0, 50\]"),
+        (_param("plant.payload_mass", {"uniform": [0, float("nan")]}), r"'plant\.payload_mass'.*finite"),
+        (_param("plant.payload_mass", {"uniform": [0]}), r"'plant\.payload_mass'.*list of 2 numbers"),
+        (_param("plant.payload_mass", {"uniform": [0, 1], "choice": [1]}), r"'plant\.payload_mass'.*exactly one"),
+        (_param("plant.payload_mass", [0.0, 1.0]), r"'plant\.payload_mass'.*distribution table"),
+        (_param("plant.friction_scale", {"normal": [1.0, 0.0]}), r"'plant\.friction_scale'.*sd > 0"),
+        (_param("plant.friction_scale", {"normal": [0.1, 1.0]}), r"'plant\.friction_scale'.*outside its range"),
+        (_param("plant.friction_scale", {"uniform": [0, 1], "truncate": [0, 1]}), r"'plant\.friction_scale'.*normal"),
+        (_param("controller.eta", {"uniform": [0.0, 10.0]}), r"'controller\.eta'.*\(0, "),
+        (_param("controller.Phi", {"choice": []}), r"'controller\.Phi'.*non-empty"),
+        (_param("simulation.seed", {"uniform": [0, 10]}), r"'simulation\.seed' takes integers"),
+        (_param("sensor.noise_std", {"choice": ["a"]}), r"'sensor\.noise_std'.*finite numbers"),
+    ],
+)
 def test_bad_parameters_raise_valueerror_naming_the_key(mod, match):
     with pytest.raises(ValueError, match=match):
         spec_from(mod)
 
 
-@pytest.mark.parametrize(("sweep_keys", "match"), [
-    ({"mdoe": "grid"}, r"Unknown key 'mdoe' in \[sweep\]; did you mean 'mode'"),
-    ({"mode": "latin"}, r"'mode' must be one of"),
-    ({"n": 0}, r"'n' must be an integer >= 1"),
-    ({"chunk_size": 0}, r"'chunk_size'"),
-    ({"seed": -1}, r"'seed'"),
-    ({"engine": "gpu"}, r"'engine'"),
-    ({"engine": "fast"}, r"\[sweep\] 'engine' must be one of 'auto', 'compiled', 'python'\. Got 'fast' instead\."),
-    ({"base": "case9"}, r"Unknown case 'case9'"),
-    ({"variant": "nope"}, r"'variant' 'nope'"),
-])
+@pytest.mark.parametrize(
+    ("sweep_keys", "match"),
+    [
+        ({"mdoe": "grid"}, r"Unknown key 'mdoe' in \[sweep\]; did you mean 'mode'"),
+        ({"mode": "latin"}, r"'mode' must be one of"),
+        ({"n": 0}, r"'n' must be an integer >= 1"),
+        ({"chunk_size": 0}, r"'chunk_size'"),
+        ({"seed": -1}, r"'seed'"),
+        ({"engine": "gpu"}, r"'engine'"),
+        ({"engine": "fast"}, r"\[sweep\] 'engine' must be one of 'auto', 'compiled', 'python'\. Got 'fast' instead\."),
+        ({"base": "case9"}, r"Unknown case 'case9'"),
+        ({"variant": "nope"}, r"'variant' 'nope'"),
+    ],
+)
 def test_bad_sweep_table_raises(sweep_keys, match):
     with pytest.raises(ValueError, match=match):
         spec_from(**sweep_keys)
@@ -109,6 +118,7 @@ def test_bad_sweep_table_raises(sweep_keys, match):
 def test_bad_sections_and_grid_values_raise():
     with pytest.raises(ValueError, match="Unknown key 'parameter'"):
         spec_from(lambda d: d.update({"parameter": {}}))
+
     def grid(params):
         return lambda d: (d["sweep"].pop("n"), d.update({"parameters": params}))
 
@@ -127,8 +137,7 @@ def test_base_as_a_scenario_path_and_a_key_it_refuses(tmp_path):
 
     scen = tomllib.loads(scenario_path("case1").read_text())
     scen.pop("variants")
-    scen["trajectory"] = {"kind": "quintic", "q0": [0.0, 0.5, -0.5], "q1": [0.2, 0.6, -0.4],
-                          "t0": 0.0, "t1": 0.5}
+    scen["trajectory"] = {"kind": "quintic", "q0": [0.0, 0.5, -0.5], "q1": [0.2, 0.6, -0.4], "t0": 0.0, "t1": 0.5}
     scen["simulation"].update(duration=1.0, transient=0.2)
     (tmp_path / "scen").mkdir()
     write_toml(tmp_path / "scen" / "p2p.toml", scen)
@@ -149,8 +158,15 @@ def test_base_as_a_scenario_path_and_a_key_it_refuses(tmp_path):
 def test_example_sweep_is_valid():
     spec = sw.load_sweep("example")
     assert spec.n_runs == 10_000 and spec.plant_steps_per_run == 12_000 and spec.n_chunks == 200
-    assert set(spec.table) == {"plant.payload_mass", "plant.friction_scale", "controller.eta",
-                               "controller.Phi", "trajectory_speed", "sensor.noise_std", "simulation.seed"}
+    assert set(spec.table) == {
+        "plant.payload_mass",
+        "plant.friction_scale",
+        "controller.eta",
+        "controller.Phi",
+        "trajectory_speed",
+        "sensor.noise_std",
+        "simulation.seed",
+    }
 
 
 def test_engine_argument_overrides_the_file_and_is_validated():

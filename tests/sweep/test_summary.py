@@ -23,8 +23,11 @@ def test_tiny_sweep_writes_chunks_rows_and_summary(reference):
     assert np.all(np.isfinite(res["rms_error_deg"])) and not res["diverged"].any()
     assert res["engine"].tolist() == ["python"] * 6
     assert np.all(res["plant_steps"] == 1000)  # 1 s at 200 Hz x 5 RK4 substeps
-    assert rep.plant_steps == 6000 and rep.runs_per_s > 0 and rep.plant_steps_per_s == pytest.approx(
-        6000 / rep.execution_s)
+    assert (
+        rep.plant_steps == 6000
+        and rep.runs_per_s > 0
+        and rep.plant_steps_per_s == pytest.approx(6000 / rep.execution_s)
+    )
     # the parameters stored are the spec's table
     spec = python_quick()
     for key, col in spec.table.items():

@@ -82,6 +82,7 @@ def test_scaled_urdf_scales_mass_and_inertia_only():
 
 def test_chattering_margin_bisects_a_threshold():
     """A synthetic loop that chatters above rho factor 2.5: the bisection brackets it."""
+
     def evaluate(table):
         k = 1.0 / np.asarray(table["scale"])[0]
         return {"hf": 0.9 if k > 2.5 else 0.01, "rms": 0.1 / k}

@@ -156,8 +156,25 @@ def test_failed_write_leaves_no_file(tmp_path: Path, monkeypatch: pytest.MonkeyP
 def test_mujoco_renderer_writes_frames(case1_run: Path, tmp_path: Path) -> None:
     # In a process of its own: an OpenGL driver that aborts must not take the test session with it.
     out = tmp_path / "m.gif"
-    cmd = [sys.executable, "-m", "mrafsc.cli", "animate", str(case1_run), "--out", str(out), "--fps", "4",
-           "--duration", "0.5", "--size", "240x160", "--dpi", "40", "--renderer", "mujoco"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "mrafsc.cli",
+        "animate",
+        str(case1_run),
+        "--out",
+        str(out),
+        "--fps",
+        "4",
+        "--duration",
+        "0.5",
+        "--size",
+        "240x160",
+        "--dpi",
+        "40",
+        "--renderer",
+        "mujoco",
+    ]
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     assert _frames(out) == (2, (240, 160))

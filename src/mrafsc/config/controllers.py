@@ -21,8 +21,7 @@ from .plants import keyed
 from .schema import Described, Table, keys_of, own
 from .values import Bool, Choice, Real, Str, short, where
 
-__all__ = ["ControllerKind", "CONTROLLER_KINDS", "controller_from_config", "controller_table",
-           "baselines_from_config"]
+__all__ = ["ControllerKind", "CONTROLLER_KINDS", "controller_from_config", "controller_table", "baselines_from_config"]
 
 _VLIM = Described("the plant's voltage_limit")
 
@@ -60,15 +59,28 @@ def _mrafsc_table(siso: bool = False) -> Table:
     from ..controllers.mrafsc import MRAFSCParams
 
     derived = Described("derived from the plant (derive = true), else the MRAFSCParams default")
-    keys = keys_of(MRAFSCParams, exclude=("n_joints",),
-                   defaults={"voltage_limit": _VLIM, **({"form": "siso"} if siso else {}),
-                             **{k: derived for k in ("scale", "eta", "mu", "output_gain")}})
+    keys = keys_of(
+        MRAFSCParams,
+        exclude=("n_joints",),
+        defaults={
+            "voltage_limit": _VLIM,
+            **({"form": "siso"} if siso else {}),
+            **{k: derived for k in ("scale", "eta", "mu", "output_gain")},
+        },
+    )
     rule = keys_of(GainRule)
     setup = keys_of(ControllerSetup, types={"theta0": Str()}, defaults={"theta0": Described("none (theta = 0)")})
-    return Table("controller", {"kind": _kind_key(), **keys, **rule, **setup}, owner="MRAFSCParams",
-                 doc=("The SISO-based controller of the paper's case 3 (MRAFSC with form = 'siso')." if siso
-                      else "The paper's MIMO (or SISO-based) MRAFSC (mrafsc.controllers.MRAFSC); the gains not "
-                      "given are derived from the plant (mrafsc.controllers.gains.derive_gains) unless derive = false."))
+    return Table(
+        "controller",
+        {"kind": _kind_key(), **keys, **rule, **setup},
+        owner="MRAFSCParams",
+        doc=(
+            "The SISO-based controller of the paper's case 3 (MRAFSC with form = 'siso')."
+            if siso
+            else "The paper's MIMO (or SISO-based) MRAFSC (mrafsc.controllers.MRAFSC); the gains not "
+            "given are derived from the plant (mrafsc.controllers.gains.derive_gains) unless derive = false."
+        ),
+    )
 
 
 def _build_mrafsc(
@@ -144,31 +156,46 @@ def mrafsc_from_table(
     kind, kw = read_controller(table, plant)
     if kind not in ("mrafsc", "siso"):
         raise ValueError(f"[controller] kind = {kind!r} is not an MRAFSC ('mrafsc' or 'siso').")
-    return _build_mrafsc(kw, plant, dt, siso=kind == "siso", trajectory=trajectory, duration=duration,
-                         base_dir=base_dir)
+    return _build_mrafsc(
+        kw, plant, dt, siso=kind == "siso", trajectory=trajectory, duration=duration, base_dir=base_dir
+    )
 
 
 # --------------------------------------------------------------------------------- baselines
-_PAYLOAD = own("model_payload_mass", Real(), None,
-               "PUMA 560 only: the controller's model carries this payload instead of the plant's; "
-               "default the plant itself", "kg")
+_PAYLOAD = own(
+    "model_payload_mass",
+    Real(),
+    None,
+    "PUMA 560 only: the controller's model carries this payload instead of the plant's; default the plant itself",
+    "kg",
+)
 
 
 def _pd_table() -> Table:
     from ..controllers.pd import PD, PDParams
 
-    keys = keys_of(PDParams, exclude=("n_joints", "torque_constant"),
-                   defaults={"kp": Described("from bandwidth"), "kd": Described("from bandwidth"),
-                             "voltage_limit": _VLIM})
-    bw = keys_of(PDParams.from_bandwidth,
-                 exclude=("n_joints", "inertia", "torque_constant", "voltage_limit", "velocity_filter"),
-                 defaults={"bandwidth": 20.0}, docs_from=(PDParams,))
-    grav = own("gravity_compensation", Bool(), False,
-               "Feed the plant's gravity torques g(q) forward (PD's gravity_model)")
+    keys = keys_of(
+        PDParams,
+        exclude=("n_joints", "torque_constant"),
+        defaults={"kp": Described("from bandwidth"), "kd": Described("from bandwidth"), "voltage_limit": _VLIM},
+    )
+    bw = keys_of(
+        PDParams.from_bandwidth,
+        exclude=("n_joints", "inertia", "torque_constant", "voltage_limit", "velocity_filter"),
+        defaults={"bandwidth": 20.0},
+        docs_from=(PDParams,),
+    )
+    grav = own(
+        "gravity_compensation", Bool(), False, "Feed the plant's gravity torques g(q) forward (PD's gravity_model)"
+    )
     keys = {"kind": _kind_key(), **keys, **bw, "gravity_compensation": grav}
-    return Table("controller", keys, owner=PD.__name__,
-                 doc="PD with saturation (mrafsc.controllers.PD): gains kp, kd, or poles placed by "
-                 "bandwidth and damping_ratio on the diagonal of M(0) (PDParams.from_bandwidth).")
+    return Table(
+        "controller",
+        keys,
+        owner=PD.__name__,
+        doc="PD with saturation (mrafsc.controllers.PD): gains kp, kd, or poles placed by "
+        "bandwidth and damping_ratio on the diagonal of M(0) (PDParams.from_bandwidth).",
+    )
 
 
 def _build_pd(kw: dict[str, Any], plant: Any, dt: float) -> Any:
@@ -188,14 +215,30 @@ def _build_pd(kw: dict[str, Any], plant: Any, dt: float) -> Any:
         if len(gains) != 2:
             missing = "kd" if "kp" in kw else "kp"
             raise ValueError(f"Missing key {missing!r} in [controller]; kind 'pd' with gains needs both kp and kd.")
-        p = keyed("controller", PDParams, n_joints=n, kp=kw["kp"], kd=kw["kd"], voltage_limit=vlim,
-                  velocity_filter=vf, torque_constant=drive_torque_constant(plant))
+        p = keyed(
+            "controller",
+            PDParams,
+            n_joints=n,
+            kp=kw["kp"],
+            kd=kw["kd"],
+            voltage_limit=vlim,
+            velocity_filter=vf,
+            torque_constant=drive_torque_constant(plant),
+        )
     else:
         J = np.diag(plant.mass_matrix(np.zeros(n)))
-        p = keyed("controller", PDParams.from_bandwidth, n_joints=n, bandwidth=kw.get("bandwidth", 20.0),
-                  inertia=J, torque_constant=drive_torque_constant(plant),
-                  damping_ratio=kw.get("damping_ratio", 1.0), damping=kw.get("damping", 0.0),
-                  voltage_limit=vlim, velocity_filter=vf)
+        p = keyed(
+            "controller",
+            PDParams.from_bandwidth,
+            n_joints=n,
+            bandwidth=kw.get("bandwidth", 20.0),
+            inertia=J,
+            torque_constant=drive_torque_constant(plant),
+            damping_ratio=kw.get("damping_ratio", 1.0),
+            damping=kw.get("damping", 0.0),
+            voltage_limit=vlim,
+            velocity_filter=vf,
+        )
     grav = plant if kw.get("gravity_compensation", False) else None
     return keyed("controller", PD, p, dt=dt, gravity_model=grav)
 
@@ -217,14 +260,23 @@ def _nominal_model(plant: Any, kw: Mapping[str, Any]) -> Any:
 def _ct_table() -> Table:
     from ..controllers import ComputedTorque, ComputedTorqueParams
 
-    keys = keys_of(ComputedTorqueParams, exclude=("n_joints", "torque_constant"),
-                   defaults={"kp": 400.0, "kd": 40.0, "voltage_limit": _VLIM})
-    ff = own("friction_feedforward", Bool(), False,
-             "Feed the plant's drive friction F(qd_d) forward (the friction model the controller knows)")
-    return Table("controller", {"kind": _kind_key(), **keys, "model_payload_mass": _PAYLOAD,
-                                "friction_feedforward": ff},
-                 owner=ComputedTorque.__name__,
-                 doc="Computed torque on the plant's rigid body (mrafsc.controllers.ComputedTorque).")
+    keys = keys_of(
+        ComputedTorqueParams,
+        exclude=("n_joints", "torque_constant"),
+        defaults={"kp": 400.0, "kd": 40.0, "voltage_limit": _VLIM},
+    )
+    ff = own(
+        "friction_feedforward",
+        Bool(),
+        False,
+        "Feed the plant's drive friction F(qd_d) forward (the friction model the controller knows)",
+    )
+    return Table(
+        "controller",
+        {"kind": _kind_key(), **keys, "model_payload_mass": _PAYLOAD, "friction_feedforward": ff},
+        owner=ComputedTorque.__name__,
+        doc="Computed torque on the plant's rigid body (mrafsc.controllers.ComputedTorque).",
+    )
 
 
 def _build_ct(kw: dict[str, Any], plant: Any, dt: float) -> Any:
@@ -234,12 +286,19 @@ def _build_ct(kw: dict[str, Any], plant: Any, dt: float) -> Any:
     params.setdefault("kp", 400.0)
     params.setdefault("kd", 40.0)
     params.setdefault("voltage_limit", np.asarray(plant.voltage_limit, dtype=float))
-    p = keyed("controller", ComputedTorqueParams, n_joints=plant.n_joints,
-              torque_constant=drive_torque_constant(plant), **params)
+    p = keyed(
+        "controller",
+        ComputedTorqueParams,
+        n_joints=plant.n_joints,
+        torque_constant=drive_torque_constant(plant),
+        **params,
+    )
     friction = None
     if kw.get("friction_feedforward", False):
         if not hasattr(plant, "drives"):
-            raise ValueError(f"{where('controller', 'friction_feedforward')} = true needs a plant with drives (an Arm).")
+            raise ValueError(
+                f"{where('controller', 'friction_feedforward')} = true needs a plant with drives (an Arm)."
+            )
         friction = plant.drives
     return keyed("controller", ComputedTorque, p, _nominal_model(plant, kw), dt=dt, friction_model=friction)
 
@@ -247,13 +306,18 @@ def _build_ct(kw: dict[str, Any], plant: Any, dt: float) -> Any:
 def _smc_table() -> Table:
     from ..controllers import SlidingModeController, SlidingModeParams
 
-    keys = keys_of(SlidingModeParams, exclude=("n_joints", "torque_constant"),
-                   defaults={"lam": 10.0, "k_s": 3.0, "phi": 0.05, "voltage_limit": _VLIM})
+    keys = keys_of(
+        SlidingModeParams,
+        exclude=("n_joints", "torque_constant"),
+        defaults={"lam": 10.0, "k_s": 3.0, "phi": 0.05, "voltage_limit": _VLIM},
+    )
     use = own("use_model", Bool(), True, "Add the nominal model's equivalent control")
-    return Table("controller", {"kind": _kind_key(), **keys, "model_payload_mass": _PAYLOAD, "use_model": use},
-                 owner=SlidingModeController.__name__,
-                 doc="Slotine & Li's boundary-layer sliding-mode controller (mrafsc.controllers."
-                 "SlidingModeController).")
+    return Table(
+        "controller",
+        {"kind": _kind_key(), **keys, "model_payload_mass": _PAYLOAD, "use_model": use},
+        owner=SlidingModeController.__name__,
+        doc="Slotine & Li's boundary-layer sliding-mode controller (mrafsc.controllers.SlidingModeController).",
+    )
 
 
 def _build_smc(kw: dict[str, Any], plant: Any, dt: float) -> Any:
@@ -263,8 +327,9 @@ def _build_smc(kw: dict[str, Any], plant: Any, dt: float) -> Any:
     for k, v in (("lam", 10.0), ("k_s", 3.0), ("phi", 0.05)):
         params.setdefault(k, v)
     params.setdefault("voltage_limit", np.asarray(plant.voltage_limit, dtype=float))
-    p = keyed("controller", SlidingModeParams, n_joints=plant.n_joints,
-              torque_constant=drive_torque_constant(plant), **params)
+    p = keyed(
+        "controller", SlidingModeParams, n_joints=plant.n_joints, torque_constant=drive_torque_constant(plant), **params
+    )
     model = _nominal_model(plant, kw) if kw.get("use_model", True) else None
     return keyed("controller", SlidingModeController, p, dt=dt, model=model)
 
@@ -272,8 +337,9 @@ def _build_smc(kw: dict[str, Any], plant: Any, dt: float) -> Any:
 #: ``kind`` -> :class:`ControllerKind`.
 CONTROLLER_KINDS: dict[str, ControllerKind] = {
     "mrafsc": ControllerKind("mrafsc", _mrafsc_table, _build_mrafsc),
-    "siso": ControllerKind("siso", lambda: _mrafsc_table(siso=True),
-                           lambda kw, plant, dt: _build_mrafsc(kw, plant, dt, siso=True)),
+    "siso": ControllerKind(
+        "siso", lambda: _mrafsc_table(siso=True), lambda kw, plant, dt: _build_mrafsc(kw, plant, dt, siso=True)
+    ),
     "pd": ControllerKind("pd", _pd_table, _build_pd),
     "computed_torque": ControllerKind("computed_torque", _ct_table, _build_ct),
     "smc": ControllerKind("smc", _smc_table, _build_smc),
@@ -290,8 +356,9 @@ def read_controller(t: Mapping[str, Any], plant: Any) -> tuple[str, dict[str, An
     kind = t.get("kind", "mrafsc")
     Choice(options=tuple(CONTROLLER_KINDS)).read(kind, "controller", "kind")
     if kind == "siso" and t.get("form", "siso") != "siso":
-        raise ValueError(f"[controller] kind = 'siso' means form = 'siso'; remove the 'form' key. "
-                         f"Got form = {short(t.get('form'))}.")
+        raise ValueError(
+            f"[controller] kind = 'siso' means form = 'siso'; remove the 'form' key. Got form = {short(t.get('form'))}."
+        )
     return kind, controller_table(kind).read(t, "controller", n=int(plant.n_joints))
 
 
@@ -313,8 +380,9 @@ def controller_from_config(
     """
     kind, kw = read_controller(t, plant)
     if kind in ("mrafsc", "siso"):
-        return _build_mrafsc(kw, plant, dt, siso=kind == "siso", trajectory=trajectory, duration=duration,
-                             base_dir=base_dir, check=check)
+        return _build_mrafsc(
+            kw, plant, dt, siso=kind == "siso", trajectory=trajectory, duration=duration, base_dir=base_dir, check=check
+        )
     return CONTROLLER_KINDS[kind].build(kw, plant, dt)
 
 

@@ -31,8 +31,12 @@ def fault_table(kind: str) -> Table:
     cls = _classes()[kind]
     keys = keys_of(cls, exclude=("joint_indices",))
     if "joint_indices" in keys_of(cls):
-        keys["joints"] = own("joints", IntList(), Described("every joint"),
-                             "Joints the fault acts on, numbered from 1 (joint 1 is the base joint)")
+        keys["joints"] = own(
+            "joints",
+            IntList(),
+            Described("every joint"),
+            "Joints the fault acts on, numbered from 1 (joint 1 is the base joint)",
+        )
     doc = (inspect.getdoc(cls) or "").split("\n\n")[0].replace("\n", " ").replace("``", "")
     return Table(f"faults.{kind}", keys, owner=cls.__name__, doc=doc)
 
@@ -56,8 +60,9 @@ def fault_from_table(kind: str, table: Mapping[str, Any], n: int, *, section: st
     """One fault from its table (``kind`` one of :data:`FAULT_KINDS`) for an arm of ``n`` joints."""
     section = section or f"faults.{kind}"
     if kind not in FAULT_KINDS:
-        raise ValueError(f"Unknown key {short(kind)} in [faults]{nearest(kind, FAULT_KINDS)} "
-                         f"Valid keys: {', '.join(FAULT_KINDS)}.")
+        raise ValueError(
+            f"Unknown key {short(kind)} in [faults]{nearest(kind, FAULT_KINDS)} Valid keys: {', '.join(FAULT_KINDS)}."
+        )
     if not isinstance(table, Mapping):
         raise TypeError(f"[{section}] must be a table. Got {short(table)} instead.")
     spec = fault_table(kind)
@@ -110,8 +115,10 @@ def faults_from_config(table: Mapping[str, Any], n: int, *, plant: Any = None) -
     sections: list[str] = []
     for kind, value in table.items():
         if kind not in FAULT_KINDS:
-            raise ValueError(f"Unknown key {short(kind)} in [faults]{nearest(kind, FAULT_KINDS)} "
-                             f"Valid keys: {', '.join(FAULT_KINDS)}.")
+            raise ValueError(
+                f"Unknown key {short(kind)} in [faults]{nearest(kind, FAULT_KINDS)} "
+                f"Valid keys: {', '.join(FAULT_KINDS)}."
+            )
         if isinstance(value, list):
             if not value:
                 raise ValueError(f"[[faults.{kind}]] is an empty list of tables.")

@@ -17,8 +17,15 @@ import numpy as np
 from .schema import Described, Key, Nested, Table, keys_of, own
 from .values import Bool, Choice, Real, RealOrVector, Str
 
-__all__ = ["PlantModel", "PLANT_MODELS", "plant_from_config", "encoder_from_config", "sensor_table",
-           "disturbance_table", "keyed"]
+__all__ = [
+    "PlantModel",
+    "PLANT_MODELS",
+    "plant_from_config",
+    "encoder_from_config",
+    "sensor_table",
+    "disturbance_table",
+    "keyed",
+]
 
 
 def keyed(section: str, fn: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
@@ -45,13 +52,16 @@ class PlantModel:
 def disturbance_table() -> Table:
     """``[plant.disturbance]``: tau_d(t) = bias + amplitude sin(omega t) (Eq. 8)."""
     keys = {
-        "amplitude": own("amplitude", RealOrVector(), 0.0, "Amplitude of the sinusoidal disturbance torque",
-                         "N m"),
+        "amplitude": own("amplitude", RealOrVector(), 0.0, "Amplitude of the sinusoidal disturbance torque", "N m"),
         "omega": own("omega", Real(), 0.0, "Angular frequency of the disturbance", "rad/s"),
         "bias": own("bias", RealOrVector(), 0.0, "Constant disturbance torque", "N m"),
     }
-    return Table("plant.disturbance", keys, doc="A disturbance torque tau_d(t) = bias + amplitude "
-                 "sin(omega t) of Eq. (8), opposing the drives; one value for every joint or one per joint.")
+    return Table(
+        "plant.disturbance",
+        keys,
+        doc="A disturbance torque tau_d(t) = bias + amplitude "
+        "sin(omega t) of Eq. (8), opposing the drives; one value for every joint or one per joint.",
+    )
 
 
 def _disturbance(d: Mapping[str, Any], n: int) -> Callable[[float, np.ndarray], np.ndarray]:
@@ -73,18 +83,24 @@ def _model_key(name: str) -> Key:
 
 
 def _disturbance_key() -> Key:
-    return own("disturbance", Nested(table=disturbance_table()), None,
-               "Disturbance torque table [plant.disturbance]; default none")
+    return own(
+        "disturbance",
+        Nested(table=disturbance_table()),
+        None,
+        "Disturbance torque table [plant.disturbance]; default none",
+    )
 
 
 # ------------------------------------------------------------------------------ puma560
 def _puma_table(n: int | None = None) -> Table:
     from ..plants import Puma560
 
-    keys = {"model": _model_key("puma560"), **keys_of(Puma560, exclude=("disturbance",)),
-            "disturbance": _disturbance_key()}
-    return Table("plant", keys, owner="Puma560",
-                 doc="The PUMA 560's joints 1-3, wrist locked (mrafsc.plants.Puma560).")
+    keys = {
+        "model": _model_key("puma560"),
+        **keys_of(Puma560, exclude=("disturbance",)),
+        "disturbance": _disturbance_key(),
+    }
+    return Table("plant", keys, owner="Puma560", doc="The PUMA 560's joints 1-3, wrist locked (mrafsc.plants.Puma560).")
 
 
 def _build_puma(kw: dict[str, Any], base_dir: Path | None) -> Any:
@@ -109,14 +125,27 @@ def _urdf_table(n: int | None = None) -> Table:
     from ..plants import Arm, Drives, load_urdf_arm
     from ..plants.arm import DRIVE_FIELDS
 
-    arm = keys_of(load_urdf_arm, exclude=("drives", "payload", "disturbance"), docs_from=(Arm,),
-                  types={"path": Str()}, defaults=_URDF_DEFAULTS)
+    arm = keys_of(
+        load_urdf_arm,
+        exclude=("drives", "payload", "disturbance"),
+        docs_from=(Arm,),
+        types={"path": Str()},
+        defaults=_URDF_DEFAULTS,
+    )
     drive = keys_of(Drives, exclude=("enabled_friction",), defaults=_URDF_DEFAULTS)
-    keys = {"model": _model_key("urdf"), **arm, **{k: v for k, v in drive.items() if k in DRIVE_FIELDS},
-            "disturbance": _disturbance_key()}
-    return Table("plant", keys, owner="load_urdf_arm",
-                 doc="Any fixed-base URDF arm (mrafsc.plants.load_urdf_arm); per-joint lists have one "
-                 "value per entry of 'joints'.")
+    keys = {
+        "model": _model_key("urdf"),
+        **arm,
+        **{k: v for k, v in drive.items() if k in DRIVE_FIELDS},
+        "disturbance": _disturbance_key(),
+    }
+    return Table(
+        "plant",
+        keys,
+        owner="load_urdf_arm",
+        doc="Any fixed-base URDF arm (mrafsc.plants.load_urdf_arm); per-joint lists have one "
+        "value per entry of 'joints'.",
+    )
 
 
 def _urdf_n(t: Mapping[str, Any]) -> int | None:
@@ -156,14 +185,27 @@ def _mjcf_table(n: int | None = None) -> Table:
     from ..plants.arm import DRIVE_FIELDS
     from ..plants.mujoco import MJCFArm, load_mjcf_arm
 
-    arm = keys_of(load_mjcf_arm, exclude=("drives", "disturbance"), docs_from=(MJCFArm,),
-                  types={"path": Str()}, defaults=_MJCF_DEFAULTS)
+    arm = keys_of(
+        load_mjcf_arm,
+        exclude=("drives", "disturbance"),
+        docs_from=(MJCFArm,),
+        types={"path": Str()},
+        defaults=_MJCF_DEFAULTS,
+    )
     drive = keys_of(Drives, exclude=("enabled_friction",), defaults=_MJCF_DEFAULTS)
-    keys = {"model": _model_key("mjcf"), **arm, **{k: v for k, v in drive.items() if k in DRIVE_FIELDS},
-            "disturbance": _disturbance_key()}
-    return Table("plant", keys, owner="load_mjcf_arm",
-                 doc="An MJCF (or URDF) arm stepped by MuJoCo (mrafsc.plants.mujoco.load_mjcf_arm); it runs on "
-                 "the Python engine.")
+    keys = {
+        "model": _model_key("mjcf"),
+        **arm,
+        **{k: v for k, v in drive.items() if k in DRIVE_FIELDS},
+        "disturbance": _disturbance_key(),
+    }
+    return Table(
+        "plant",
+        keys,
+        owner="load_mjcf_arm",
+        doc="An MJCF (or URDF) arm stepped by MuJoCo (mrafsc.plants.mujoco.load_mjcf_arm); it runs on "
+        "the Python engine.",
+    )
 
 
 def _build_mjcf(kw: dict[str, Any], base_dir: Path | None) -> Any:
@@ -207,10 +249,16 @@ def sensor_table() -> Table:
     """``[sensor]``: the encoders (mrafsc.plants.Encoder)."""
     from ..plants import Encoder
 
-    keys = {"enabled": own("enabled", Bool(), True, "Measure through encoders; false feeds the true angles"),
-            **keys_of(Encoder, defaults={"gear_ratio": Described("the plant's drives")})}
-    return Table("sensor", keys, owner="Encoder", doc="Quantized, optionally noisy and delayed joint "
-                 "angles (mrafsc.plants.Encoder).")
+    keys = {
+        "enabled": own("enabled", Bool(), True, "Measure through encoders; false feeds the true angles"),
+        **keys_of(Encoder, defaults={"gear_ratio": Described("the plant's drives")}),
+    }
+    return Table(
+        "sensor",
+        keys,
+        owner="Encoder",
+        doc="Quantized, optionally noisy and delayed joint angles (mrafsc.plants.Encoder).",
+    )
 
 
 def encoder_from_config(t: Mapping[str, Any], plant: Any) -> Any:

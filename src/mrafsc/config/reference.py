@@ -99,8 +99,7 @@ def _table(t: Table, title: str) -> Iterator[str]:
     yield "| key | type | unit | default | description |"
     yield "|---|---|---|---|---|"
     for k in t.keys.values():
-        yield (f"| `{k.name}` | {_type(k.type)} | {_cell(k.unit)} | {_cell(_default(k.default))} | "
-               f"{_cell(k.doc)} |")
+        yield (f"| `{k.name}` | {_type(k.type)} | {_cell(k.unit)} | {_cell(_default(k.default))} | {_cell(k.doc)} |")
     yield ""
     for sub in t.nested:
         yield from _table(sub, f"[{sub.name}]")
@@ -126,14 +125,16 @@ def render() -> str:
         "objects' own fields and docstrings; do not edit by hand. -->",
         "",
         "A scenario file is TOML. Its tables are "
-        + ", ".join(f"`[{s}]`" for s in ("simulation", "plant", "sensor", "controller", "trajectory", "faults",
-                                          "meta", "variants"))
+        + ", ".join(
+            f"`[{s}]`"
+            for s in ("simulation", "plant", "sensor", "controller", "trajectory", "faults", "meta", "variants")
+        )
         + f"; {', '.join(f'`[{s}]`' for s in REQUIRED_SECTIONS)} are required. Units are SI. "
         "An unknown table or key is refused with the nearest valid one named.",
         "",
         "## How values are read",
         "",
-        "- **bool**: only `true` or `false` (not `\"no\"`, not `0`).",
+        '- **bool**: only `true` or `false` (not `"no"`, not `0`).',
         f"- **int**: only TOML integers (`seed = 0`, not `0.0`), at most {MAX_INT} in magnitude.",
         f"- **float**: TOML integers or floats, finite, at most {MAX_REAL:g} in magnitude.",
         "- **list of n floats**: exactly n numbers, n the arm's joint count (a number where a list is",
@@ -171,12 +172,21 @@ def render() -> str:
     out += ["## [controller]", "", "`kind` selects the controller; each kind has its own keys.", ""]
     for kind in CONTROLLER_KINDS:
         out += list(_table(controller_table(kind), f'[controller] kind = "{kind}"'))
-    out += ["## [trajectory]", "", "`kind` selects the trajectory; a nested trajectory is a `base` table "
-            "with its own `kind`.", ""]
+    out += [
+        "## [trajectory]",
+        "",
+        "`kind` selects the trajectory; a nested trajectory is a `base` table with its own `kind`.",
+        "",
+    ]
     for kind in TRAJECTORY_KINDS:
         out += list(_table(trajectory_table(kind), f'[trajectory] kind = "{kind}"'))
-    out += ["## [faults]", "", "Optional: one table per fault, `[faults.<kind>]`, or an array of tables "
-            "`[[faults.<kind>]]` for several faults of one kind.", ""]
+    out += [
+        "## [faults]",
+        "",
+        "Optional: one table per fault, `[faults.<kind>]`, or an array of tables "
+        "`[[faults.<kind>]]` for several faults of one kind.",
+        "",
+    ]
     for kind in FAULT_KINDS:
         out += list(_table(fault_table(kind), f"[faults.{kind}]"))
     out += [
@@ -210,8 +220,7 @@ def main(argv: list[str] | None = None) -> int:
         p = Path(args.check)
         current = p.read_text(encoding="utf-8") if p.is_file() else ""
         if current != text:
-            print(f"{p} is stale; regenerate it with python -m mrafsc.config.reference --write {p}",
-                  file=sys.stderr)
+            print(f"{p} is stale; regenerate it with python -m mrafsc.config.reference --write {p}", file=sys.stderr)
             return 1
         return 0
     sys.stdout.write(text)

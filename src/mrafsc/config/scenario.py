@@ -128,8 +128,12 @@ def simulation_table() -> Table:
     """``[simulation]``: the fields of :class:`~mrafsc.simulation.SimulationConfig`."""
     from ..simulation import SimulationConfig
 
-    return Table("simulation", keys_of(SimulationConfig), owner="SimulationConfig",
-                 doc="Time, rates and recording of the run (mrafsc.simulation.SimulationConfig).")
+    return Table(
+        "simulation",
+        keys_of(SimulationConfig),
+        owner="SimulationConfig",
+        doc="Time, rates and recording of the run (mrafsc.simulation.SimulationConfig).",
+    )
 
 
 def simulation_from_config(t: Mapping[str, Any]) -> Any:
@@ -163,9 +167,7 @@ def _check_variants(data: Mapping[str, Any], name: str, base_dir: Path | None) -
             raise type(exc)(f"[{short(section)}] {exc}") from None
 
 
-def scenario_from_dict(
-    data: Mapping[str, Any], *, name: str = "scenario", base_dir: Path | None = None
-) -> Scenario:
+def scenario_from_dict(data: Mapping[str, Any], *, name: str = "scenario", base_dir: Path | None = None) -> Scenario:
     """Build a :class:`Scenario` from a parsed TOML dictionary (every table validated, the
     variants too, and the run's cost checked against :mod:`mrafsc.config.limits`)."""
     if not isinstance(data, Mapping):
@@ -182,14 +184,18 @@ def scenario_from_dict(
     n = int(plant.n_joints)
     check_run_size(sim, n)
     trajectory = trajectory_from_config(tables["trajectory"], n)
-    controller = controller_from_config(tables["controller"], plant, sim.dt,
-                                        check=lambda params: check_rules(sim, params), trajectory=trajectory,
-                                        duration=sim.duration, base_dir=base_dir)
+    controller = controller_from_config(
+        tables["controller"],
+        plant,
+        sim.dt,
+        check=lambda params: check_rules(sim, params),
+        trajectory=trajectory,
+        duration=sim.duration,
+        base_dir=base_dir,
+    )
     encoder = encoder_from_config(tables["sensor"], plant)
     check_delay(sim, encoder)
     faults = faults_from_config(tables["faults"], n, plant=plant) if tables["faults"] else ()
     if "variants" in data:
         _check_variants(data, name, base_dir)
-    return Scenario(
-        sim, plant, controller, trajectory, encoder, faults, source=copy.deepcopy(dict(data)), name=name
-    )
+    return Scenario(sim, plant, controller, trajectory, encoder, faults, source=copy.deepcopy(dict(data)), name=name)

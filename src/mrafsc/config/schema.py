@@ -38,7 +38,16 @@ from .values import (
 )
 
 __all__ = [
-    "Described", "Key", "Table", "Nested", "AnyTable", "own", "keys_of", "parse_parameters", "value_type", "REQUIRED",
+    "Described",
+    "Key",
+    "Table",
+    "Nested",
+    "AnyTable",
+    "own",
+    "keys_of",
+    "parse_parameters",
+    "value_type",
+    "REQUIRED",
 ]
 
 
@@ -107,8 +116,9 @@ class Table:
 
 
 # ------------------------------------------------------------------------------- numpydoc
-_SECTION = re.compile(r"^\s*(Parameters|Returns|Attributes|Raises|Notes|Examples|See Also|Yields)\s*\n\s*-{3,}\s*$",
-                      re.MULTILINE)
+_SECTION = re.compile(
+    r"^\s*(Parameters|Returns|Attributes|Raises|Notes|Examples|See Also|Yields)\s*\n\s*-{3,}\s*$", re.MULTILINE
+)
 _ENTRY = re.compile(r"^(?P<indent>\s*)(?P<names>[A-Za-z_*][\w, *]*?)\s*(?::\s*(?P<type>.*))?$")
 
 
@@ -204,8 +214,13 @@ def value_type(text: str) -> ValueType | None:
 
 _UNIT_TOKEN = r"(?:1|s|m|mm|kg|rad|deg|N|V|Hz|J|W|A)(?:\^-?\d)?"
 _UNIT = re.compile(rf"^{_UNIT_TOKEN}(?:[ /]{_UNIT_TOKEN})*$")
-_UNIT_WORDS = {"dimensionless": "-", "normalized units": "normalized", "normalized": "normalized",
-               "samples": "samples", "control periods": "samples"}
+_UNIT_WORDS = {
+    "dimensionless": "-",
+    "normalized units": "normalized",
+    "normalized": "normalized",
+    "samples": "samples",
+    "control periods": "samples",
+}
 
 
 def unit_of(description: str) -> str:

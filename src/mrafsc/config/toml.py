@@ -121,7 +121,7 @@ def _scan(text: str, source: str) -> None:
             at_line_start = False
             if c == "[":  # a table header: [name] or [[name]]
                 j = text.find("\n", i)
-                header = text[i: n if j < 0 else j].split("#")[0].strip().strip("[]").strip()
+                header = text[i : n if j < 0 else j].split("#")[0].strip().strip("[]").strip()
                 table = header or table
                 key = ""
                 i = n if j < 0 else j

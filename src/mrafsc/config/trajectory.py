@@ -34,8 +34,9 @@ class TrajectoryKind:
 
 def _common() -> dict[str, Key]:
     return {
-        "time_scale": own("time_scale", Real(), None,
-                          "Speed factor (> 0): the motion is played time_scale times as fast (TimeScaled)"),
+        "time_scale": own(
+            "time_scale", Real(), None, "Speed factor (> 0): the motion is played time_scale times as fast (TimeScaled)"
+        ),
         "home": own("home", Vector(), None, "Joint offsets added last (Shifted), e.g. a home pose", "rad"),
     }
 
@@ -73,8 +74,10 @@ def _build_paper(kw: dict[str, Any], n: int, section: str) -> Any:
 def _schedule_keys() -> dict[str, Key]:
     from ..trajectories import SpeedSchedule
 
-    flat = {k: Key(v.name, v.type, Described("with base: none"), v.unit, v.doc, v.param, v.owner)
-            if v.required else v for k, v in _sine_keys().items()}
+    flat = {
+        k: Key(v.name, v.type, Described("with base: none"), v.unit, v.doc, v.param, v.owner) if v.required else v
+        for k, v in _sine_keys().items()
+    }
     return {**keys_of(SpeedSchedule, exclude=("base",)), "base": _base_key(), **flat}
 
 
@@ -153,18 +156,32 @@ def _wrapper(cls_name: str) -> Callable[[dict[str, Any], int, str], Any]:
 #: ``kind`` -> :class:`TrajectoryKind`.
 TRAJECTORY_KINDS: dict[str, TrajectoryKind] = {
     "sine": TrajectoryKind("sine", _sine_keys, _build_sine, "Independent sinusoids per joint (Sinusoid)."),
-    "paper": TrajectoryKind("paper", _paper_keys, _build_paper,
-                            "The paper's three-joint motion, joint 3 in antiphase (Sinusoid.paper); n = 3."),
-    "schedule": TrajectoryKind("schedule", _schedule_keys, _build_schedule,
-                               "A sinusoid whose speed changes at switch_time (SpeedSchedule, case 3A); "
-                               "the motion before the switch is a base table or the flat sine keys."),
-    "quintic": TrajectoryKind("quintic", _quintic_keys, _plain("Quintic"),
-                              "A point-to-point move at rest at both ends (Quintic)."),
+    "paper": TrajectoryKind(
+        "paper",
+        _paper_keys,
+        _build_paper,
+        "The paper's three-joint motion, joint 3 in antiphase (Sinusoid.paper); n = 3.",
+    ),
+    "schedule": TrajectoryKind(
+        "schedule",
+        _schedule_keys,
+        _build_schedule,
+        "A sinusoid whose speed changes at switch_time (SpeedSchedule, case 3A); "
+        "the motion before the switch is a base table or the flat sine keys.",
+    ),
+    "quintic": TrajectoryKind(
+        "quintic", _quintic_keys, _plain("Quintic"), "A point-to-point move at rest at both ends (Quintic)."
+    ),
     "constant": TrajectoryKind("constant", _constant_keys, _plain("Constant"), "A set point (Constant)."),
-    "time_scaled": TrajectoryKind("time_scaled", _time_scaled_keys, _wrapper("TimeScaled"),
-                                  "Another trajectory played at a different speed (TimeScaled)."),
-    "shifted": TrajectoryKind("shifted", _shifted_keys, _wrapper("Shifted"),
-                              "Another trajectory moved by a constant offset (Shifted)."),
+    "time_scaled": TrajectoryKind(
+        "time_scaled",
+        _time_scaled_keys,
+        _wrapper("TimeScaled"),
+        "Another trajectory played at a different speed (TimeScaled).",
+    ),
+    "shifted": TrajectoryKind(
+        "shifted", _shifted_keys, _wrapper("Shifted"), "Another trajectory moved by a constant offset (Shifted)."
+    ),
 }
 
 
@@ -173,8 +190,11 @@ def trajectory_table(kind: str) -> Table:
     from .values import Choice
 
     entry = TRAJECTORY_KINDS[kind]
-    keys = {"kind": own("kind", Choice(options=tuple(TRAJECTORY_KINDS)), Described("required"),
-                        "Trajectory kind"), **entry.keys(), **_common()}
+    keys = {
+        "kind": own("kind", Choice(options=tuple(TRAJECTORY_KINDS)), Described("required"), "Trajectory kind"),
+        **entry.keys(),
+        **_common(),
+    }
     return Table("trajectory", keys, doc=entry.doc)
 
 

@@ -173,9 +173,7 @@ def check_depth(value: Any, section: str, limit: int = MAX_DEPTH) -> None:
         else:
             continue
         if d >= limit:
-            raise ValueError(
-                f"[{path}] is nested {d} levels deep; tables and lists may nest at most {limit} levels."
-            )
+            raise ValueError(f"[{path}] is nested {d} levels deep; tables and lists may nest at most {limit} levels.")
         for k, x in items:
             if isinstance(x, (Mapping, list, tuple)):
                 stack.append((x, d + 1, f"{path}.{k}" if not k.startswith("[") else f"{path}{k}"))
@@ -212,17 +210,24 @@ class ValueType:
         """What is expected, in words, for an error message."""
         return self.name
 
-    def _fail(self, value: Any, table: str, key: str, owner: str | None, n: int | None,
-              exc: type[Exception] = TypeError, extra: str = "") -> None:
+    def _fail(
+        self,
+        value: Any,
+        table: str,
+        key: str,
+        owner: str | None,
+        n: int | None,
+        exc: type[Exception] = TypeError,
+        extra: str = "",
+    ) -> None:
         k = _kind(value)
         suffix = "" if k in ("list", "table") else f" ({k})"
-        raise exc(
-            f"{where(table, key, owner)} must be {self.describe(n)}{extra}. Got {short(value)}{suffix} instead."
-        )
+        raise exc(f"{where(table, key, owner)} must be {self.describe(n)}{extra}. Got {short(value)}{suffix} instead.")
 
 
-def _check_number(t: ValueType, v: Any, table: str, key: str, owner: str | None, n: int | None,
-                  whole: Any = None) -> None:
+def _check_number(
+    t: ValueType, v: Any, table: str, key: str, owner: str | None, n: int | None, whole: Any = None
+) -> None:
     problem = _real_problem(v)
     if problem is None:
         return
@@ -377,8 +382,11 @@ class IntList(ValueType):
         return "a non-empty list of integers"
 
     def read(self, value: Any, table: str, key: str, owner: str | None = None, n: int | None = None) -> Any:
-        if (not isinstance(value, (list, tuple)) or not value
-                or any(isinstance(v, bool) or not isinstance(v, int) for v in value)):
+        if (
+            not isinstance(value, (list, tuple))
+            or not value
+            or any(isinstance(v, bool) or not isinstance(v, int) for v in value)
+        ):
             self._fail(value, table, key, owner, n)
         for v in value:
             Int().read(v, table, key, owner)

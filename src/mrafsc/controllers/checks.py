@@ -96,8 +96,9 @@ class _Drive:
         try:
             return ctrl.step(t, q, ref)
         except Exception as exc:
-            raise self.fail(check, f"step {k} (t = {t:.4f} s, q_measured = {q!r}) raised "
-                                   f"{type(exc).__name__}: {exc}") from exc
+            raise self.fail(
+                check, f"step {k} (t = {t:.4f} s, q_measured = {q!r}) raised {type(exc).__name__}: {exc}"
+            ) from exc
 
     def check_command(self, check: str, k: int, u: Any, q: FloatArray) -> FloatArray:
         n = self.n
@@ -120,8 +121,7 @@ class _Drive:
         try:
             d = ctrl.diagnostics()
         except Exception as exc:
-            raise self.fail(check, f"diagnostics() raised {type(exc).__name__} after step {k}: "
-                                   f"{exc}") from exc
+            raise self.fail(check, f"diagnostics() raised {type(exc).__name__} after step {k}: {exc}") from exc
         if not isinstance(d, dict):
             raise self.fail(check, f"diagnostics() returned {type(d).__name__}, not a dict.")
         if "q_m" not in d:
@@ -186,8 +186,9 @@ def _voltage_limit(ctrl: Any, n: int, given: Any) -> FloatArray:
         )
     arr = np.broadcast_to(np.asarray(vlim, dtype=float), (n,)).copy()
     if not np.all(np.isfinite(arr)) or np.any(arr <= 0.0):
-        raise _Fail(f"{type(ctrl).__name__} failed check 'attributes': the voltage limit {arr!r} "
-                    "is not finite and > 0.")
+        raise _Fail(
+            f"{type(ctrl).__name__} failed check 'attributes': the voltage limit {arr!r} is not finite and > 0."
+        )
     return arr
 
 
@@ -197,8 +198,9 @@ def _same(drive: _Drive, check: str, a: FloatArray, b: FloatArray, what: str) ->
     diff = np.nonzero(np.any(a != b, axis=1))[0]
     k = int(diff[0])
     raise drive.fail(
-        check, f"{what}: the outputs first differ at step {k}: {a[k]!r} vs {b[k]!r} "
-               f"({diff.size} of {a.shape[0]} steps differ)."
+        check,
+        f"{what}: the outputs first differ at step {k}: {a[k]!r} vs {b[k]!r} "
+        f"({diff.size} of {a.shape[0]} steps differ).",
     )
 
 
@@ -286,22 +288,34 @@ def check_controller(
     reset(ctrl, "reset", seed=0, q0=q0.copy())
     with_q0 = drive.run(ctrl, "reset", n_steps)
     reset(ctrl, "reset", seed=0, q0=q0.copy())
-    _same(drive, "reset", with_q0, drive.run(ctrl, "reset", n_steps),
-          "two runs, each after reset(seed=0, q0=q0)")
+    _same(drive, "reset", with_q0, drive.run(ctrl, "reset", n_steps), "two runs, each after reset(seed=0, q0=q0)")
 
     # --- seed: two fresh controllers, same seed
     a, b = factory(), factory()
     reset(a, "seed", seed=12345)
     reset(b, "seed", seed=12345)
-    _same(drive, "seed", drive.run(a, "seed", n_steps), drive.run(b, "seed", n_steps),
-          "two controllers from the factory reset with seed=12345")
+    _same(
+        drive,
+        "seed",
+        drive.run(a, "seed", n_steps),
+        drive.run(b, "seed", n_steps),
+        "two controllers from the factory reset with seed=12345",
+    )
 
     # --- faults: non-finite measurements, then recovery
     j0 = np.zeros(n, dtype=bool)
     j0[0] = True
     k1 = n_steps // 3
-    bad = {0: np.nan, k1: "j0", k1 + 1: "j0", k1 + 2: "j0", k1 + 3: np.nan, k1 + 4: np.nan,
-           k1 + 5: np.inf, k1 + 6: -np.inf}
+    bad = {
+        0: np.nan,
+        k1: "j0",
+        k1 + 1: "j0",
+        k1 + 2: "j0",
+        k1 + 3: np.nan,
+        k1 + 4: np.nan,
+        k1 + 5: np.inf,
+        k1 + 6: -np.inf,
+    }
 
     def sensor_fault(k: int, q: FloatArray) -> FloatArray:
         if k not in bad:
@@ -326,8 +340,10 @@ def check_controller(
             r = ReferenceSample(q=np.full(n, np.nan), qd=np.asarray(r.qd), qdd=np.asarray(r.qdd))
         u = np.array(drive.call_step(ctrl, "reference_fault", k, k * dt, q_hold, r), dtype=float)
         if k == 4 and not np.array_equal(u, u_prev):
-            raise drive.fail("reference_fault", f"a non-finite reference changed the command from {u_prev!r} to "
-                                                f"{u!r}; it must hold the last command.")
+            raise drive.fail(
+                "reference_fault",
+                f"a non-finite reference changed the command from {u_prev!r} to {u!r}; it must hold the last command.",
+            )
         u_prev = u
 
     # --- shape: wrong-shape measurements raise ValueError naming q_measured
@@ -338,17 +354,30 @@ def check_controller(
             ctrl.step(0.0, wrong, ref)
         except ValueError as exc:
             if "q_measured" not in str(exc):
-                raise drive.fail("shape", f"a measurement of shape {wrong.shape} raised ValueError "
-                                          f"without naming 'q_measured': {exc}") from exc
+                raise drive.fail(
+                    "shape",
+                    f"a measurement of shape {wrong.shape} raised ValueError without naming 'q_measured': {exc}",
+                ) from exc
         except Exception as exc:
-            raise drive.fail("shape", f"a measurement of shape {wrong.shape} raised {type(exc).__name__} "
-                                      f"({exc}), expected ValueError naming 'q_measured'.") from exc
+            raise drive.fail(
+                "shape",
+                f"a measurement of shape {wrong.shape} raised {type(exc).__name__} "
+                f"({exc}), expected ValueError naming 'q_measured'.",
+            ) from exc
         else:
-            raise drive.fail("shape", f"a measurement of shape {wrong.shape} (expected ({n},)) was accepted; "
-                                      "expected ValueError naming 'q_measured'.")
+            raise drive.fail(
+                "shape",
+                f"a measurement of shape {wrong.shape} (expected ({n},)) was accepted; "
+                "expected ValueError naming 'q_measured'.",
+            )
 
     # --- no aliasing of the returned command (with faults: a held command must be a copy too)
     reset(ctrl, "no_aliasing", seed=0)
     scribbled = drive.run(ctrl, "no_aliasing", n_steps, corrupt=sensor_fault, scribble=True)
-    _same(drive, "no_aliasing", faulty, scribbled,
-          "writing into each returned command changed later outputs (the controller kept a reference)")
+    _same(
+        drive,
+        "no_aliasing",
+        faulty,
+        scribbled,
+        "writing into each returned command changed later outputs (the controller kept a reference)",
+    )

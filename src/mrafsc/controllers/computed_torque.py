@@ -62,9 +62,7 @@ def _check_model(model: Any, n: int, owner: str, name: str = "model") -> None:
             )
     m_n = getattr(model, "n_joints", n)
     if m_n != n:
-        raise ValueError(
-            f"The {name!r} parameter of {owner} must have {n} joints. Got a model with {m_n} instead."
-        )
+        raise ValueError(f"The {name!r} parameter of {owner} must have {n} joints. Got a model with {m_n} instead.")
     z = np.zeros(n)
     M = np.asarray(model.mass_matrix(z), dtype=float)
     N = np.asarray(model.bias(z, z), dtype=float)
@@ -143,11 +141,14 @@ class ComputedTorqueParams:
             object.__setattr__(self, name, _per_joint(getattr(self, name), name, n, o))
         for name in ("ki", "viscous_friction", "coulomb_friction"):
             object.__setattr__(self, name, _per_joint(getattr(self, name), name, n, o, strict=False))
-        object.__setattr__(self, "velocity_filter",
-                           check_scalar(self.velocity_filter, "velocity_filter", owner=o, low=0.0))
-        object.__setattr__(self, "friction_smoothing",
-                           check_scalar(self.friction_smoothing, "friction_smoothing", owner=o, low=0.0,
-                                        low_inclusive=False))
+        object.__setattr__(
+            self, "velocity_filter", check_scalar(self.velocity_filter, "velocity_filter", owner=o, low=0.0)
+        )
+        object.__setattr__(
+            self,
+            "friction_smoothing",
+            check_scalar(self.friction_smoothing, "friction_smoothing", owner=o, low=0.0, low_inclusive=False),
+        )
         if np.any(self.ki >= self.kd * self.kp):
             raise ValueError(
                 f"The 'ki' parameter of {o} must be < kd kp (else l^3 + kd l^2 + kp l + ki is not Hurwitz). "
@@ -210,8 +211,7 @@ class ComputedTorque(_JointSpaceBaseline):
         self._owner = "ComputedTorque"
         if not isinstance(self.params, ComputedTorqueParams):
             raise TypeError(
-                "The 'params' parameter of ComputedTorque must be ComputedTorqueParams. "
-                f"Got {self.params!r} instead."
+                f"The 'params' parameter of ComputedTorque must be ComputedTorqueParams. Got {self.params!r} instead."
             )
         self.dt = check_scalar(self.dt, "dt", owner=self._owner, low=0.0, low_inclusive=False)
         p = self.params
@@ -231,8 +231,7 @@ class ComputedTorque(_JointSpaceBaseline):
                 )
             if p.friction_compensation:
                 raise ValueError(
-                    "ComputedTorque takes either a friction_model or the viscous/coulomb friction parameters, "
-                    "not both."
+                    "ComputedTorque takes either a friction_model or the viscous/coulomb friction parameters, not both."
                 )
         self._vlim = p.voltage_limit
         self._tau_f = p.velocity_filter
@@ -242,8 +241,9 @@ class ComputedTorque(_JointSpaceBaseline):
         self.tau_ = np.zeros(self.n_joints)
         self.integral_ = np.zeros(self.n_joints)
 
-    def _law(self, t: float, q: FloatArray, qd_hat: FloatArray, q_d: FloatArray, qd_d: FloatArray,
-             qdd_d: FloatArray) -> FloatArray:
+    def _law(
+        self, t: float, q: FloatArray, qd_hat: FloatArray, q_d: FloatArray, qd_d: FloatArray, qdd_d: FloatArray
+    ) -> FloatArray:
         p = self.params
         e = q_d - q
         a = qdd_d + p.kd * (qd_d - qd_hat) + p.kp * e + p.ki * self.integral_

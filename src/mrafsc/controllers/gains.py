@@ -111,9 +111,7 @@ class GainRule:
     def __post_init__(self) -> None:
         if not isinstance(self.derive, bool):
             raise TypeError(f"The 'derive' parameter of GainRule must be a bool. Got {self.derive!r} instead.")
-        object.__setattr__(
-            self, "rho", check_scalar(self.rho, "rho", owner="GainRule", low=0.0, low_inclusive=False)
-        )
+        object.__setattr__(self, "rho", check_scalar(self.rho, "rho", owner="GainRule", low=0.0, low_inclusive=False))
 
 
 def rule_energy(form: str, n_joints: int, labels: Any = (-1.0, 0.0, 1.0), sigma: float = 1.0) -> float:
@@ -184,8 +182,9 @@ def command_gain(plant: Any) -> FloatArray:
             "set 'scale' by hand or give the plant a torque_limit (N m)."
         )
     tau = as_vector(plant.torque_limit, "torque_limit", n, owner="the plant", low=0.0, low_inclusive=False)
-    vmax = as_vector(plant.voltage_limit, "voltage_limit", n, owner="the plant", broadcast=True, low=0.0,
-                     low_inclusive=False)
+    vmax = as_vector(
+        plant.voltage_limit, "voltage_limit", n, owner="the plant", broadcast=True, low=0.0, low_inclusive=False
+    )
     return tau / vmax
 
 
@@ -260,16 +259,24 @@ def derive_gains(
     K = base.output_gain if "output_gain" in kw else vmax / tmax
     if "output_gain" not in kw:
         derived["output_gain"] = K.tolist()
-    inputs: dict[str, Any] = {"dt": dt, "theta_max": tmax.tolist(), "command_limit": vmax.tolist(),
-                              "form": base.form, "n_rules": len(base.labels) ** (n if base.form == "mimo" else 1)}
+    inputs: dict[str, Any] = {
+        "dt": dt,
+        "theta_max": tmax.tolist(),
+        "command_limit": vmax.tolist(),
+        "form": base.form,
+        "n_rules": len(base.labels) ** (n if base.form == "mimo" else 1),
+    }
     if "scale" not in kw:
         minv = max_inverse_inertia(plant, trajectory, horizon=horizon, n_samples=n_samples)
         k_t = command_gain(plant)
         S = dt * K * tmax * k_t * minv / rule.rho
         derived["scale"] = S.tolist()
-        inputs.update(max_inverse_inertia_diag=minv.tolist(), torque_per_command=k_t.tolist(),
-                      samples=int(n_samples) if trajectory is not None else "joint ranges",
-                      horizon=float(horizon))
+        inputs.update(
+            max_inverse_inertia_diag=minv.tolist(),
+            torque_per_command=k_t.tolist(),
+            samples=int(n_samples) if trajectory is not None else "joint ranges",
+            horizon=float(horizon),
+        )
     c = rule_energy(base.form, n, base.labels, base.sigma)
     c_ref = rule_energy("mimo", REFERENCE_TUNING["n_inputs"], base.labels, base.sigma)
     if "eta" not in kw:

@@ -46,7 +46,13 @@ from .._jit import kernel
 from .._validation import FloatArray, as_vector, check_choice, check_scalar
 from ..adaptation import LAW_CODES, LAWS, adapt_column
 from ..fuzzy import BasisParams, RuleGrid, memberships_into, rule_products_into
-from ..reference import REFERENCE_MODES, ReferenceModel, reference_advance, reference_initial_into, reference_output_into
+from ..reference import (
+    REFERENCE_MODES,
+    ReferenceModel,
+    reference_advance,
+    reference_initial_into,
+    reference_output_into,
+)
 from .base import ReferenceSample
 
 __all__ = ["MRAFSCParams", "MRAFSC", "FORMS", "KernelParams", "KernelState", "mrafsc_step"]
@@ -147,17 +153,13 @@ class MRAFSCParams:
         positive = {"beta", "scale", "eta", "Phi", "theta_max", "output_gain", "voltage_limit"}
         for name in _PER_JOINT:
             low_incl = name not in positive
-            arr = as_vector(
-                getattr(self, name), name, n, owner=owner, broadcast=True, low=0.0, low_inclusive=low_incl
-            )
+            arr = as_vector(getattr(self, name), name, n, owner=owner, broadcast=True, low=0.0, low_inclusive=low_incl)
             object.__setattr__(self, name, arr)
         for name in ("ref_a1", "ref_a2"):
             object.__setattr__(
                 self,
                 name,
-                as_vector(
-                    getattr(self, name), name, n, owner=owner, broadcast=True, low=0.0, low_inclusive=False
-                ),
+                as_vector(getattr(self, name), name, n, owner=owner, broadcast=True, low=0.0, low_inclusive=False),
             )
         check_choice(self.reference_mode, "reference_mode", REFERENCE_MODES, owner=owner)
         if self.law == "deadzone" and np.any(self.Phi >= 1.0):
@@ -168,9 +170,7 @@ class MRAFSCParams:
                 f"to [-1, 1], so a dead zone of width {self.Phi[j]!r} on joint {j + 1} would never adapt). "
                 f"Got {self.Phi.tolist()} instead."
             )
-        object.__setattr__(
-            self, "sigma", check_scalar(self.sigma, "sigma", owner=owner, low=0.0, low_inclusive=False)
-        )
+        object.__setattr__(self, "sigma", check_scalar(self.sigma, "sigma", owner=owner, low=0.0, low_inclusive=False))
         object.__setattr__(
             self,
             "derivative_filter",
@@ -259,9 +259,24 @@ def new_state(n: int, m: int, n_labels: int) -> KernelState:
     z = np.zeros
     one = np.ones
     return KernelState(
-        theta=z((n, m)), w=z(m), mu_in=z((n, n_labels)), z=z((n, 2)), e_prev=z(n), de=z(n), s=z(n), e=z(n),
-        q_m=z(n), u=z(n), x=z(n), q0=z(n), has_z=z(1, np.int64), has_e_prev=z(1, np.int64),
-        has_q0=z(1, np.int64), gap=one(1, np.int64), n_faults=z(1, np.int64), fault=z(1, np.int64),
+        theta=z((n, m)),
+        w=z(m),
+        mu_in=z((n, n_labels)),
+        z=z((n, 2)),
+        e_prev=z(n),
+        de=z(n),
+        s=z(n),
+        e=z(n),
+        q_m=z(n),
+        u=z(n),
+        x=z(n),
+        q0=z(n),
+        has_z=z(1, np.int64),
+        has_e_prev=z(1, np.int64),
+        has_q0=z(1, np.int64),
+        gap=one(1, np.int64),
+        n_faults=z(1, np.int64),
+        fault=z(1, np.int64),
     )
 
 
@@ -408,9 +423,7 @@ class MRAFSC:
 
     def __post_init__(self) -> None:
         if not isinstance(self.params, MRAFSCParams):
-            raise TypeError(
-                f"The 'params' parameter of MRAFSC must be MRAFSCParams. Got {self.params!r} instead."
-            )
+            raise TypeError(f"The 'params' parameter of MRAFSC must be MRAFSCParams. Got {self.params!r} instead.")
         self.dt = check_scalar(self.dt, "dt", owner="MRAFSC", low=0.0, low_inclusive=False)
         p = self.params
         self.n_joints = p.n_joints

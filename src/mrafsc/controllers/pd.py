@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import FloatArray, as_vector, check_scalar, fmt_value
+from .._validation import FloatArray, as_vector, check_scalar
 from .base import ReferenceSample, VelocityEstimator
 
 __all__ = ["PDParams", "PD"]
@@ -100,8 +100,7 @@ class _JointSpaceBaseline:
         q = np.asarray(q_measured, dtype=np.float64)
         if q.shape != (n,):
             raise ValueError(
-                f"The 'q_measured' parameter of {self._owner}.step must have shape ({n},). "
-                f"Got shape {q.shape} instead."
+                f"The 'q_measured' parameter of {self._owner}.step must have shape ({n},). Got shape {q.shape} instead."
             )
         out = [q]
         for name in ("q", "qd", "qdd"):
@@ -123,8 +122,9 @@ class _JointSpaceBaseline:
         self._gap = 1
         return np.array(est.update(q))
 
-    def _law(self, t: float, q: FloatArray, qd_hat: FloatArray, q_d: FloatArray, qd_d: FloatArray,
-             qdd_d: FloatArray) -> FloatArray:
+    def _law(
+        self, t: float, q: FloatArray, qd_hat: FloatArray, q_d: FloatArray, qd_d: FloatArray, qdd_d: FloatArray
+    ) -> FloatArray:
         raise NotImplementedError
 
     def _fault(self) -> FloatArray:
@@ -179,8 +179,7 @@ class _JointSpaceBaseline:
     def diagnostics(self) -> dict[str, FloatArray]:
         """Signals of the last step: ``q_m`` (= q_d, rad), ``e`` = q_d - q (rad),
         ``qd_hat`` (estimated velocity, rad/s), ``u`` (V), and the law's own signals."""
-        out = {"q_m": self.q_m_.copy(), "e": self.e_.copy(), "qd_hat": self.qd_hat_.copy(),
-               "u": self.u_.copy()}
+        out = {"q_m": self.q_m_.copy(), "e": self.e_.copy(), "qd_hat": self.qd_hat_.copy(), "u": self.u_.copy()}
         out.update({k: np.array(v) for k, v in self._extra_diagnostics().items()})
         return out
 
@@ -230,8 +229,9 @@ class PDParams:
         object.__setattr__(self, "kp", _per_joint(self.kp, "kp", n, o))
         object.__setattr__(self, "kd", _per_joint(self.kd, "kd", n, o, strict=False))
         object.__setattr__(self, "voltage_limit", _per_joint(self.voltage_limit, "voltage_limit", n, o))
-        object.__setattr__(self, "velocity_filter",
-                           check_scalar(self.velocity_filter, "velocity_filter", owner=o, low=0.0))
+        object.__setattr__(
+            self, "velocity_filter", check_scalar(self.velocity_filter, "velocity_filter", owner=o, low=0.0)
+        )
         if self.torque_constant is not None:
             k = _per_joint(self.torque_constant, "torque_constant", n, o)
             object.__setattr__(self, "torque_constant", k)
@@ -295,8 +295,9 @@ class PDParams:
                 f"The 'damping' parameter of {o} must be <= 2 damping_ratio bandwidth inertia "
                 f"(the friction alone over-damps the joint). Got {b.tolist()!r} instead."
             )
-        return cls(n_joints=n, kp=kp, kd=kd, voltage_limit=voltage_limit, velocity_filter=velocity_filter,
-                   torque_constant=k)
+        return cls(
+            n_joints=n, kp=kp, kd=kd, voltage_limit=voltage_limit, velocity_filter=velocity_filter, torque_constant=k
+        )
 
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON-able dictionary of the parameters."""
@@ -376,8 +377,9 @@ class PD(_JointSpaceBaseline):
                 )
         self.reset()
 
-    def _law(self, t: float, q: FloatArray, qd_hat: FloatArray, q_d: FloatArray, qd_d: FloatArray,
-             qdd_d: FloatArray) -> FloatArray:
+    def _law(
+        self, t: float, q: FloatArray, qd_hat: FloatArray, q_d: FloatArray, qd_d: FloatArray, qdd_d: FloatArray
+    ) -> FloatArray:
         p = self.params
         u = p.kp * (q_d - q) + p.kd * (qd_d - qd_hat)
         if self.gravity_model is not None:

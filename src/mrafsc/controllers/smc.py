@@ -85,8 +85,9 @@ class SlidingModeParams:
         for name in ("lam", "k_s", "phi", "voltage_limit"):
             object.__setattr__(self, name, _per_joint(getattr(self, name), name, n, o))
         object.__setattr__(self, "kd", _per_joint(self.kd, "kd", n, o, strict=False))
-        object.__setattr__(self, "velocity_filter",
-                           check_scalar(self.velocity_filter, "velocity_filter", owner=o, low=0.0))
+        object.__setattr__(
+            self, "velocity_filter", check_scalar(self.velocity_filter, "velocity_filter", owner=o, low=0.0)
+        )
         if self.torque_constant is not None:
             k = _per_joint(self.torque_constant, "torque_constant", n, o)
             object.__setattr__(self, "torque_constant", k)
@@ -134,8 +135,7 @@ class SlidingModeController(_JointSpaceBaseline):
         self._owner = "SlidingModeController"
         if not isinstance(self.params, SlidingModeParams):
             raise TypeError(
-                f"The 'params' parameter of {self._owner} must be SlidingModeParams. "
-                f"Got {self.params!r} instead."
+                f"The 'params' parameter of {self._owner} must be SlidingModeParams. Got {self.params!r} instead."
             )
         self.dt = check_scalar(self.dt, "dt", owner=self._owner, low=0.0, low_inclusive=False)
         p = self.params
@@ -160,8 +160,9 @@ class SlidingModeController(_JointSpaceBaseline):
     def _reset_law(self) -> None:
         self.s_ = np.zeros(self.n_joints)
 
-    def _law(self, t: float, q: FloatArray, qd_hat: FloatArray, q_d: FloatArray, qd_d: FloatArray,
-             qdd_d: FloatArray) -> FloatArray:
+    def _law(
+        self, t: float, q: FloatArray, qd_hat: FloatArray, q_d: FloatArray, qd_d: FloatArray, qdd_d: FloatArray
+    ) -> FloatArray:
         p = self.params
         e = q_d - q
         de = qd_d - qd_hat

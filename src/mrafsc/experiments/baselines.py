@@ -19,8 +19,13 @@ __all__ = ["BASELINES", "BASELINE_RUNS", "CT_FAIR", "run_baselines"]
 
 #: The fair computed-torque controller: inverse dynamics, drive friction fed forward, PID poles
 #: (l + 20)^2 (l + 5).
-CT_FAIR: dict[str, Any] = {"kind": "computed_torque", "friction_feedforward": True, "kp": 600.0, "kd": 45.0,
-                           "ki": 2000.0}
+CT_FAIR: dict[str, Any] = {
+    "kind": "computed_torque",
+    "friction_feedforward": True,
+    "kp": 600.0,
+    "kd": 45.0,
+    "ki": 2000.0,
+}
 
 # (name, label, [controller] table)
 BASELINES: tuple[tuple[str, str, dict[str, Any]], ...] = (
@@ -32,16 +37,24 @@ _ON = (("case1", "with_layer"), ("case3a", "mimo"), ("case3b", "mimo_payload"))
 #: Every baseline run: (case, variant, name, label, [controller] table).
 BASELINE_RUNS: tuple[tuple[str, str, str, str, dict[str, Any]], ...] = (
     *((c, v, name, label, ctrl) for c, v in _ON for name, label, ctrl in BASELINES),
-    ("case1", "with_layer", "computed_torque_rigid_body", "computed torque, rigid body only (no friction, no integral)",
-     {"kind": "computed_torque"}),
-    ("case3b", "mimo_payload", "computed_torque_payload_unknown",
-     "computed torque (as above), payload unknown to its model", {**CT_FAIR, "model_payload_mass": 0.0}),
+    (
+        "case1",
+        "with_layer",
+        "computed_torque_rigid_body",
+        "computed torque, rigid body only (no friction, no integral)",
+        {"kind": "computed_torque"},
+    ),
+    (
+        "case3b",
+        "mimo_payload",
+        "computed_torque_payload_unknown",
+        "computed torque (as above), payload unknown to its model",
+        {**CT_FAIR, "model_payload_mass": 0.0},
+    ),
 )
 
 
-def run_baselines(
-    cases: dict[str, Any], *, quick: bool, on_run: Callable[[str], None]
-) -> list[dict[str, Any]]:
+def run_baselines(cases: dict[str, Any], *, quick: bool, on_run: Callable[[str], None]) -> list[dict[str, Any]]:
     """Run every baseline of :data:`BASELINE_RUNS` (cases 1, 3A and 3B, the rigid-body-only computed
     torque on case 1, computed torque with the payload unknown to its model on 3B). Returns one row
     per run with its key metrics."""

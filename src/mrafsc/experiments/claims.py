@@ -244,8 +244,12 @@ def markdown_table(path: Any) -> str:
         best = VERDICTS[0] if c.get("kind", "claim") == "claim" else ERRATUM_VERDICTS[0]
         n_ok = sum(r["verdict"] == best for r in rs)
         cells = [
-            f"`{c['id']}`", c.get("kind", "claim"), c["claim"], f"**{c['verdict']}**",
-            "yes" if c.get("robust", True) else "no", f"{n_ok} of {len(rs)}",
+            f"`{c['id']}`",
+            c.get("kind", "claim"),
+            c["claim"],
+            f"**{c['verdict']}**",
+            "yes" if c.get("robust", True) else "no",
+            f"{n_ok} of {len(rs)}",
         ]
         lines.append("| " + " | ".join(md_cell(x) for x in cells) + " |")
     return "\n".join(lines) + "\n"

@@ -79,46 +79,138 @@ _3B_S = (("siso_payload", "10 kg payload"), ("siso_no_payload", "no payload"))
 _TH = "||theta_j|| (-)"
 
 FIGURE_SPECS: tuple[FigureSpec, ...] = (
-    FigureSpec("fig05", "case1", *_BL, _deg_err, JOINTS, ERR,
-               "Fig. 5 - joint errors, case 1: boundary layer on (solid) / off (dotted)",
-               "joint errors with and without the boundary layer"),
-    FigureSpec("fig06", "case1", *_BL, _volts, JOINTS, VOLTS,
-               "Fig. 6 - control voltages, case 1: boundary layer on (solid) / off (dotted)",
-               "control voltages with and without the boundary layer"),
-    FigureSpec("fig07", "case2", *_EM_NP, _theta_per_joint, JOINTS, _TH,
-               "Fig. 7 - consequents per joint, case 2 (projection off): e-mod on (solid) / off (dotted)",
-               "per-joint consequent histories (norm of each joint's 27 consequents), projection off",
-               options={"ylim_after": None}),
-    FigureSpec("fig08", "case2", *_EM_P, _deg_err, JOINTS, ERR,
-               "Fig. 8 - joint errors, case 2 (projection on): e-mod on (solid) / off (dotted)",
-               "joint errors with and without e-modification, projection on"),
-    FigureSpec("fig09", "case2", *_EM_P, _volts, JOINTS, VOLTS,
-               "Fig. 9 - control voltages, case 2 (projection on): e-mod on (solid) / off (dotted)",
-               "control voltages with and without e-modification, projection on"),
-    FigureSpec("fig10", "case3a", *_3A, _deg_err, JOINTS, ERR,
-               "Fig. 10 - joint errors, case 3A: speed doubles at the dashed line",
-               "joint errors of the MIMO and the SISO-based controller, speed doubled at 8 s", switch_line=True),
-    FigureSpec("fig11", "case3a", *_3A, _ee_mm, AXES, EE,
-               "Fig. 11 - end-effector errors, case 3A: MIMO (solid) / SISO (dotted)",
-               "end-effector (wrist-centre) errors of the MIMO and the SISO-based controller", switch_line=True),
-    FigureSpec("fig12", "case3b", *_3B_M, _ee_mm, AXES, EE,
-               "Fig. 12 - MIMO MRAFSC end-effector errors, case 3B: 10 kg (solid) / none (dotted)",
-               "MIMO end-effector errors with and without the 10 kg payload (0-6 s as the paper; y axes "
-               "shared with Fig. 13)", t_range=(0.0, 6.0), y_group="3b"),
-    FigureSpec("fig13", "case3b", *_3B_S, _ee_mm, AXES, EE,
-               "Fig. 13 - SISO-based end-effector errors, case 3B: 10 kg (solid) / none (dotted)",
-               "SISO-based end-effector errors with and without the 10 kg payload (0-3 s as the paper; y axes "
-               "shared with Fig. 12)", t_range=(0.0, 3.0), y_group="3b"),
-    FigureSpec("fig07_long", "case2", *_EM_NP, _theta_per_joint, JOINTS, _TH,
-               "Fig. 7, long horizon - consequents per joint, case 2 (projection off): e-mod on / off",
-               "per-joint consequent histories over the long horizon, projection off", source="long_horizon",
-               options={"ylim_after": None}),
-    FigureSpec("fig08_long", "case2", *_EM_P, _deg_err, JOINTS, ERR,
-               "Fig. 8, long horizon - joint errors, case 2 (projection on): e-mod on / off",
-               "joint errors with and without e-modification over the long horizon", source="long_horizon"),
-    FigureSpec("fig09_long", "case2", *_EM_P, _volts, JOINTS, VOLTS,
-               "Fig. 9, long horizon - control voltages, case 2 (projection on): e-mod on / off",
-               "control voltages with and without e-modification over the long horizon", source="long_horizon"),
+    FigureSpec(
+        "fig05",
+        "case1",
+        *_BL,
+        _deg_err,
+        JOINTS,
+        ERR,
+        "Fig. 5 - joint errors, case 1: boundary layer on (solid) / off (dotted)",
+        "joint errors with and without the boundary layer",
+    ),
+    FigureSpec(
+        "fig06",
+        "case1",
+        *_BL,
+        _volts,
+        JOINTS,
+        VOLTS,
+        "Fig. 6 - control voltages, case 1: boundary layer on (solid) / off (dotted)",
+        "control voltages with and without the boundary layer",
+    ),
+    FigureSpec(
+        "fig07",
+        "case2",
+        *_EM_NP,
+        _theta_per_joint,
+        JOINTS,
+        _TH,
+        "Fig. 7 - consequents per joint, case 2 (projection off): e-mod on (solid) / off (dotted)",
+        "per-joint consequent histories (norm of each joint's 27 consequents), projection off",
+        options={"ylim_after": None},
+    ),
+    FigureSpec(
+        "fig08",
+        "case2",
+        *_EM_P,
+        _deg_err,
+        JOINTS,
+        ERR,
+        "Fig. 8 - joint errors, case 2 (projection on): e-mod on (solid) / off (dotted)",
+        "joint errors with and without e-modification, projection on",
+    ),
+    FigureSpec(
+        "fig09",
+        "case2",
+        *_EM_P,
+        _volts,
+        JOINTS,
+        VOLTS,
+        "Fig. 9 - control voltages, case 2 (projection on): e-mod on (solid) / off (dotted)",
+        "control voltages with and without e-modification, projection on",
+    ),
+    FigureSpec(
+        "fig10",
+        "case3a",
+        *_3A,
+        _deg_err,
+        JOINTS,
+        ERR,
+        "Fig. 10 - joint errors, case 3A: speed doubles at the dashed line",
+        "joint errors of the MIMO and the SISO-based controller, speed doubled at 8 s",
+        switch_line=True,
+    ),
+    FigureSpec(
+        "fig11",
+        "case3a",
+        *_3A,
+        _ee_mm,
+        AXES,
+        EE,
+        "Fig. 11 - end-effector errors, case 3A: MIMO (solid) / SISO (dotted)",
+        "end-effector (wrist-centre) errors of the MIMO and the SISO-based controller",
+        switch_line=True,
+    ),
+    FigureSpec(
+        "fig12",
+        "case3b",
+        *_3B_M,
+        _ee_mm,
+        AXES,
+        EE,
+        "Fig. 12 - MIMO MRAFSC end-effector errors, case 3B: 10 kg (solid) / none (dotted)",
+        "MIMO end-effector errors with and without the 10 kg payload (0-6 s as the paper; y axes shared with Fig. 13)",
+        t_range=(0.0, 6.0),
+        y_group="3b",
+    ),
+    FigureSpec(
+        "fig13",
+        "case3b",
+        *_3B_S,
+        _ee_mm,
+        AXES,
+        EE,
+        "Fig. 13 - SISO-based end-effector errors, case 3B: 10 kg (solid) / none (dotted)",
+        "SISO-based end-effector errors with and without the 10 kg payload (0-3 s as the paper; y axes "
+        "shared with Fig. 12)",
+        t_range=(0.0, 3.0),
+        y_group="3b",
+    ),
+    FigureSpec(
+        "fig07_long",
+        "case2",
+        *_EM_NP,
+        _theta_per_joint,
+        JOINTS,
+        _TH,
+        "Fig. 7, long horizon - consequents per joint, case 2 (projection off): e-mod on / off",
+        "per-joint consequent histories over the long horizon, projection off",
+        source="long_horizon",
+        options={"ylim_after": None},
+    ),
+    FigureSpec(
+        "fig08_long",
+        "case2",
+        *_EM_P,
+        _deg_err,
+        JOINTS,
+        ERR,
+        "Fig. 8, long horizon - joint errors, case 2 (projection on): e-mod on / off",
+        "joint errors with and without e-modification over the long horizon",
+        source="long_horizon",
+    ),
+    FigureSpec(
+        "fig09_long",
+        "case2",
+        *_EM_P,
+        _volts,
+        JOINTS,
+        VOLTS,
+        "Fig. 9, long horizon - control voltages, case 2 (projection on): e-mod on / off",
+        "control voltages with and without e-modification over the long horizon",
+        source="long_horizon",
+    ),
 )
 FIGURES = tuple(spec.name for spec in FIGURE_SPECS)
 _BY_NAME = {s.name: s for s in FIGURE_SPECS}
@@ -178,12 +270,13 @@ def make_figures(
     for spec in FIGURE_SPECS:
         ser = drawn[spec.name]
         if spec.y_group and ser is not None:
-            lim = panel_limits(ser, len(spec.panels), t_range=spec.t_range,
-                               ylim_after=spec.options.get("ylim_after", 1.0))
+            lim = panel_limits(
+                ser, len(spec.panels), t_range=spec.t_range, ylim_after=spec.options.get("ylim_after", 1.0)
+            )
             old = groups.get(spec.y_group)
-            groups[spec.y_group] = lim if old is None else [
-                (min(a[0], b[0]), max(a[1], b[1])) for a, b in zip(old, lim, strict=True)
-            ]
+            groups[spec.y_group] = (
+                lim if old is None else [(min(a[0], b[0]), max(a[1], b[1])) for a, b in zip(old, lim, strict=True)]
+            )
     paths: list[Path] = []
     for spec in FIGURE_SPECS:
         ser = drawn[spec.name]

@@ -116,14 +116,21 @@ def plot_panels(
     clipped = False
     fig = Figure(figsize=(7.5, 1.9 * k + 1.0))
     axes = fig.subplots(k, 1, sharex=True, squeeze=False)
-    lims = list(ylims) if ylims is not None else (
-        panel_limits(series, k, t_range=t_range, ylim_after=ylim_after)
-        if yscale == "linear" and ylim_after is not None else None
+    lims = (
+        list(ylims)
+        if ylims is not None
+        else (
+            panel_limits(series, k, t_range=t_range, ylim_after=ylim_after)
+            if yscale == "linear" and ylim_after is not None
+            else None
+        )
     )
     masks = [_window(s, t_range) for s in series]
     # the busiest series of the whole figure (total variation summed over its panels) goes underneath
-    tv = [float(np.nansum(np.abs(np.diff(s.y[m], axis=0)))) if np.count_nonzero(m) > 1 else 0.0
-          for s, m in zip(series, masks, strict=True)]
+    tv = [
+        float(np.nansum(np.abs(np.diff(s.y[m], axis=0)))) if np.count_nonzero(m) > 1 else 0.0
+        for s, m in zip(series, masks, strict=True)
+    ]
     busiest = int(np.argmax(tv)) if len(series) > 1 and max(tv) > 1.5 * min(tv) else -1
     for i, ax in enumerate(axes[:, 0]):
         for j, s in enumerate(series):
@@ -152,7 +159,8 @@ def plot_panels(
     fig.suptitle(title, fontsize=10)
     if clipped:
         extra = (
-            "y axes shared with the companion figure; some data runs off scale" if ylims is not None
+            "y axes shared with the companion figure; some data runs off scale"
+            if ylims is not None
             else f"y axes scaled to t >= {ylim_after:g} s; the start-up transient runs off scale"
         )
         note = f"{note}; {extra}" if note else extra

@@ -65,12 +65,18 @@ CLAIM_CASES: dict[str, tuple[str, ...]] = {
     "erratum_P11_range": (),
 }
 _LAYER = ("boundary_layer_chattering", "boundary_layer_cost", "guaranteed_bound")
-_CASE12 = ("boundary_layer_chattering", "boundary_layer_cost", "fig5_accuracy", "guaranteed_bound",
-           "emod_bounded", "emod_tracking")
+_CASE12 = (
+    "boundary_layer_chattering",
+    "boundary_layer_cost",
+    "fig5_accuracy",
+    "guaranteed_bound",
+    "emod_bounded",
+    "emod_tracking",
+)
 
 #: Learning-rate multipliers tried by :func:`tune_law` (quarter decades from 0.32 to 31.6).
 TUNE_GRID: tuple[float, ...] = tuple(float(10.0 ** (e / 4)) for e in range(-2, 7))
-TUNE_GRID_QUICK: tuple[float, ...] = (1.0, 10.0 ** 0.5, 10.0)
+TUNE_GRID_QUICK: tuple[float, ...] = (1.0, 10.0**0.5, 10.0)
 #: Largest fraction of a joint's command power above 20 Hz that does not count as chattering.
 CHATTER_HF = 0.1
 
@@ -119,8 +125,13 @@ READINGS: tuple[Reading, ...] = (
     Reading("saturated", "law saturated (eta w sat(s/Phi))", law="saturated"),
     Reading("gradient", "law gradient (Eq. 26)", law="gradient", excluded=_LAYER),
     Reading("deadzone", "law deadzone", law="deadzone"),
-    Reading("relay", "law saturated, without = relay (Phi -> 0)", law="saturated", without="relay",
-            claims=("boundary_layer_chattering", "boundary_layer_cost")),
+    Reading(
+        "relay",
+        "law saturated, without = relay (Phi -> 0)",
+        law="saturated",
+        without="relay",
+        claims=("boundary_layer_chattering", "boundary_layer_cost"),
+    ),
     Reading("friction_half", "friction halved", plant={"friction_scale": 0.5}),
     Reading("friction_off", "friction off", plant={"friction": False}),
     Reading("fastest", "fastest feasible speed", speed="fastest"),
@@ -190,9 +201,13 @@ def tune_law(
     hist: list[list[float]] = []
     for k in TUNE_GRID_QUICK if quick else TUNE_GRID:
         d = scenario_dict(
-            case1, "with_layer", quick=False,
-            extra={"controller": {"law": law, "eta": (k * eta0).tolist()},
-                   "simulation": {"duration": float(t1), "transient": float(t0)}},
+            case1,
+            "with_layer",
+            quick=False,
+            extra={
+                "controller": {"law": law, "eta": (k * eta0).tolist()},
+                "simulation": {"duration": float(t1), "transient": float(t0)},
+            },
         )
         m = run(d)
         if m is None:

@@ -74,10 +74,13 @@ def claim_emod_bounded(
     return Claim(
         "emod_bounded",
         "With e-modification the consequents stay bounded; without it they drift (Fig. 7).",
-        "drift of ||theta||_F over the second half of the run, projection off (1/s): "
-        "without / max(|with|, 1e-4)",
-        {"drift_with_emod": drift_with, "drift_without_emod": drift_without, "ratio": r,
-         "diverged_without": diverged_without},
+        "drift of ||theta||_F over the second half of the run, projection off (1/s): without / max(|with|, 1e-4)",
+        {
+            "drift_with_emod": drift_with,
+            "drift_without_emod": drift_without,
+            "ratio": r,
+            "diverged_without": diverged_without,
+        },
         "reproduced if ratio >= 5, partly if >= 1",
         verdict(r, reproduced=5.0, partly=1.0),
         detail,
@@ -149,8 +152,7 @@ def claim_payload(r_mimo: float, r_siso: float, hf_max: dict[str, float] | None 
     return [
         Claim(
             "mimo_payload_vs_siso",
-            "Under a 10 kg payload the SISO-based controller degrades more than the MIMO "
-            "MRAFSC (Figs. 12, 13).",
+            "Under a 10 kg payload the SISO-based controller degrades more than the MIMO MRAFSC (Figs. 12, 13).",
             "payload degradation r = end-effector RMS with / without 10 kg; ratio r_siso / r_mimo",
             {"r_mimo": r_mimo, "r_siso": r_siso, "ratio": r, **{f"hf_{k}": v for k, v in hf_max.items()}},
             "reproduced if ratio >= 1.5, partly if >= 1.1, and no compared run chatters",
@@ -317,8 +319,10 @@ def compute_claims(
     meta1 = case1.meta if case1 is not None else {}
     w1 = m1.get("with_layer", {})
     claims.append(
-        claim_accuracy(float(np.max(w1["max_error_deg"])) if "max_error_deg" in w1 else _NAN,
-                       meta1.get("time_scale") if time_scale is None else round(float(time_scale), 3))
+        claim_accuracy(
+            float(np.max(w1["max_error_deg"])) if "max_error_deg" in w1 else _NAN,
+            meta1.get("time_scale") if time_scale is None else round(float(time_scale), 3),
+        )
     )
     if "max_model_error_deg" in w1 and case1 is not None:
         from ..theory import certify
@@ -354,8 +358,13 @@ def _sep(n: int) -> str:
     return "|" + "---|" * n
 
 
-_SHORT = {"reproduced": "yes", "partly": "partly", "not reproduced": "no", "confirmed": "confirmed",
-          "not confirmed": "not confirmed"}
+_SHORT = {
+    "reproduced": "yes",
+    "partly": "partly",
+    "not reproduced": "no",
+    "confirmed": "confirmed",
+    "not confirmed": "not confirmed",
+}
 
 #: Where the deviations are documented (relative to the repository root).
 DEVIATIONS = "docs/deviations.md"
@@ -442,8 +451,9 @@ def _markdown(summary: dict[str, Any], claims: list[Claim], figs: list[Path]) ->
     L.append(_row("id", "claim", "metric", "values", "threshold", "verdict", "robust"))
     L.append(_sep(7))
     for c in ordinary:
-        L.append(_row(c.id, c.claim, c.metric, _fmt(c.values), c.threshold, f"**{c.verdict}**",
-                      "yes" if c.robust else "no"))
+        L.append(
+            _row(c.id, c.claim, c.metric, _fmt(c.values), c.threshold, f"**{c.verdict}**", "yes" if c.robust else "no")
+        )
     L.append("")
     L.append("### Why a claim is not, or only partly, reproduced (computed from the readings)\n")
     for c in ordinary:
@@ -453,50 +463,85 @@ def _markdown(summary: dict[str, Any], claims: list[Claim], figs: list[Path]) ->
         if c.detail:
             L.append(f"- *{c.id}*, note: {c.detail}")
     L.append("\n## Errata\n")
-    L.append("A printed statement the reproduction finds wrong; *confirmed* means the computation agrees that it "
-             "is wrong.\n")
+    L.append(
+        "A printed statement the reproduction finds wrong; *confirmed* means the computation agrees that it is wrong.\n"
+    )
     L.append(_row("id", "erratum", "metric", "values", "threshold", "verdict", "robust"))
     L.append(_sep(7))
     for c in errata:
-        L.append(_row(c.id, c.claim, c.metric, _fmt(c.values), c.threshold, f"**{c.verdict}**",
-                      "yes" if c.robust else "no"))
+        L.append(
+            _row(c.id, c.claim, c.metric, _fmt(c.values), c.threshold, f"**{c.verdict}**", "yes" if c.robust else "no")
+        )
     L.append("")
     for c in errata:
         if c.detail:
             L.append(f"- *{c.id}*: {c.detail}")
     L.append("\n## Verdict matrix (claims x readings)\n")
-    L.append("yes = reproduced, partly, no = not reproduced; errata: confirmed / not confirmed; n/a = the reading "
-             "does not apply (e.g. the layer claims under Eq. 26, which has no layer). Column 1 is the headline.\n")
+    L.append(
+        "yes = reproduced, partly, no = not reproduced; errata: confirmed / not confirmed; n/a = the reading "
+        "does not apply (e.g. the layer claims under Eq. 26, which has no layer). Column 1 is the headline.\n"
+    )
     L.append(_row("claim", *[r["name"] for r in readings], "robust"))
     L.append(_sep(len(readings) + 2))
     for c in claims:
         by = {r["reading"]: r["verdict"] for r in c.readings}
-        L.append(_row(c.id, *[_SHORT.get(by.get(r["name"], ""), "n/a") for r in readings],
-                      "yes" if c.robust else "no"))
+        L.append(_row(c.id, *[_SHORT.get(by.get(r["name"], ""), "n/a") for r in readings], "yes" if c.robust else "no"))
     L.append("\n## Readings\n")
     laws = summary.get("laws", {})
     speeds = summary.get("speeds", {})
-    L.append(_row("reading", "what it is", "law", "eta multiplier k", "without layer", "plant / controller",
-                  "speed", "horizon"))
+    L.append(
+        _row(
+            "reading",
+            "what it is",
+            "law",
+            "eta multiplier k",
+            "without layer",
+            "plant / controller",
+            "speed",
+            "horizon",
+        )
+    )
     L.append(_sep(8))
     for r in readings:
         k = laws.get(r["law"], {}).get("multiplier", float("nan"))
         cond = _fmt({**r["plant"], **r["controller"]}) or "as shipped"
-        L.append(_row(r["name"], r["label"], r["law"], f"{k:.3g}", "Eq. 26" if r["without"] == "without_layer"
-                      else r["without"], cond, r["speed"], r["horizon"]))
+        L.append(
+            _row(
+                r["name"],
+                r["label"],
+                r["law"],
+                f"{k:.3g}",
+                "Eq. 26" if r["without"] == "without_layer" else r["without"],
+                cond,
+                r["speed"],
+                r["horizon"],
+            )
+        )
     if laws:
         first = next(iter(laws.values()))
-        L.append(f"\n**Tuning protocol (the same for every law):** {first['protocol']}. Grid results "
-                 "(k: RMS error in deg / largest fraction of command power above 20 Hz):\n")
+        L.append(
+            f"\n**Tuning protocol (the same for every law):** {first['protocol']}. Grid results "
+            "(k: RMS error in deg / largest fraction of command power above 20 Hz):\n"
+        )
         L.append(_row("law", "chosen k", "eta (1/s)", "RMS error (deg)", "power > 20 Hz", "grid"))
         L.append(_sep(6))
         for law, t in laws.items():
             grid = ", ".join(f"{h[0]:.3g}: {h[1]:.3g}/{h[2]:.2f}" for h in t["history"])
-            L.append(_row(law, f"{t['multiplier']:.3g}" + ("" if t["feasible"] else " (every k chatters)"),
-                          _fmt(t["eta"]), f"{t['rms_deg']:.3g}", f"{t['hf_max']:.3f}", grid))
+            L.append(
+                _row(
+                    law,
+                    f"{t['multiplier']:.3g}" + ("" if t["feasible"] else " (every k chatters)"),
+                    _fmt(t["eta"]),
+                    f"{t['rms_deg']:.3g}",
+                    f"{t['hf_max']:.3f}",
+                    grid,
+                )
+            )
     if speeds:
-        L.append("\n**Fastest feasible speed** (peak torque of the motion, inverse dynamics with friction and "
-                 "payload, at most the drives' limits; bisection between the shipped and the printed speed):\n")
+        L.append(
+            "\n**Fastest feasible speed** (peak torque of the motion, inverse dynamics with friction and "
+            "payload, at most the drives' limits; bisection between the shipped and the printed speed):\n"
+        )
         L.append(_row("case", "shipped scale", "fastest scale", "peak torque / limit"))
         L.append(_sep(4))
         for name, sp in speeds.items():
@@ -509,20 +554,48 @@ def _markdown(summary: dict[str, Any], claims: list[Claim], figs: list[Path]) ->
     L.append(_row("case", "printed omega (rad/s)", "time scale", "home pose (rad)", "description"))
     L.append(_sep(5))
     for name, meta in summary["cases"].items():
-        L.append(_row(name, meta.get("paper_omega", ""), meta.get("time_scale", ""), _fmt(meta.get("home", "")),
-                      meta.get("description", "")))
+        L.append(
+            _row(
+                name,
+                meta.get("paper_omega", ""),
+                meta.get("time_scale", ""),
+                _fmt(meta.get("home", "")),
+                meta.get("description", ""),
+            )
+        )
     L.append("\n## Runs (headline reading)\n")
-    L.append(_row("case", "variant", "RMS error (deg)", "max error (deg)", "EE RMS (mm)", "chattering TV (V/s)",
-                  "saturation", "max theta", "torque needed / limit"))
+    L.append(
+        _row(
+            "case",
+            "variant",
+            "RMS error (deg)",
+            "max error (deg)",
+            "EE RMS (mm)",
+            "chattering TV (V/s)",
+            "saturation",
+            "max theta",
+            "torque needed / limit",
+        )
+    )
     L.append(_sep(9))
     for case, vs in summary["metrics"].items():
         for v, m in vs.items():
             if "diverged" in m:
                 L.append(_row(case, v, f"diverged: {m['diverged']}", "", "", "", "", "", ""))
                 continue
-            L.append(_row(case, v, _fmt(m["rms_error_deg"]), _fmt(m["max_error_deg"]), _fmt(m["ee_rms_error_mm"]),
-                          _fmt(m["chattering_tv"]), f"{m['saturation_fraction']:.3f}", f"{m['theta_max_abs']:.3g}",
-                          _fmt(m.get("feasibility_ratio", ""))))
+            L.append(
+                _row(
+                    case,
+                    v,
+                    _fmt(m["rms_error_deg"]),
+                    _fmt(m["max_error_deg"]),
+                    _fmt(m["ee_rms_error_mm"]),
+                    _fmt(m["chattering_tv"]),
+                    f"{m['saturation_fraction']:.3f}",
+                    f"{m['theta_max_abs']:.3g}",
+                    _fmt(m.get("feasibility_ratio", "")),
+                )
+            )
     t = summary.get("tuning_case3a") or {}
     if "siso_history" in t:
         L.append(
@@ -530,9 +603,7 @@ def _markdown(summary: dict[str, Any], claims: list[Claim], figs: list[Path]) ->
             f"SISO-based {t['siso_eta_multiplier']:.4g} (error {t['siso_error']:.4g} mm), MIMO "
             f"{t['mimo_eta_multiplier']:.4g} (error {t['mimo_error']:.4g} mm); the {t['tuned']} controller was "
             f"tuned to the other's error (mismatch {100 * t['mismatch']:.1f} %). The same multipliers are used in "
-            "case 3B. Scan: "
-            + ", ".join(f"SISO k = {k:.3g}: {e:.3g} mm" for k, e in t["siso_history"])
-            + ".\n"
+            "case 3B. Scan: " + ", ".join(f"SISO k = {k:.3g}: {e:.3g} mm" for k, e in t["siso_history"]) + ".\n"
         )
     L.append("## Baselines (same plant, drives, encoders)\n")
     L.append(
@@ -547,8 +618,16 @@ def _markdown(summary: dict[str, Any], claims: list[Claim], figs: list[Path]) ->
         if "diverged" in r:
             L.append(_row(r["case"], r["label"], f"diverged: {r['diverged']}", "", "", ""))
             continue
-        L.append(_row(r["case"], r["label"], _fmt(r["rms_error_deg"]), _fmt(r["ee_rms_error_mm"]),
-                      _fmt(r["chattering_tv"]), f"{r['saturation_fraction']:.3f}"))
+        L.append(
+            _row(
+                r["case"],
+                r["label"],
+                _fmt(r["rms_error_deg"]),
+                _fmt(r["ee_rms_error_mm"]),
+                _fmt(r["chattering_tv"]),
+                f"{r['saturation_fraction']:.3f}",
+            )
+        )
     if summary.get("as_printed"):
         L.append("\n## As printed (infeasible on the PUMA 560)\n")
         for r in summary["as_printed"]:
@@ -567,9 +646,11 @@ def _markdown(summary: dict[str, Any], claims: list[Claim], figs: list[Path]) ->
         if p.suffix == ".gif":
             L.append("\n## Animation\n")
             L.append(f"![{p.stem}]({p.name})\n")
-            L.append(f"*{p.stem}*: the arm (stick figure from the forward kinematics) following its reference, "
-                     "desired end-effector path dashed, actual solid, and the end-effector error in mm below "
-                     "(`mrafsc animate` draws any saved run).\n")
+            L.append(
+                f"*{p.stem}*: the arm (stick figure from the forward kinematics) following its reference, "
+                "desired end-effector path dashed, actual solid, and the end-effector error in mm below "
+                "(`mrafsc animate` draws any saved run).\n"
+            )
     return "\n".join(L) + "\n"
 
 
@@ -607,8 +688,15 @@ def _inline(text: str) -> str:
     return out
 
 
-_CELL_CLASS = {"yes": "ok", "reproduced": "ok", "confirmed": "ok", "partly": "part", "no": "bad",
-               "not reproduced": "bad", "not confirmed": "bad"}
+_CELL_CLASS = {
+    "yes": "ok",
+    "reproduced": "ok",
+    "confirmed": "ok",
+    "partly": "part",
+    "no": "bad",
+    "not reproduced": "bad",
+    "not confirmed": "bad",
+}
 
 
 def _td(cell: str) -> str:

@@ -36,6 +36,7 @@ from .variants import QUICK, Case, load_case, scenario_dict
 
 __all__ = ["reproduce", "load_case", "run_variant", "tune_to_equal_error", "evaluate_reading", "QUICK"]
 
+
 def run_variant(
     case: Case,
     variant: str,
@@ -162,7 +163,6 @@ def _save_run(
         res.save(folder / "result.npz")
 
 
-
 CASE_NAMES = ("case1", "case2", "case3a", "case3b")
 
 
@@ -251,8 +251,9 @@ def evaluate_reading(
             o = merge(o, {"simulation": {"duration": dur}})
         return o
 
-    def run(case: str, variant: str, extra: dict[str, Any] | None = None, *, save: bool = True,
-            as_name: str | None = None) -> SimulationResult | None:
+    def run(
+        case: str, variant: str, extra: dict[str, Any] | None = None, *, save: bool = True, as_name: str | None = None
+    ) -> SimulationResult | None:
         c = cases[case]
         d = scenario_dict(c, variant, quick=quick, under=under(c), extra=merge(condition(c), extra or {}))
         if keep and case == "case2":
@@ -278,8 +279,12 @@ def evaluate_reading(
         for v in cases["case2"].variants:
             run("case2", v)
 
-    tuning: dict[str, Any] = {"window_s": [2.0, 8.0], "siso_eta_multiplier": _NAN, "mimo_eta_multiplier": _NAN,
-                              "mismatch": _NAN}
+    tuning: dict[str, Any] = {
+        "window_s": [2.0, 8.0],
+        "siso_eta_multiplier": _NAN,
+        "mimo_eta_multiplier": _NAN,
+        "mismatch": _NAN,
+    }
     c3 = cases["case3a"]
     switch = float(c3.base["trajectory"]["switch_time"])
     dur = float(QUICK["case3a"][0] if quick else c3.base["simulation"]["duration"])
@@ -320,20 +325,30 @@ def evaluate_reading(
         # Eq. (27) as printed, on case 1 (a short run: it runs away)
         c1 = cases["case1"]
         d = scenario_dict(
-            c1, "with_layer", quick=True, under=under(c1),
-            extra=merge(condition(c1), {"controller": {"law": "printed"},
-                                        "simulation": {"duration": 3.0, "transient": 1.0}}),
+            c1,
+            "with_layer",
+            quick=True,
+            under=under(c1),
+            extra=merge(
+                condition(c1), {"controller": {"law": "printed"}, "simulation": {"duration": 3.0, "transient": 1.0}}
+            ),
         )
         m = runs.metrics(d, f"{r.name}/case1/printed-law")
         printed = {"diverged": "the run diverged (non-finite state)"} if m is None else m
 
     c1 = cases["case1"]
     ts = speeds["case1"]["time_scale"] if r.speed == "fastest" else c1.meta.get("time_scale")
-    claims = compute_claims(results, metrics, tuning=tuning, printed=printed, switch=switch, duration=dur,
-                            case1=c1, time_scale=ts)
+    claims = compute_claims(
+        results, metrics, tuning=tuning, printed=printed, switch=switch, duration=dur, case1=c1, time_scale=ts
+    )
     claims = [c for c in claims if c.id in ids]
-    return {"claims": claims, "results": results if keep else {}, "metrics": metrics, "tuning_case3a": tuning,
-            "printed": printed}
+    return {
+        "claims": claims,
+        "results": results if keep else {},
+        "metrics": metrics,
+        "tuning_case3a": tuning,
+        "printed": printed,
+    }
 
 
 _NAN = float("nan")
@@ -344,9 +359,7 @@ def _peak_ratio(d: dict[str, Any]) -> float:
     return float(np.max(rep.get("feasibility_ratio", [np.nan])))
 
 
-def reproduce(
-    out: Path, *, quick: bool = False, as_printed: bool = False, progress: bool = True
-) -> dict[str, Any]:
+def reproduce(out: Path, *, quick: bool = False, as_printed: bool = False, progress: bool = True) -> dict[str, Any]:
     """Run everything under every reading and write the report.
 
     Returns a summary dictionary (also in ``summary.json``).
@@ -367,8 +380,10 @@ def reproduce(
 
     # 1. every law's learning rates by the one protocol
     t_phase = time.perf_counter()
-    laws = {law: tune_law(cases["case1"], law, quick=quick, run=lambda d, law=law: runs.metrics(d, f"tune/{law}"))
-            for law in laws_needed}
+    laws = {
+        law: tune_law(cases["case1"], law, quick=quick, run=lambda d, law=law: runs.metrics(d, f"tune/{law}"))
+        for law in laws_needed
+    }
     timing = {"tune_laws_s": time.perf_counter() - t_phase}
 
     # 2. the fastest feasible speed of each case's motion (only if a reading uses it)
@@ -391,8 +406,15 @@ def reproduce(
     head: dict[str, Any] = {}
     kept: dict[str, dict[str, Any]] = {}
     for r in READINGS:
-        ev = evaluate_reading(r, cases, laws=laws, speeds=speeds, runs=runs,
-                              keep=r is HEADLINE or r.name == "long_horizon", headline=r is HEADLINE)
+        ev = evaluate_reading(
+            r,
+            cases,
+            laws=laws,
+            speeds=speeds,
+            runs=runs,
+            keep=r is HEADLINE or r.name == "long_horizon",
+            headline=r is HEADLINE,
+        )
         by_reading[r.name] = ev["claims"]
         if r is HEADLINE:
             head = ev
@@ -424,8 +446,11 @@ def reproduce(
     claims = combine_readings(by_reading, READINGS, headline=HEADLINE.name)
     t_phase = time.perf_counter()
     figs = figures.make_figures(
-        kept.get(HEADLINE.name, {}), out, switch=float(cases["case3a"].base["trajectory"]["switch_time"]),
-        cases={n: c.meta for n, c in cases.items()}, long=kept.get("long_horizon", {}),
+        kept.get(HEADLINE.name, {}),
+        out,
+        switch=float(cases["case3a"].base["trajectory"]["switch_time"]),
+        cases={n: c.meta for n, c in cases.items()},
+        long=kept.get("long_horizon", {}),
     )
     timing["figures_s"] = time.perf_counter() - t_phase
     # one animation of case 1: the headline run with the boundary layer
@@ -435,8 +460,17 @@ def reproduce(
         from ..viz.animate import animate_result
 
         plant = scenario_from_dict(run1.meta["config"]).plant
-        figs.append(animate_result(run1, plant, out / "case1.gif", fps=8.0 if quick else 12.0, size=(640, 360),
-                                   dpi=80.0, title="case 1, with boundary layer (headline reading)"))
+        figs.append(
+            animate_result(
+                run1,
+                plant,
+                out / "case1.gif",
+                fps=8.0 if quick else 12.0,
+                size=(640, 360),
+                dpi=80.0,
+                title="case 1, with boundary layer (headline reading)",
+            )
+        )
     timing["animation_s"] = time.perf_counter() - t_phase
     wall = time.perf_counter() - start
     summary = {
@@ -448,8 +482,16 @@ def reproduce(
         "laws": laws,
         "speeds": speeds,
         "readings": [
-            {"name": r.name, "label": r.label, "law": r.law, "without": r.without, "plant": r.plant,
-             "controller": r.controller, "speed": r.speed, "horizon": r.horizon}
+            {
+                "name": r.name,
+                "label": r.label,
+                "law": r.law,
+                "without": r.without,
+                "plant": r.plant,
+                "controller": r.controller,
+                "speed": r.speed,
+                "horizon": r.horizon,
+            }
             for r in READINGS
         ],
         "headline": HEADLINE.name,

@@ -60,8 +60,14 @@ def feasibility_of(scenario: Any) -> dict[str, Any]:
     return out
 
 
-def run_scenario_to_dir(path: str | Path, out: Path, *, quick: bool = False,
-                        overrides: dict[str, Any] | None = None, engine: str | None = None) -> dict[str, Any]:
+def run_scenario_to_dir(
+    path: str | Path,
+    out: Path,
+    *,
+    quick: bool = False,
+    overrides: dict[str, Any] | None = None,
+    engine: str | None = None,
+) -> dict[str, Any]:
     """Run one scenario file, write ``out/metrics.json`` and ``out/result.npz`` (+ ``result.json``).
 
     ``engine`` overrides the scenario's ``[simulation] engine``; ``metrics.json`` records the engine

@@ -41,6 +41,7 @@ def clear_caches() -> None:
     rigid_body.clear_urdf_caches()
     puma560._DRIVES_CACHE.clear()
 
+
 __all__ = [
     "Arm",
     "BACKLASH_CLOSING_TIME",

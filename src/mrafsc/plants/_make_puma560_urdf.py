@@ -141,8 +141,7 @@ def make_urdf(robot=None) -> str:
     table = ["      j      d [m]       a [m]   alpha [rad]  offset [rad]   qlim [rad]"]
     for i, L in enumerate(robot.links, start=1):
         table.append(
-            f"      {i}  {L.d: .6f}  {L.a: .6f}  {L.alpha: .6f}  {L.offset: .6f}"
-            f"  [{L.qlim[0]: .6f}, {L.qlim[1]: .6f}]"
+            f"      {i}  {L.d: .6f}  {L.a: .6f}  {L.alpha: .6f}  {L.offset: .6f}  [{L.qlim[0]: .6f}, {L.qlim[1]: .6f}]"
         )
     dh = "\n".join(table)
 
@@ -319,9 +318,7 @@ def make_mjcf(robot=None) -> str:
             raise ValueError(f"make_mjcf writes diagonal link inertias; link {i}'s is not diagonal.")
         moments, fixed = physical_inertia(np.diag(I))
         if fixed:
-            notes.append(
-                f"  link{i}: principal moments {_vec(np.diag(I))} kg m^2 (data) written as {_vec(moments)}"
-            )
+            notes.append(f"  link{i}: principal moments {_vec(np.diag(I))} kg m^2 (data) written as {_vec(moments)}")
         if mass <= 0.0:
             notes.append(f"  link{i}: mass {_f(mass)} kg (data) written as {_f(MJCF_LINK1_MASS)} kg")
             mass = MJCF_LINK1_MASS

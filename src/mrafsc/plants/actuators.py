@@ -4,8 +4,8 @@ The paper's arm has voltage-input servo drives (Chiou & Huang 2004, Sec. 3): the
 output is a voltage ``V`` per joint. Most research arms and other toolboxes' plants take a joint
 torque instead: ``Drives(input="torque")`` is the same drive with the command in N m (gain 1,
 command limit = torque limit), so that the compiled loop runs it unchanged. :class:`Drives`
-maps the command to the torque the drive delivers at the joint and adds the friction of the motor and gears, referred through the gear ratio
-the way Corke's Robotics Toolbox does (P. Corke, *Robotics, Vision and Control*, 2nd ed.,
+maps the command to the torque the drive delivers at the joint and adds the friction of the
+motor and gears, referred through the gear ratio the way Corke's Robotics Toolbox does (P. Corke, *Robotics, Vision and Control*, 2nd ed.,
 Sec. 9.1.2; ``roboticstoolbox.robot.Link.friction``).
 
 Sign convention: :meth:`Drives.friction` returns the *resisting* torque ``F(qd)`` with
@@ -53,6 +53,7 @@ _OWNER = "Drives"
 
 #: What a drive's command is: volts into a torque-mode amplifier, or the joint torque (N m).
 INPUTS = ("voltage", "torque")
+
 
 @kernel
 def drive_torque_into(volts, x, P, out):  # pragma: no cover - compiled
@@ -193,9 +194,7 @@ class Drives:
     def __post_init__(self) -> None:
         G = as_vector(self.gear_ratio, "gear_ratio", owner=_OWNER)
         if np.any(G == 0.0):
-            raise ValueError(
-                f"The 'gear_ratio' parameter of {_OWNER} must be nonzero. Got {fmt_value(G)} instead."
-            )
+            raise ValueError(f"The 'gear_ratio' parameter of {_OWNER} must be nonzero. Got {fmt_value(G)} instead.")
         n = G.shape[0]
         put = object.__setattr__
         put(self, "gear_ratio", G)
@@ -430,9 +429,7 @@ def friction_step_ratio(drives: Drives, mass_matrices: Any, dt: float) -> float:
     from scipy.linalg import eigh
 
     if not isinstance(drives, Drives):
-        raise TypeError(
-            f"The 'drives' parameter of friction_step_ratio must be a Drives. Got {fmt_value(drives)}."
-        )
+        raise TypeError(f"The 'drives' parameter of friction_step_ratio must be a Drives. Got {fmt_value(drives)}.")
     h = check_scalar(dt, "dt", owner="friction_step_ratio", low=0.0, low_inclusive=False)
     n = drives.n_joints
     Ms = np.asarray(mass_matrices, dtype=float)

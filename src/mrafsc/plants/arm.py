@@ -29,7 +29,19 @@ from .rigid_body import PointMass, URDFRigidBody, urdf_effort_limits
 from .robots import resolve_urdf_path
 from .sensors import Encoder
 
-__all__ = ["Arm", "ArmKernel", "arm_derivatives", "arm_derivatives_into", "arm_positions", "arm_rk4", "load_urdf_arm", "default_drives", "build_urdf_rigid_body", "scale_friction", "Disturbance"]
+__all__ = [
+    "Arm",
+    "ArmKernel",
+    "arm_derivatives",
+    "arm_derivatives_into",
+    "arm_positions",
+    "arm_rk4",
+    "load_urdf_arm",
+    "default_drives",
+    "build_urdf_rigid_body",
+    "scale_friction",
+    "Disturbance",
+]
 
 Disturbance = Callable[[float, FloatArray], FloatArray]
 
@@ -188,8 +200,7 @@ class Arm:
     ) -> None:
         if not isinstance(rigid_body, URDFRigidBody):
             raise TypeError(
-                f"The 'rigid_body' parameter of {_OWNER} must be a URDFRigidBody. "
-                f"Got {fmt_value(rigid_body)}."
+                f"The 'rigid_body' parameter of {_OWNER} must be a URDFRigidBody. Got {fmt_value(rigid_body)}."
             )
         if not isinstance(drives, Drives):
             raise TypeError(f"The 'drives' parameter of {_OWNER} must be a Drives. Got {fmt_value(drives)}.")
@@ -200,15 +211,12 @@ class Arm:
                 f"Got {drives.n_joints} instead."
             )
         if payload is not None and not isinstance(payload, PointMass):
-            raise TypeError(
-                f"The 'payload' parameter of {_OWNER} must be a PointMass. Got {fmt_value(payload)}."
-            )
+            raise TypeError(f"The 'payload' parameter of {_OWNER} must be a PointMass. Got {fmt_value(payload)}.")
         t_att = check_scalar(payload_attach_time, "payload_attach_time", owner=_OWNER)
         t_det = _detach_time(payload_detach_time, t_att)
         if disturbance is not None and not callable(disturbance):
             raise TypeError(
-                f"The 'disturbance' parameter of {_OWNER} must be callable(t, x). "
-                f"Got {fmt_value(disturbance)}."
+                f"The 'disturbance' parameter of {_OWNER} must be callable(t, x). Got {fmt_value(disturbance)}."
             )
         self.rigid_body = rigid_body
         self.loaded_body = rigid_body.with_payload(payload) if payload is not None else rigid_body
@@ -224,9 +232,7 @@ class Arm:
         self.torque_limit = drives.torque_limit
         self.q_lower = rigid_body.q_lower
         self.q_upper = rigid_body.q_upper
-        self.counts_per_rev = int(
-            check_scalar(counts_per_rev, "counts_per_rev", owner=_OWNER, low=1, integer=True)
-        )
+        self.counts_per_rev = int(check_scalar(counts_per_rev, "counts_per_rev", owner=_OWNER, low=1, integer=True))
         res = 2.0 * np.pi / (self.counts_per_rev * np.abs(drives.gear_ratio))
         res.setflags(write=False)
         self.encoder_resolution = res
@@ -507,9 +513,7 @@ def default_drives(path: str | Path, joints: Sequence[str], *, voltage_limit: fl
 
 def _check_joints(joints: Any, owner: str) -> tuple[str, ...]:
     if isinstance(joints, str) or not isinstance(joints, Sequence):
-        raise TypeError(
-            f"The 'joints' parameter of {owner} must be a sequence of str. Got {fmt_value(joints)}."
-        )
+        raise TypeError(f"The 'joints' parameter of {owner} must be a sequence of str. Got {fmt_value(joints)}.")
     if len(joints) == 0:
         raise ValueError(f"The 'joints' parameter of {owner} must not be empty.")
     return tuple(joints)
@@ -642,9 +646,7 @@ def load_urdf_arm(
             f"{', '.join(sorted(drive_fields))}; put them in the Drives object."
         )
     drives = scale_friction(drives, friction_scale, owner="load_urdf_arm")
-    body = build_urdf_rigid_body(
-        path, joints, drives, locked_pose=locked_pose, ee_frame=ee_frame, gravity=gravity
-    )
+    body = build_urdf_rigid_body(path, joints, drives, locked_pose=locked_pose, ee_frame=ee_frame, gravity=gravity)
     payload = _payload_from(payload, payload_mass, payload_offset, payload_frame or body.ee_frame, "load_urdf_arm")
     return Arm(
         body,
@@ -664,9 +666,7 @@ def scale_friction(drives: Drives, friction_scale: float, *, owner: str = "scale
     return drives.scaled_friction(k)
 
 
-def _payload_from(
-    payload: PointMass | None, mass: Any, offset: Any, frame: str, owner: str
-) -> PointMass | None:
+def _payload_from(payload: PointMass | None, mass: Any, offset: Any, frame: str, owner: str) -> PointMass | None:
     m = check_scalar(mass, "payload_mass", owner=owner, low=0.0)
     if payload is not None:
         if m > 0.0:

@@ -29,16 +29,20 @@ def _vector(plant: Any, name: str, value: Any, n: int, *, positive: bool = False
     try:
         arr = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError):
-        raise _fail(plant, f"attribute {name!r} must be an array of shape ({n},) of numbers. "
-                           f"Got {fmt_value(value)} instead.") from None
+        raise _fail(
+            plant, f"attribute {name!r} must be an array of shape ({n},) of numbers. Got {fmt_value(value)} instead."
+        ) from None
     if arr.ndim == 0 and n == 1:  # a one-joint plant may give a plain number (as the result reads it)
         arr = arr.reshape(1)
     if arr.shape != (n,):
-        raise _fail(plant, f"attribute {name!r} must have shape ({n},) (one value per joint). "
-                           f"Got shape {arr.shape} instead.")
+        raise _fail(
+            plant, f"attribute {name!r} must have shape ({n},) (one value per joint). Got shape {arr.shape} instead."
+        )
     if np.any(np.isnan(arr)) or (positive and not np.all((arr > 0) & np.isfinite(arr))):
-        raise _fail(plant, f"attribute {name!r} must be {'finite and > 0' if positive else 'not NaN'}. "
-                           f"Got {fmt_value(arr)} instead.")
+        raise _fail(
+            plant,
+            f"attribute {name!r} must be {'finite and > 0' if positive else 'not NaN'}. Got {fmt_value(arr)} instead.",
+        )
     return arr
 
 

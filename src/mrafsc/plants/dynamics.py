@@ -37,7 +37,16 @@ from numpy.typing import NDArray
 
 from .._jit import kernel
 
-__all__ = ["ChainData", "FrameData", "extract_chain", "extract_frame", "work_shape", "aba_ws", "aba_inline", "fk_position"]
+__all__ = [
+    "ChainData",
+    "FrameData",
+    "extract_chain",
+    "extract_frame",
+    "work_shape",
+    "aba_ws",
+    "aba_inline",
+    "fk_position",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -118,9 +127,7 @@ def extract_chain(model: pin.Model) -> ChainData:
         )
     n = model.njoints - 1
     if n < 1:
-        raise ValueError(
-            "The 'model' parameter of extract_chain has no joint; a serial arm needs at least one."
-        )
+        raise ValueError("The 'model' parameter of extract_chain has no joint; a serial arm needs at least one.")
     names = list(model.names)
     axes = np.empty((n, 3))
     for i in range(1, model.njoints):
@@ -137,9 +144,7 @@ def extract_chain(model: pin.Model) -> ChainData:
             )
         norm = float(np.linalg.norm(axes[i - 1]))
         if abs(norm - 1.0) > 1e-9:
-            raise ValueError(
-                f"Joint {names[i]!r} (id {i}) has a non-unit axis {axes[i - 1]} (norm {norm!r})."
-            )
+            raise ValueError(f"Joint {names[i]!r} (id {i}) has a non-unit axis {axes[i - 1]} (norm {norm!r}).")
         parent = int(model.parents[i])
         if parent != i - 1:
             raise ValueError(
@@ -152,9 +157,7 @@ def extract_chain(model: pin.Model) -> ChainData:
                 f"Joint {names[i]!r} (id {i}) has idx_q={joint.idx_q}, idx_v={joint.idx_v}; expected {i - 1}."
             )
     if model.nq != n or model.nv != n:
-        raise ValueError(
-            f"The model has nq={model.nq}, nv={model.nv} for {n} joints; expected nq == nv == {n}."
-        )
+        raise ValueError(f"The model has nq={model.nq}, nv={model.nv} for {n} joints; expected nq == nv == {n}.")
     placements = [model.jointPlacements[i] for i in range(1, model.njoints)]
     inertias = [model.inertias[i] for i in range(1, model.njoints)]
     return ChainData(
@@ -189,7 +192,6 @@ def extract_frame(model: pin.Model, frame_name: str) -> FrameData:
     )
 
 
-
 # --------------------------------------------------------------------------------------------
 # Kernels
 # --------------------------------------------------------------------------------------------
@@ -215,14 +217,10 @@ def extract_frame(model: pin.Model, frame_name: str) -> FrameData:
 _W = 68
 
 
-
-
 @kernel
 def work_shape(n):
     """Shape ``(n, 68)`` of the work buffer of the kernels for ``n`` joints."""
     return (n, _W)
-
-
 
 
 @kernel
@@ -241,8 +239,6 @@ def _mm(a, b):
     )
 
 
-
-
 @kernel(inline=True)
 def _joint_rotate(b, ax, ay, az, qi):
     """``b @ rot(axis, qi)`` (Rodrigues) and the axis in ``b``'s parent axes, ``b @ axis``.
@@ -251,8 +247,6 @@ def _joint_rotate(b, ax, ay, az, qi):
     costs ~50 % more compilation; not worth it.)
     """
     return _joint_rotate_sc(b, ax, ay, az, np.sin(qi), np.cos(qi))
-
-
 
 
 @kernel(inline=True)
@@ -281,8 +275,6 @@ def _joint_rotate_sc(b, ax, ay, az, s, c):
     )
 
 
-
-
 @kernel(inline=True)
 def _placement(R, i):
     return (
@@ -296,8 +288,6 @@ def _placement(R, i):
         R[i, 2, 1],
         R[i, 2, 2],
     )
-
-
 
 
 @kernel(inline=True)
@@ -360,8 +350,6 @@ def _kinematics(R, p, axis, mass, com, inertia, q, work):
         work[i, 24] = t10 * o[3] + t11 * o[4] + t12 * o[5] + m * (cc - cy * cy)
         work[i, 25] = t10 * o[6] + t11 * o[7] + t12 * o[8] - m * cy * cz
         work[i, 26] = t20 * o[6] + t21 * o[7] + t22 * o[8] + m * (cc - cz * cz)
-
-
 
 
 @kernel(inline=True)
@@ -526,24 +514,12 @@ def _aba_core(mass, armature, gravity, qd, tau, out_qdd, work):
         cay = work[i, 31]
         caz = work[i, 32]
         j = i - 1
-        work[j, 33] += (
-            work[i, 33] + a00 * clx + a01 * cly + a02 * clz + b00 * cax + b01 * cay + b02 * caz + vlx * u
-        )
-        work[j, 34] += (
-            work[i, 34] + a01 * clx + a11 * cly + a12 * clz + b10 * cax + b11 * cay + b12 * caz + vly * u
-        )
-        work[j, 35] += (
-            work[i, 35] + a02 * clx + a12 * cly + a22 * clz + b20 * cax + b21 * cay + b22 * caz + vlz * u
-        )
-        work[j, 36] += (
-            work[i, 36] + b00 * clx + b10 * cly + b20 * clz + c00 * cax + c01 * cay + c02 * caz + vax * u
-        )
-        work[j, 37] += (
-            work[i, 37] + b01 * clx + b11 * cly + b21 * clz + c01 * cax + c11 * cay + c12 * caz + vay * u
-        )
-        work[j, 38] += (
-            work[i, 38] + b02 * clx + b12 * cly + b22 * clz + c02 * cax + c12 * cay + c22 * caz + vaz * u
-        )
+        work[j, 33] += work[i, 33] + a00 * clx + a01 * cly + a02 * clz + b00 * cax + b01 * cay + b02 * caz + vlx * u
+        work[j, 34] += work[i, 34] + a01 * clx + a11 * cly + a12 * clz + b10 * cax + b11 * cay + b12 * caz + vly * u
+        work[j, 35] += work[i, 35] + a02 * clx + a12 * cly + a22 * clz + b20 * cax + b21 * cay + b22 * caz + vlz * u
+        work[j, 36] += work[i, 36] + b00 * clx + b10 * cly + b20 * clz + c00 * cax + c01 * cay + c02 * caz + vax * u
+        work[j, 37] += work[i, 37] + b01 * clx + b11 * cly + b21 * clz + c01 * cax + c11 * cay + c12 * caz + vay * u
+        work[j, 38] += work[i, 38] + b02 * clx + b12 * cly + b22 * clz + c02 * cax + c12 * cay + c22 * caz + vaz * u
         work[j, 39] += a00
         work[j, 40] += a01
         work[j, 41] += a02
@@ -591,10 +567,11 @@ def _aba_core(mass, armature, gravity, qd, tau, out_qdd, work):
         awz += work[i, 17] * qddi
 
 
-
-
 def _aba(chain, q, qd, tau, out_qdd, work):
-    """Forward dynamics by the articulated-body algorithm with a caller's work buffer (``chain``: :class:`ChainData`)."""
+    """Forward dynamics by the articulated-body algorithm with a caller's work buffer.
+
+    ``chain`` is a :class:`ChainData`; ``out_qdd`` (n,) receives M(q)^-1 (tau - b(q, qd)).
+    """
     R, p, axis, mass, com, inertia, armature, gravity = chain
     _kinematics(R, p, axis, mass, com, inertia, q, work)
     _aba_core(mass, armature, gravity, qd, tau, out_qdd, work)
@@ -615,8 +592,6 @@ aba_ws = kernel(_aba)
 aba_inline = kernel(inline=True)(_renamed(_aba, "aba_inline"))
 
 
-
-
 @kernel(inline=True)
 def _fk_core(R, p, axis, q, frame_joint):
     """World rotation (row-major 9-tuple) and position of joint frame ``frame_joint`` (-1: world)."""
@@ -633,8 +608,6 @@ def _fk_core(R, p, axis, q, frame_joint):
         pz += o[6] * tx + o[7] * ty + o[8] * tz
         o, _, _, _ = _joint_rotate(_mm(o, _placement(R, i)), axis[i, 0], axis[i, 1], axis[i, 2], q[i])
     return o, px, py, pz
-
-
 
 
 @kernel

@@ -113,11 +113,7 @@ class TwoLinkArm:
         m = as_vector(self.masses, "masses", 2, owner=o, low=0.0, low_inclusive=False)
         ln = as_vector(self.lengths, "lengths", 2, owner=o, low=0.0, low_inclusive=False)
         lc = 0.5 * ln if self.com is None else as_vector(self.com, "com", 2, owner=o, low=0.0)
-        inert = (
-            m * ln**2 / 12.0
-            if self.inertias is None
-            else as_vector(self.inertias, "inertias", 2, owner=o, low=0.0)
-        )
+        inert = m * ln**2 / 12.0 if self.inertias is None else as_vector(self.inertias, "inertias", 2, owner=o, low=0.0)
         check_choice(self.input, "input", ("voltage", "torque"), owner=o)
         tau_max = as_vector(self.torque_limit, "torque_limit", 2, owner=o, low=0.0, low_inclusive=False)
         vlim = self.voltage_limit
@@ -136,11 +132,14 @@ class TwoLinkArm:
             "com": lc,
             "inertias": inert,
             "g": check_scalar(self.g, "g", owner=o),
-            "torque_limit": as_vector(
-                self.torque_limit, "torque_limit", 2, owner=o, low=0.0, low_inclusive=False
-            ),
+            "torque_limit": as_vector(self.torque_limit, "torque_limit", 2, owner=o, low=0.0, low_inclusive=False),
             "voltage_limit": as_vector(
-                10.0 if vlim is None else vlim, "voltage_limit", 2, owner=o, low=0.0, low_inclusive=False,
+                10.0 if vlim is None else vlim,
+                "voltage_limit",
+                2,
+                owner=o,
+                low=0.0,
+                low_inclusive=False,
                 broadcast=True,
             ),
             "gear_ratio": as_vector(self.gear_ratio, "gear_ratio", 2, owner=o, low=0.0, low_inclusive=False),

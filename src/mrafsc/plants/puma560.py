@@ -184,9 +184,7 @@ class Puma560(Arm):
         offset = as_vector(payload_offset, "payload_offset", 3, owner=_OWNER)
         pose = as_vector(locked_pose, "locked_pose", len(PUMA560_LOCKED_JOINTS), owner=_OWNER)
         if not isinstance(friction, (bool, np.bool_)):
-            raise TypeError(
-                f"The 'friction' parameter of {_OWNER} must be a bool. Got {fmt_value(friction)}."
-            )
+            raise TypeError(f"The 'friction' parameter of {_OWNER} must be a bool. Got {fmt_value(friction)}.")
         drives = puma560_drives(
             friction=bool(friction),
             coulomb_velocity=coulomb_velocity,

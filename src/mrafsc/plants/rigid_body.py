@@ -57,8 +57,7 @@ class PointMass:
         object.__setattr__(self, "offset", as_vector(self.offset, "offset", 3, owner="PointMass"))
         if not isinstance(self.frame, str) or not self.frame:
             raise TypeError(
-                f"The 'frame' parameter of PointMass must be a non-empty str. "
-                f"Got {fmt_value(self.frame)} instead."
+                f"The 'frame' parameter of PointMass must be a non-empty str. Got {fmt_value(self.frame)} instead."
             )
 
     def __repr__(self) -> str:
@@ -67,9 +66,7 @@ class PointMass:
 
 def _check_path(path: Any, owner: str) -> Path:
     if not isinstance(path, (str, Path)):
-        raise TypeError(
-            f"The 'path' parameter of {owner} must be a str or Path. Got {fmt_value(path)} instead."
-        )
+        raise TypeError(f"The 'path' parameter of {owner} must be a str or Path. Got {fmt_value(path)} instead.")
     p = Path(path)
     if not is_file(p):
         raise ValueError(
@@ -198,9 +195,7 @@ def urdf_effort_limits(path: str | Path, joints: Sequence[str]) -> FloatArray:
     return out
 
 
-def _build_reduced(
-    p: Path, joints: Any, locked_pose: Any
-) -> tuple[Any, tuple[str, ...], FloatArray, tuple[str, ...]]:
+def _build_reduced(p: Path, joints: Any, locked_pose: Any) -> tuple[Any, tuple[str, ...], FloatArray, tuple[str, ...]]:
     """Parse the URDF, check the joints and the locked pose, build the reduced model:
     ``(model, joint names, locked configuration of the full model, tip frames)``."""
     with _captured_stderr() as said:
@@ -219,8 +214,7 @@ def _build_reduced(
 
     if isinstance(joints, str) or not isinstance(joints, Sequence):
         raise TypeError(
-            f"The 'joints' parameter of {_OWNER} must be a sequence of joint names. "
-            f"Got {fmt_value(joints)} instead."
+            f"The 'joints' parameter of {_OWNER} must be a sequence of joint names. Got {fmt_value(joints)} instead."
         )
     names = tuple(joints)
     if len(names) == 0:
@@ -229,9 +223,7 @@ def _build_reduced(
     ids: list[int] = []
     for name in names:
         if not isinstance(name, str):
-            raise TypeError(
-                f"The 'joints' parameter of {_OWNER} must contain str. Got {fmt_value(name)}."
-            )
+            raise TypeError(f"The 'joints' parameter of {_OWNER} must contain str. Got {fmt_value(name)}.")
         if name not in known:
             raise ValueError(
                 f"The 'joints' parameter of {_OWNER} names an unknown joint {name!r}. "
@@ -343,6 +335,7 @@ def _reduced_model(
             _remember(_REDUCED_CACHE, key, hit)
     model, names, arrays, tips = hit
     return pin.Model(model), names, arrays, tips
+
 
 class URDFRigidBody:
     """Rigid-body dynamics of selected joints of a URDF arm (Pinocchio, reduced model).
@@ -464,9 +457,7 @@ class URDFRigidBody:
         frame = self.model.frames[self.model.getFrameId(pm.frame)]
         joint = frame.parentJoint
         lever = frame.placement.act(np.asarray(pm.offset, dtype=float))
-        self.model.inertias[joint] = self.model.inertias[joint] + pin.Inertia(
-            pm.mass, lever, np.zeros((3, 3))
-        )
+        self.model.inertias[joint] = self.model.inertias[joint] + pin.Inertia(pm.mass, lever, np.zeros((3, 3)))
         self.payloads = (*self.payloads, pm)
         self._data = self.model.createData()
 
@@ -650,7 +641,5 @@ class URDFRigidBody:
 
     def _frame_id(self, frame: Any) -> int:
         if not isinstance(frame, str) or not self.model.existFrame(frame):
-            raise ValueError(
-                f"The 'frame' parameter of {_OWNER} must name a frame of the model. Got {frame!r}."
-            )
+            raise ValueError(f"The 'frame' parameter of {_OWNER} must name a frame of the model. Got {frame!r}.")
         return self.model.getFrameId(frame)

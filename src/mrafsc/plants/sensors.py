@@ -62,19 +62,13 @@ class Encoder:
     ) -> None:
         G = as_vector(gear_ratio, "gear_ratio", owner=_OWNER)
         if np.any(G == 0.0):
-            raise ValueError(
-                f"The 'gear_ratio' parameter of {_OWNER} must be nonzero. Got {fmt_value(G)} instead."
-            )
+            raise ValueError(f"The 'gear_ratio' parameter of {_OWNER} must be nonzero. Got {fmt_value(G)} instead.")
         n = G.shape[0]
         self.n_joints = n
         self.gear_ratio = G
-        self.counts_per_rev = int(
-            check_scalar(counts_per_rev, "counts_per_rev", owner=_OWNER, low=1, integer=True)
-        )
+        self.counts_per_rev = int(check_scalar(counts_per_rev, "counts_per_rev", owner=_OWNER, low=1, integer=True))
         self.noise_std = as_vector(noise_std, "noise_std", n, owner=_OWNER, low=0.0, broadcast=True)
-        self.delay_samples = int(
-            check_scalar(delay_samples, "delay_samples", owner=_OWNER, low=0, integer=True)
-        )
+        self.delay_samples = int(check_scalar(delay_samples, "delay_samples", owner=_OWNER, low=0, integer=True))
         res = 2.0 * np.pi / (self.counts_per_rev * np.abs(G))
         res.setflags(write=False)
         self.resolution: FloatArray = res
@@ -97,7 +91,6 @@ class Encoder:
         out = np.empty(self.n_joints)
         quantize_into(v, self.resolution, out)
         return out
-
 
     def measure(self, q: Any, rng: np.random.Generator | None = None) -> FloatArray:
         """Take one sample of the joint angles.

@@ -91,8 +91,9 @@ class Pendulum:
         """N(q, qd) of Eq. (8): gravity only (one joint has no Coriolis term; friction is the drive's)."""
         return self.gravity(q)
 
-    def inverse_dynamics(self, q: FloatArray, qd: FloatArray, qdd: FloatArray, *, t: float | None = None,
-                         friction: bool = True) -> FloatArray:
+    def inverse_dynamics(
+        self, q: FloatArray, qd: FloatArray, qdd: FloatArray, *, t: float | None = None, friction: bool = True
+    ) -> FloatArray:
         tau = self.inertia * qdd + self.gravity(q)
         return tau + (self.damping * qd if friction else 0.0)
 

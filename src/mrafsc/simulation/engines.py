@@ -160,7 +160,15 @@ def simulate(
     if engine != "python" and not reason:
         return _run_compiled(plant, controller, trajectory, config, x0=x0, rng=rng, encoder=encoder, meta=meta)
     return run_python(
-        plant, controller, trajectory, config, x0=x0, rng=rng, encoder=encoder, faults=faults, meta=meta,
+        plant,
+        controller,
+        trajectory,
+        config,
+        x0=x0,
+        rng=rng,
+        encoder=encoder,
+        faults=faults,
+        meta=meta,
         reason=reason,
     )
 
@@ -199,17 +207,31 @@ def _run_compiled(
         )
     e = np.empty
     signals, t_rec, th_norm, th_max = allocate_record(config, n)
-    rec = Record(t=t_rec, **signals, theta_norm=th_norm, theta_max_abs=th_max,
-                 theta=e((N if config.record_theta else 0, m, n)))
+    rec = Record(
+        t=t_rec, **signals, theta_norm=th_norm, theta_max_abs=th_max, theta=e((N if config.record_theta else 0, m, n))
+    )
     scr = Scratch(
-        ref=e((3, n)), meas=e((max(N_all, 1), n)), u_prev=np.zeros(n), rk4=e((7, 2 * n)), work=e(work_shape(n)),
-        tv_sum=np.zeros(n), tv_span=np.full(2, np.nan),
+        ref=e((3, n)),
+        meas=e((max(N_all, 1), n)),
+        u_prev=np.zeros(n),
+        rk4=e((7, 2 * n)),
+        work=e(work_shape(n)),
+        tv_sum=np.zeros(n),
+        tv_span=np.full(2, np.nan),
     )
     x = np.array(x0, dtype=np.float64)
     S = controller.kernel_state
     args = (
-        controller.kernel_params, S, trajectory.program, plant.kernel, enc, float(config.dt),
-        float(config.integration_step), int(config.substeps), int(stride), float(config.transient) - 1e-12,
+        controller.kernel_params,
+        S,
+        trajectory.program,
+        plant.kernel,
+        enc,
+        float(config.dt),
+        float(config.integration_step),
+        int(config.substeps),
+        int(stride),
+        float(config.transient) - 1e-12,
     )
     # A run of no steps first: it compiles the loop (or loads it from the cache) outside the timing.
     closed_loop(*args, x.copy(), rec, scr._replace(meas=e((0, n))))
@@ -217,7 +239,9 @@ def _run_compiled(
     status, k = closed_loop(*args, x, rec, scr)
     wall = time.perf_counter() - start
     if status == 1:
-        raise FloatingPointError(f"The controller returned a non-finite command {S.u.copy()!r} at t = {k * config.dt:.4f} s.")
+        raise FloatingPointError(
+            f"The controller returned a non-finite command {S.u.copy()!r} at t = {k * config.dt:.4f} s."
+        )
     if status == 2:
         raise FloatingPointError(
             f"The plant state became non-finite at t = {(k + 1) * config.dt:.4f} s (the arm ran away)."
@@ -226,7 +250,16 @@ def _run_compiled(
     t_rec = arrays.pop("t")
     th_norm, th_max, theta = arrays.pop("theta_norm"), arrays.pop("theta_max_abs"), arrays.pop("theta")
     return assemble_result(
-        plant, controller, trajectory, config, t_rec=t_rec, rec=arrays, theta_norm=th_norm, theta_max_abs=th_max,
-        wall=wall, theta=theta if config.record_theta else None, meta=meta,
+        plant,
+        controller,
+        trajectory,
+        config,
+        t_rec=t_rec,
+        rec=arrays,
+        theta_norm=th_norm,
+        theta_max_abs=th_max,
+        wall=wall,
+        theta=theta if config.record_theta else None,
+        meta=meta,
         extra_info={**full_rate_info(scr.tv_sum, scr.tv_span), "engine": "compiled", "engine_reason": ""},
     )

@@ -14,8 +14,6 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-import numpy as np
-
 from .._jit import kernel
 from .._validation import FloatArray
 from ..controllers.mrafsc import mrafsc_step

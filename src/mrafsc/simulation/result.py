@@ -18,7 +18,12 @@ from ..io import atomic_save_npz, atomic_write_json, to_jsonable
 from .config import SimulationConfig
 
 __all__ = [
-    "SimulationResult", "assemble_result", "allocate_record", "full_rate_info", "end_effector_positions", "METRIC_KEYS"
+    "SimulationResult",
+    "assemble_result",
+    "allocate_record",
+    "full_rate_info",
+    "end_effector_positions",
+    "METRIC_KEYS",
 ]
 
 METRIC_KEYS = (
@@ -364,7 +369,9 @@ def end_effector_positions(plant: Any, Q: FloatArray) -> FloatArray:
 RECORDED = ("q", "qd", "q_meas", "q_d", "q_m", "e", "s", "volts", "torque")
 
 
-def allocate_record(config: SimulationConfig, n: int) -> tuple[dict[str, FloatArray], FloatArray, FloatArray, FloatArray]:
+def allocate_record(
+    config: SimulationConfig, n: int
+) -> tuple[dict[str, FloatArray], FloatArray, FloatArray, FloatArray]:
     """Empty arrays for a run's record: the (N, n) signals of :data:`RECORDED` by name, then t,
     theta_norm and theta_max_abs (N,); a MemoryError says how to ask for less."""
     N = (config.n_steps + config.record_every - 1) // config.record_every

@@ -26,19 +26,32 @@ __all__ = ["CHUNK_METRICS", "chunk_task", "run_chunk", "warm_up"]
 _N_EE = 3  # end-effector position axes X, Y, Z
 _SCALAR_METRICS = ("saturation_fraction", "theta_max_abs", "final_theta_norm")
 # The metrics a chunk stores (SimulationResult.metrics computes only these).
-CHUNK_METRICS = ("rms_error_deg", "max_error_deg", "ee_rms_error_mm", "ee_max_error_mm", "chattering_tv",
-                 *_SCALAR_METRICS, "joint_limit_violation", "wall_time_s")
+CHUNK_METRICS = (
+    "rms_error_deg",
+    "max_error_deg",
+    "ee_rms_error_mm",
+    "ee_max_error_mm",
+    "chattering_tv",
+    *_SCALAR_METRICS,
+    "joint_limit_violation",
+    "wall_time_s",
+)
 
 
 def _empty_columns(k: int, n: int, keys: Sequence[str]) -> dict[str, np.ndarray]:
     cols: dict[str, np.ndarray] = {
         "index": np.zeros(k, dtype=np.int64),
-        "rms_error_deg": np.full((k, n), np.nan), "max_error_deg": np.full((k, n), np.nan),
-        "ee_rms_error_mm": np.full((k, _N_EE), np.nan), "ee_max_error_mm": np.full((k, _N_EE), np.nan),
+        "rms_error_deg": np.full((k, n), np.nan),
+        "max_error_deg": np.full((k, n), np.nan),
+        "ee_rms_error_mm": np.full((k, _N_EE), np.nan),
+        "ee_max_error_mm": np.full((k, _N_EE), np.nan),
         "chattering_tv": np.full((k, n), np.nan),
         **{m: np.full(k, np.nan) for m in _SCALAR_METRICS},
-        "joint_limit_violation": np.zeros(k, dtype=bool), "diverged": np.zeros(k, dtype=bool),
-        "wall_time_s": np.zeros(k), "cpu_time_s": np.zeros(k), "sim_time_s": np.full(k, np.nan),
+        "joint_limit_violation": np.zeros(k, dtype=bool),
+        "diverged": np.zeros(k, dtype=bool),
+        "wall_time_s": np.zeros(k),
+        "cpu_time_s": np.zeros(k),
+        "sim_time_s": np.full(k, np.nan),
         "plant_steps": np.zeros(k, dtype=np.int64),
     }
     for key in keys:
@@ -49,9 +62,14 @@ def _empty_columns(k: int, n: int, keys: Sequence[str]) -> dict[str, np.ndarray]
 def chunk_task(spec: SweepSpec, k: int) -> dict[str, Any]:
     """The task of chunk ``k``: what :func:`run_chunk` needs, as plain data."""
     idx = spec.chunk_indices(k)
-    return {"base": spec.base_data, "base_dir": spec.base_dir, "indices": idx.tolist(),
-            "params": {key: col[idx].tolist() for key, col in spec.table.items()},
-            "engine": spec.engine, "n_joints": spec.n_joints}
+    return {
+        "base": spec.base_data,
+        "base_dir": spec.base_dir,
+        "indices": idx.tolist(),
+        "params": {key: col[idx].tolist() for key, col in spec.table.items()},
+        "engine": spec.engine,
+        "n_joints": spec.n_joints,
+    }
 
 
 def run_chunk(task: Mapping[str, Any]) -> dict[str, np.ndarray]:
@@ -90,8 +108,10 @@ def run_chunk(task: Mapping[str, Any]) -> dict[str, np.ndarray]:
                 result = scenario.run(engine=requested)
             engine, reason = str(result.meta["engine"]), str(result.meta["engine_reason"])
             m = result.metrics(keys=CHUNK_METRICS)
-            finite = all(np.all(np.isfinite(np.asarray(m[k], dtype=float)))
-                         for k in ("rms_error_deg", "max_error_deg", "ee_rms_error_mm"))
+            finite = all(
+                np.all(np.isfinite(np.asarray(m[k], dtype=float)))
+                for k in ("rms_error_deg", "max_error_deg", "ee_rms_error_mm")
+            )
             if not finite:
                 raise FloatingPointError("non-finite tracking error in the result")
         except (FloatingPointError, np.linalg.LinAlgError) as exc:

@@ -74,12 +74,14 @@ def _serial_results(tasks: dict[int, dict[str, Any]]) -> Iterator[tuple[int, dic
         yield k, run_chunk(task)
 
 
-def _dask_results(client: Any, tasks: dict[int, dict[str, Any]], token: str
-                  ) -> Iterator[tuple[int, dict[str, np.ndarray]]]:
+def _dask_results(
+    client: Any, tasks: dict[int, dict[str, Any]], token: str
+) -> Iterator[tuple[int, dict[str, np.ndarray]]]:
     from distributed import as_completed
 
-    futures = {client.submit(run_chunk, task, key=f"mrafsc-sweep-{token}-{k}", pure=False): k
-               for k, task in tasks.items()}
+    futures = {
+        client.submit(run_chunk, task, key=f"mrafsc-sweep-{token}-{k}", pure=False): k for k, task in tasks.items()
+    }
     try:
         for fut in as_completed(list(futures)):
             cols = fut.result()
@@ -94,8 +96,7 @@ def _dask_results(client: Any, tasks: dict[int, dict[str, Any]], token: str
 
 def _worker_env() -> dict[str, str]:
     # One thread per worker process for every numeric library: two cores run two simulations.
-    return {name: "1" for name in ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS",
-                                   "MKL_NUM_THREADS")}
+    return {name: "1" for name in ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
 
 
 def _warm(client: Any, spec: SweepSpec) -> int:
@@ -104,8 +105,9 @@ def _warm(client: Any, spec: SweepSpec) -> int:
     try:
         client.wait_for_workers(1, timeout=60)
     except TimeoutError:
-        raise ValueError("The Dask scheduler has no workers (waited 60 s); start some with "
-                         "'dask worker ADDRESS'.") from None
+        raise ValueError(
+            "The Dask scheduler has no workers (waited 60 s); start some with 'dask worker ADDRESS'."
+        ) from None
     args = (spec.base_data, spec.base_dir, spec.engine)
     addrs = sorted(client.scheduler_info().get("workers", {}))
     client.run(warm_up, *args, workers=addrs[:1])
@@ -178,9 +180,15 @@ def _start_local_cluster(n_workers: int) -> tuple[Any, Any]:
     with dask.config.set({"distributed.worker.multiprocessing-method": method}):
         # No dashboard; the scheduler's small HTTP server (health, metrics) on a free port, so a
         # cluster already on 8787 causes no warning.
-        cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None, scheduler_kwargs={"dashboard_address": ":0"},
-                               silence_logs=logging.ERROR, env=_worker_env())
+        cluster = LocalCluster(
+            n_workers=n_workers,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            scheduler_kwargs={"dashboard_address": ":0"},
+            silence_logs=logging.ERROR,
+            env=_worker_env(),
+        )
     return cluster, Client(cluster)
 
 
@@ -227,8 +235,10 @@ def run_sweep(
     if workers is not None and (isinstance(workers, bool) or int(workers) < 0):
         raise ValueError(f"--workers must be >= 0. Got {workers!r} instead.")
     if workers is not None and (scheduler or client is not None):
-        raise ValueError("Give --workers (a local cluster, 0 = in-process) or --scheduler, not both: "
-                         "the scheduler's cluster has its own workers.")
+        raise ValueError(
+            "Give --workers (a local cluster, 0 = in-process) or --scheduler, not both: "
+            "the scheduler's cluster has its own workers."
+        )
     chunks = prepare(spec, out)
     done = done_chunks(spec, chunks)
     todo = [k for k in range(spec.n_chunks) if k not in done]
@@ -268,8 +278,7 @@ def run_sweep(
         if progress and tasks:
             from tqdm import tqdm
 
-            bar = tqdm(total=n_todo, unit="run", desc=f"mrafsc sweep {spec.name}", dynamic_ncols=True,
-                       file=sys.stderr)
+            bar = tqdm(total=n_todo, unit="run", desc=f"mrafsc sweep {spec.name}", dynamic_ncols=True, file=sys.stderr)
         stream = _serial_results(tasks) if client is None else _dask_results(client, tasks, spec.hash[:10])
         for k, cols in stream:
             write_chunk(spec, chunks, k, cols)
@@ -286,8 +295,7 @@ def run_sweep(
                 on_chunk(k, cols)
             if bar is not None:
                 el = time.perf_counter() - t_exec
-                bar.set_postfix_str(f"{runs / el:.2f} runs/s, {diverged} diverged, {','.join(engines)}",
-                                    refresh=False)
+                bar.set_postfix_str(f"{runs / el:.2f} runs/s, {diverged} diverged, {','.join(engines)}", refresh=False)
                 bar.update(len(cols["index"]))
     except KeyboardInterrupt:
         interrupted = True
@@ -304,5 +312,21 @@ def run_sweep(
             if own_cluster is not None:
                 own_cluster.close()
     complete = len(done) + n_written == spec.n_chunks
-    return SweepReport(out, spec.n_runs, spec.n_chunks, len(done), n_written, runs, diverged, engines,
-                       executor, n_workers, t_exec - t_start, t_end - t_exec, steps, wsec, csec, complete)
+    return SweepReport(
+        out,
+        spec.n_runs,
+        spec.n_chunks,
+        len(done),
+        n_written,
+        runs,
+        diverged,
+        engines,
+        executor,
+        n_workers,
+        t_exec - t_start,
+        t_end - t_exec,
+        steps,
+        wsec,
+        csec,
+        complete,
+    )

@@ -104,8 +104,10 @@ class ParameterInfo:
         lo_ok = v >= self.low if self.low_inclusive else v > self.low
         if not lo_ok or v > self.high:
             lb = "[" if self.low_inclusive else "("
-            raise ValueError(f"Parameter {self.key!r}: {what} must be in {lb}{self.low:g}, {self.high:g}] "
-                             f"({self.unit}). Got {value!r} instead.")
+            raise ValueError(
+                f"Parameter {self.key!r}: {what} must be in {lb}{self.low:g}, {self.high:g}] "
+                f"({self.unit}). Got {value!r} instead."
+            )
         return int(round(v)) if self.integer else v
 
     @property
@@ -118,25 +120,32 @@ def _p(key: str, low: float, high: float, unit: str, doc: str, **kw: Any) -> tup
     return key, ParameterInfo(key, low, high, unit, doc, **kw)
 
 
-PARAMETERS: dict[str, ParameterInfo] = dict([
-    _p("plant.payload_mass", 0.0, 50.0, "kg", "payload point mass carried by the wrist"),
-    _p("plant.payload_attach_time", 0.0, 1e6, "s", "time from which the payload is carried"),
-    _p("plant.friction_scale", 0.0, 10.0, "x nominal", "factor on the viscous and Coulomb gear friction"),
-    _p("controller.eta", 0.0, 1e6, "1/s", "learning rate (one value for every joint)", low_inclusive=False),
-    _p("controller.Phi", 0.0, 10.0, "normalized", "boundary-layer width, |s| < Phi S", low_inclusive=False),
-    _p("controller.mu", 0.0, 10.0, "-", "e-modification rate"),
-    _p("controller.beta", 0.0, 1e3, "1/s", "sliding-surface slope", low_inclusive=False),
-    _p("controller.scale", 0.0, 1e2, "rad/s", "normalization S of the sliding variable", low_inclusive=False),
-    _p("controller.theta_max", 0.0, 1e3, "-", "consequent bound", low_inclusive=False),
-    _p("controller.output_gain", 0.0, 1e2, "V", "volts per unit fuzzy output", low_inclusive=False),
-    _p("trajectory.omega", 0.0, 50.0, "rad/s", "sinusoid frequency (kinds paper, sine, flat schedule)"),
-    _p("trajectory_speed", 0.0, 10.0, "x base speed", "factor on the base trajectory's speed "
-       "(omega for paper/sine, else time_scale)", low_inclusive=False),
-    _p("sensor.noise_std", 0.0, 0.1, "rad", "Gaussian encoder angle noise"),
-    _p("sensor.delay_samples", 0, 100, "samples", "measurement delay", integer=True),
-    _p("simulation.seed", 0, 2**63 - 1, "-", "seed of the run's Generator (sensor noise, faults)",
-       integer=True),
-])
+PARAMETERS: dict[str, ParameterInfo] = dict(
+    [
+        _p("plant.payload_mass", 0.0, 50.0, "kg", "payload point mass carried by the wrist"),
+        _p("plant.payload_attach_time", 0.0, 1e6, "s", "time from which the payload is carried"),
+        _p("plant.friction_scale", 0.0, 10.0, "x nominal", "factor on the viscous and Coulomb gear friction"),
+        _p("controller.eta", 0.0, 1e6, "1/s", "learning rate (one value for every joint)", low_inclusive=False),
+        _p("controller.Phi", 0.0, 10.0, "normalized", "boundary-layer width, |s| < Phi S", low_inclusive=False),
+        _p("controller.mu", 0.0, 10.0, "-", "e-modification rate"),
+        _p("controller.beta", 0.0, 1e3, "1/s", "sliding-surface slope", low_inclusive=False),
+        _p("controller.scale", 0.0, 1e2, "rad/s", "normalization S of the sliding variable", low_inclusive=False),
+        _p("controller.theta_max", 0.0, 1e3, "-", "consequent bound", low_inclusive=False),
+        _p("controller.output_gain", 0.0, 1e2, "V", "volts per unit fuzzy output", low_inclusive=False),
+        _p("trajectory.omega", 0.0, 50.0, "rad/s", "sinusoid frequency (kinds paper, sine, flat schedule)"),
+        _p(
+            "trajectory_speed",
+            0.0,
+            10.0,
+            "x base speed",
+            "factor on the base trajectory's speed (omega for paper/sine, else time_scale)",
+            low_inclusive=False,
+        ),
+        _p("sensor.noise_std", 0.0, 0.1, "rad", "Gaussian encoder angle noise"),
+        _p("sensor.delay_samples", 0, 100, "samples", "measurement delay", integer=True),
+        _p("simulation.seed", 0, 2**63 - 1, "-", "seed of the run's Generator (sensor noise, faults)", integer=True),
+    ]
+)
 """The sweepable keys. A scalar value applies to every joint for per-joint controller gains."""
 
 
@@ -144,8 +153,9 @@ def _check_key(key: str) -> ParameterInfo:
     if key not in PARAMETERS:
         near = difflib.get_close_matches(key, list(PARAMETERS), n=1, cutoff=0.5)
         hint = f"; did you mean {near[0]!r}?" if near else "."
-        raise ValueError(f"Unknown parameter key {short(key)} in [parameters]{hint} "
-                         f"Supported keys: {', '.join(PARAMETERS)}.")
+        raise ValueError(
+            f"Unknown parameter key {short(key)} in [parameters]{hint} Supported keys: {', '.join(PARAMETERS)}."
+        )
     return PARAMETERS[key]
 
 
@@ -177,8 +187,11 @@ class Parameter:
     def describe(self) -> str:
         if self.kind == "grid":
             vals = ", ".join(f"{v:g}" for v in self.values)
-            return f"grid [{vals}]" if len(self.values) <= 8 else f"grid of {len(self.values)} values " \
-                f"{self.values[0]:g} .. {self.values[-1]:g}"
+            return (
+                f"grid [{vals}]"
+                if len(self.values) <= 8
+                else f"grid of {len(self.values)} values {self.values[0]:g} .. {self.values[-1]:g}"
+            )
         text = f"{self.kind}({', '.join(f'{a:g}' for a in self.args)})"
         if self.truncate is not None:
             text += f" truncated to [{self.truncate[0]:g}, {self.truncate[1]:g}]"
@@ -285,8 +298,10 @@ def _resolve_config(path: str | Path) -> Path:
             return sweep_path(p.name)
         except ValueError:
             pass
-    raise FileNotFoundError(f"Sweep file {str(p)!r} does not exist (nor is it a shipped sweep: "
-                            f"{', '.join(sorted(q.stem for q in SWEEPS_DIR.glob('*.toml')))}).")
+    raise FileNotFoundError(
+        f"Sweep file {str(p)!r} does not exist (nor is it a shipped sweep: "
+        f"{', '.join(sorted(q.stem for q in SWEEPS_DIR.glob('*.toml')))})."
+    )
 
 
 def load_sweep(path: str | Path, *, engine: str | None = None) -> SweepSpec:
@@ -321,8 +336,10 @@ def _resolve_base(base: Any, variant: Any, base_dir: Path | None) -> tuple[dict[
         if variant not in variants:
             near = difflib.get_close_matches(str(variant), list(variants), n=1)
             hint = f"; did you mean {near[0]!r}?" if near else "."
-            raise ValueError(f"[sweep] 'variant' {short(variant)} is not a variant of {short(base)}{hint} "
-                             f"Variants: {', '.join(variants) or 'none'}.")
+            raise ValueError(
+                f"[sweep] 'variant' {short(variant)} is not a variant of {short(base)}{hint} "
+                f"Variants: {', '.join(variants) or 'none'}."
+            )
         v = dict(variants[variant])
         v.pop("label", None)
         data = merge(data, v)
@@ -352,13 +369,13 @@ def _parse_parameter(key: str, value: Any, mode: str) -> Parameter:
         if isinstance(value, Mapping):
             reject_unknown(value, GRID_KINDS, f"parameters.{short(key)} (grid)")
             if len(value) != 1:
-                raise ValueError(f"Parameter {short(key)}: give one of {', '.join(GRID_KINDS)} "
-                                 "or a list of values.")
-            (kind, args), = value.items()
+                raise ValueError(f"Parameter {short(key)}: give one of {', '.join(GRID_KINDS)} or a list of values.")
+            ((kind, args),) = value.items()
             lo, hi, num = _number_list(args, key, kind, 3)
             if num != int(num) or num < 1:
-                raise ValueError(f"Parameter {short(key)}: {kind} needs a whole number of points >= 1. "
-                                 f"Got {short(num)}.")
+                raise ValueError(
+                    f"Parameter {short(key)}: {kind} needs a whole number of points >= 1. Got {short(num)}."
+                )
             if kind == "geomspace" and (lo <= 0 or hi <= 0):
                 raise ValueError(f"Parameter {short(key)}: geomspace needs lo > 0 and hi > 0. Got {short(args)}.")
             fn = np.linspace if kind == "linspace" else np.geomspace
@@ -366,30 +383,40 @@ def _parse_parameter(key: str, value: Any, mode: str) -> Parameter:
         elif isinstance(value, (list, tuple)):
             vals = _number_list(value, key, "grid values")
         else:
-            raise ValueError(f"Parameter {short(key)}: in grid mode give a list of values or "
-                             f"{{ linspace = [lo, hi, num] }}. Got {short(value)} instead.")
+            raise ValueError(
+                f"Parameter {short(key)}: in grid mode give a list of values or "
+                f"{{ linspace = [lo, hi, num] }}. Got {short(value)} instead."
+            )
         return Parameter(key, "grid", values=tuple(info.check(v, "grid value") for v in vals))
     if not isinstance(value, Mapping):
-        raise ValueError(f"Parameter {short(key)}: in random mode give a distribution table, one of "
-                         f"{', '.join(f'{{ {k} = [...] }}' for k in RANDOM_KINDS)}. Got {short(value)} instead.")
+        raise ValueError(
+            f"Parameter {short(key)}: in random mode give a distribution table, one of "
+            f"{', '.join(f'{{ {k} = [...] }}' for k in RANDOM_KINDS)}. Got {short(value)} instead."
+        )
     kinds = [k for k in value if k in RANDOM_KINDS]
     extra = [k for k in value if k not in RANDOM_KINDS and k != "truncate"]
     if extra:
         near = difflib.get_close_matches(str(extra[0]), [*RANDOM_KINDS, "truncate"], n=1, cutoff=0.5)
         hint = f"; did you mean {near[0]!r}?" if near else "."
-        raise ValueError(f"Parameter {short(key)}: unknown distribution {short(extra[0])}{hint} "
-                         f"Distributions: {', '.join(RANDOM_KINDS)}.")
+        raise ValueError(
+            f"Parameter {short(key)}: unknown distribution {short(extra[0])}{hint} "
+            f"Distributions: {', '.join(RANDOM_KINDS)}."
+        )
     if len(kinds) != 1:
-        raise ValueError(f"Parameter {short(key)}: give exactly one distribution ({', '.join(RANDOM_KINDS)}). "
-                         f"Got {short(value)} instead.")
+        raise ValueError(
+            f"Parameter {short(key)}: give exactly one distribution ({', '.join(RANDOM_KINDS)}). "
+            f"Got {short(value)} instead."
+        )
     kind = kinds[0]
     args = value[kind]
     truncate = value.get("truncate")
     if truncate is not None and kind != "normal":
         raise ValueError(f"Parameter {short(key)}: 'truncate' applies to a normal distribution only.")
     if info.integer and kind not in ("choice", "integers"):
-        raise ValueError(f"Parameter {short(key)} takes integers: use {{ integers = [lo, hi] }} or "
-                         f"{{ choice = [...] }}, not {kind!r}.")
+        raise ValueError(
+            f"Parameter {short(key)} takes integers: use {{ integers = [lo, hi] }} or "
+            f"{{ choice = [...] }}, not {kind!r}."
+        )
     if kind == "choice":
         vals = tuple(info.check(v, "choice value") for v in _number_list(args, key, "choice"))
         return Parameter(key, kind, args=vals)
@@ -404,12 +431,15 @@ def _parse_parameter(key: str, value: Any, mode: str) -> Parameter:
                 raise ValueError(f"Parameter {short(key)}: truncate = [lo, hi] needs lo < hi. Got {short(truncate)}.")
             z = (min(abs(a - mu), abs(b - mu)) / sd) if not (a <= mu <= b) else 0.0
             if z > 5.0:
-                raise ValueError(f"Parameter {short(key)}: truncate {short(truncate)} lies more than 5 sd "
-                                 f"from mu = {mu:g}.")
+                raise ValueError(
+                    f"Parameter {short(key)}: truncate {short(truncate)} lies more than 5 sd from mu = {mu:g}."
+                )
             kept = 0.5 * (math.erf((b - mu) / (sd * math.sqrt(2.0))) - math.erf((a - mu) / (sd * math.sqrt(2.0))))
             if not kept >= 1e-3:  # rejection sampling would draw more than 1,000 values per kept one
-                raise ValueError(f"Parameter {short(key)}: truncate {short(truncate)} keeps {kept:.3g} of "
-                                 f"normal = [{mu:g}, {sd:g}]; at least 0.001 is needed (a smaller sd).")
+                raise ValueError(
+                    f"Parameter {short(key)}: truncate {short(truncate)} keeps {kept:.3g} of "
+                    f"normal = [{mu:g}, {sd:g}]; at least 0.001 is needed (a smaller sd)."
+                )
             return Parameter(key, kind, args=(mu, sd), truncate=(float(a), float(b)))
         return Parameter(key, kind, args=(mu, sd))
     lo_v = info.check(lo, f"{kind} lower bound")
@@ -448,7 +478,7 @@ def _draw(p: Parameter, n: int, rng: np.random.Generator) -> np.ndarray:
     while filled < n:  # rejection sampling; the acceptance is >= P(|z| < 5 sd) bounded away from 0
         x = rng.normal(mu, sd, max(2 * (n - filled), 16))
         x = x[(x >= a) & (x <= b)][: n - filled]
-        out[filled: filled + x.size] = x
+        out[filled : filled + x.size] = x
         filled += x.size
     return out
 
@@ -472,7 +502,8 @@ def _parameter_table(params: Sequence[Parameter], mode: str, n: int, seed: int) 
             raise ValueError(
                 f"Parameter {p.key!r}: {int(bad.sum())} of {n} drawn values fall outside its range "
                 f"[{info.low:g}, {info.high:g}] ({info.unit}), e.g. run {i}: {col[i]!r}; give the "
-                f"normal distribution a truncate = [lo, hi] inside the range.")
+                f"normal distribution a truncate = [lo, hi] inside the range."
+            )
         out[p.key] = col
     return out
 
@@ -492,9 +523,11 @@ def apply_parameters(base: Mapping[str, Any], params: Mapping[str, Any], n_joint
             elif kind in ("sine", "schedule") and "omega" in table:
                 table["omega"] = [float(value)] * n_joints
             else:
-                raise ValueError("Parameter 'trajectory.omega' needs a [trajectory] of kind 'paper', "
-                                 f"or 'sine' / 'schedule' with an 'omega' key; the base has kind {kind!r}. "
-                                 "Use 'trajectory_speed' instead.")
+                raise ValueError(
+                    "Parameter 'trajectory.omega' needs a [trajectory] of kind 'paper', "
+                    f"or 'sine' / 'schedule' with an 'omega' key; the base has kind {kind!r}. "
+                    "Use 'trajectory_speed' instead."
+                )
         else:
             table[name] = value
     if "trajectory_speed" in params:
@@ -508,8 +541,9 @@ def apply_parameters(base: Mapping[str, Any], params: Mapping[str, Any], n_joint
     return d
 
 
-def sweep_from_dict(data: Mapping[str, Any], *, name: str = "sweep", base_dir: Path | None = None,
-                    engine: str | None = None) -> SweepSpec:
+def sweep_from_dict(
+    data: Mapping[str, Any], *, name: str = "sweep", base_dir: Path | None = None, engine: str | None = None
+) -> SweepSpec:
     """Build a :class:`SweepSpec` from a parsed sweep TOML; every error is a ValueError naming its key.
 
     Each run is ``Scenario.run(engine=spec.engine)``: ``auto`` runs the compiled loop whenever
@@ -523,15 +557,15 @@ def sweep_from_dict(data: Mapping[str, Any], *, name: str = "sweep", base_dir: P
         raise ValueError("The sweep file needs a [sweep] table with at least 'base'.")
     reject_unknown(sw, _SWEEP_KEYS, "sweep")
     if "base" not in sw:
-        raise ValueError("The key 'base' in [sweep] is required (a shipped case name or a scenario "
-                         "TOML path).")
+        raise ValueError("The key 'base' in [sweep] is required (a shipped case name or a scenario TOML path).")
     mode = sw.get("mode", "random")
     if mode not in MODES:
         raise ValueError(f"[sweep] 'mode' must be one of {', '.join(MODES)}. Got {short(mode)} instead.")
     engine = sw.get("engine", "auto") if engine is None else engine
     if not isinstance(engine, str) or engine not in ENGINES:
-        raise ValueError(f"[sweep] 'engine' must be one of {', '.join(map(repr, ENGINES))}. "
-                         f"Got {short(engine)} instead.")
+        raise ValueError(
+            f"[sweep] 'engine' must be one of {', '.join(map(repr, ENGINES))}. Got {short(engine)} instead."
+        )
     seed = sw.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= 2**63 - 1:
         raise ValueError(f"[sweep] 'seed' must be an integer in [0, 2**63 - 1]. Got {short(seed)} instead.")
@@ -543,13 +577,11 @@ def sweep_from_dict(data: Mapping[str, Any], *, name: str = "sweep", base_dir: P
         raise ValueError(f"[sweep] 'description' must be a string. Got {short(desc)} instead.")
     raw = data.get("parameters", {})
     if not isinstance(raw, Mapping) or not raw:
-        raise ValueError("The sweep file needs a non-empty [parameters] table "
-                         "(dotted scenario key = values).")
+        raise ValueError("The sweep file needs a non-empty [parameters] table (dotted scenario key = values).")
     params = tuple(_parse_parameter(str(k), v, mode) for k, v in raw.items())
     if mode == "grid":
         if "n" in sw:
-            raise ValueError("[sweep] 'n' applies to mode = 'random'; a grid runs every combination "
-                             "of its lists.")
+            raise ValueError("[sweep] 'n' applies to mode = 'random'; a grid runs every combination of its lists.")
         n = math.prod(len(p.values) for p in params)
     else:
         if "n" not in sw:
@@ -558,8 +590,9 @@ def sweep_from_dict(data: Mapping[str, Any], *, name: str = "sweep", base_dir: P
         if isinstance(n, bool) or not isinstance(n, int) or n < 1:
             raise ValueError(f"[sweep] 'n' must be an integer >= 1. Got {short(n)} instead.")
     if n > MAX_RUNS:
-        raise ValueError(f"[sweep] The sweep has {short(n)} runs; at most {MAX_RUNS} are supported "
-                         "(lower 'n' or the grid's lists).")
+        raise ValueError(
+            f"[sweep] The sweep has {short(n)} runs; at most {MAX_RUNS} are supported (lower 'n' or the grid's lists)."
+        )
     overrides = data.get("overrides", {})
     if not isinstance(overrides, Mapping):
         raise ValueError("[overrides] must be a table of scenario sections.")
@@ -582,10 +615,22 @@ def sweep_from_dict(data: Mapping[str, Any], *, name: str = "sweep", base_dir: P
                 raise ValueError(f"Parameter {p.key!r} = {short(v)} is refused by the scenario: {exc}") from exc
     sim = scenario.simulation
     return SweepSpec(
-        name=name, base=str(sw["base"]), base_data=base_data, base_dir=str(scen_dir) if scen_dir else None,
-        variant=sw.get("variant"), mode=mode, n_runs=int(n), seed=int(seed), chunk_size=int(chunk),
-        engine=engine, parameters=params, overrides=dict(overrides), table=table, n_joints=n_joints,
-        plant_steps_per_run=int(sim.n_steps * sim.substeps), simulated_time_s=float(sim.duration),
+        name=name,
+        base=str(sw["base"]),
+        base_data=base_data,
+        base_dir=str(scen_dir) if scen_dir else None,
+        variant=sw.get("variant"),
+        mode=mode,
+        n_runs=int(n),
+        seed=int(seed),
+        chunk_size=int(chunk),
+        engine=engine,
+        parameters=params,
+        overrides=dict(overrides),
+        table=table,
+        n_joints=n_joints,
+        plant_steps_per_run=int(sim.n_steps * sim.substeps),
+        simulated_time_s=float(sim.duration),
         description=desc,
     )
 
@@ -597,5 +642,5 @@ def parameter_from_dict(d: Mapping[str, Any]) -> Parameter:
     if "grid" in d:
         return Parameter(key, "grid", values=tuple(d["grid"]))
     tr = d.pop("truncate", None)
-    (kind, args), = d.items()
+    ((kind, args),) = d.items()
     return Parameter(key, kind, args=tuple(args), truncate=tuple(tr) if tr else None)

@@ -31,8 +31,7 @@ def read_manifest(out: Path) -> dict[str, Any] | None:
     try:
         return json.loads(p.read_text(encoding="utf-8"))
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise ValueError(f"{str(p)!r} is not a readable sweep manifest ({exc}); "
-                         "use a new --out folder.") from None
+        raise ValueError(f"{str(p)!r} is not a readable sweep manifest ({exc}); use a new --out folder.") from None
 
 
 def prepare(spec: SweepSpec, out: Path) -> Path:
@@ -42,14 +41,17 @@ def prepare(spec: SweepSpec, out: Path) -> Path:
     old = read_manifest(out)
     if old is None:
         if chunks.is_dir() and any(chunks.glob("chunk_*.npz")):
-            raise ValueError(f"{str(chunks)!r} holds chunk files but {str(out / 'manifest.json')!r} is "
-                             "missing; cannot tell which sweep they belong to. Use a new --out folder.")
+            raise ValueError(
+                f"{str(chunks)!r} holds chunk files but {str(out / 'manifest.json')!r} is "
+                "missing; cannot tell which sweep they belong to. Use a new --out folder."
+            )
         atomic_write_json(out / "manifest.json", spec.manifest())
     elif old.get("spec_hash") != spec.hash:
         raise ValueError(
             f"The folder {str(out)!r} holds a different sweep (spec hash {str(old.get('spec_hash'))[:12]}, "
             f"{old.get('name')!r}); this spec hashes to {spec.hash[:12]}. A sweep resumes only with the "
-            "same spec: use a new --out folder, or restore the original sweep file.")
+            "same spec: use a new --out folder, or restore the original sweep file."
+        )
     chunks.mkdir(exist_ok=True)
     for tmp in chunks.glob(".chunk_*.tmp"):  # left by a process killed mid-write
         tmp.unlink(missing_ok=True)
@@ -109,4 +111,3 @@ def load_results(out_dir: str | Path) -> dict[str, np.ndarray]:
     cols = {k: np.concatenate([p[k] for p in parts]) for k in keys}
     order = np.argsort(cols["index"], kind="stable")
     return {k: v[order] for k, v in cols.items()}
-

@@ -132,8 +132,14 @@ class Evaluator:
         from ..config.controllers import mrafsc_from_table
 
         sc = self.scenario
-        return mrafsc_from_table(table, sc.plant, sc.simulation.dt, trajectory=sc.trajectory,
-                                 duration=sc.simulation.duration, base_dir=self.base_dir)
+        return mrafsc_from_table(
+            table,
+            sc.plant,
+            sc.simulation.dt,
+            trajectory=sc.trajectory,
+            duration=sc.simulation.duration,
+            base_dir=self.base_dir,
+        )
 
     def run(self, controller: Any, plant: Any) -> dict[str, Any]:
         """One run; a run that diverges counts as 1000 deg RMS and 100 % above 20 Hz."""

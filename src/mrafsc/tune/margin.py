@@ -52,11 +52,22 @@ def chattering_margin(
         return r["hf"] >= hf_limit
 
     if chatters(1.0):
-        return {"factor": 1.0, "first_chattering": 1.0, "chatters_at_1": True, "hf_limit": hf_limit,
-                "evaluations": evals}
+        return {
+            "factor": 1.0,
+            "first_chattering": 1.0,
+            "chatters_at_1": True,
+            "hf_limit": hf_limit,
+            "evaluations": evals,
+        }
     if not chatters(k_max):
-        return {"factor": k_max, "first_chattering": None, "chatters_at_1": False, "hf_limit": hf_limit,
-                "evaluations": evals, "note": f"no chattering up to {k_max:g} x rho"}
+        return {
+            "factor": k_max,
+            "first_chattering": None,
+            "chatters_at_1": False,
+            "hf_limit": hf_limit,
+            "evaluations": evals,
+            "note": f"no chattering up to {k_max:g} x rho",
+        }
     lo, hi = 1.0, k_max
     for _ in range(int(steps)):
         mid = float(np.sqrt(lo * hi))

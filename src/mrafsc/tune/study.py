@@ -54,8 +54,16 @@ _SEARCHED = ("scale", "output_gain", "eta", "mu", "Phi", "beta", "rho", "derive"
 class TuneSettings:
     """Validated inputs of :func:`run_tune` (errors name the option, before any work)."""
 
-    def __init__(self, config: str | Path, out: str | Path, *, trials: int = 40, workers: int = 1,
-                 duration: float | None = None, seed: int = 0) -> None:
+    def __init__(
+        self,
+        config: str | Path,
+        out: str | Path,
+        *,
+        trials: int = 40,
+        workers: int = 1,
+        duration: float | None = None,
+        seed: int = 0,
+    ) -> None:
         path = Path(config)
         if not path.is_file():
             raise FileNotFoundError(f"The --config file {str(path)!r} does not exist or is not a file.")
@@ -92,8 +100,9 @@ def _centre(ev: Evaluator, base: Mapping[str, Any]) -> dict[str, Any]:
         given["form"] = "siso"
     if "labels" in given:
         given["labels"] = tuple(given["labels"])
-    _, rep = derive_gains(sc.plant, sc.trajectory, sc.simulation.dt, given, rule=GainRule(rho=1.0),
-                          horizon=sc.simulation.duration)
+    _, rep = derive_gains(
+        sc.plant, sc.trajectory, sc.simulation.dt, given, rule=GainRule(rho=1.0), horizon=sc.simulation.duration
+    )
     return rep["derived"]
 
 
@@ -130,26 +139,37 @@ def default_point(n: int) -> dict[str, float]:
     """The search-space point of the derived defaults (rho = DEFAULT_RHO, every factor 1)."""
     from ..controllers.gains import DEFAULT_RHO
 
-    return {"rho": DEFAULT_RHO, **{f"rho_{j + 1}": 1.0 for j in range(n)}, "output_gain_factor": 1.0,
-            "eta_factor": 1.0, "mu_factor": 1.0, "Phi": 0.3, "beta": 10.0}
+    return {
+        "rho": DEFAULT_RHO,
+        **{f"rho_{j + 1}": 1.0 for j in range(n)},
+        "output_gain_factor": 1.0,
+        "eta_factor": 1.0,
+        "mu_factor": 1.0,
+        "Phi": 0.3,
+        "beta": 10.0,
+    }
 
 
 def _storage(out: Path) -> Any:
     import optuna
 
-    return optuna.storages.RDBStorage(
-        f"sqlite:///{out / 'study.db'}", engine_kwargs={"connect_args": {"timeout": 60}}
-    )
+    return optuna.storages.RDBStorage(f"sqlite:///{out / 'study.db'}", engine_kwargs={"connect_args": {"timeout": 60}})
 
 
 def _open_study(out: Path, seed: int, worker: int = 0) -> Any:
     import optuna
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    sampler = optuna.samplers.TPESampler(seed=seed + 1000 * worker, n_startup_trials=10, multivariate=True,
-                                         constant_liar=True)
-    return optuna.create_study(study_name=STUDY_NAME, storage=_storage(out), directions=["minimize", "minimize"],
-                               sampler=sampler, load_if_exists=True)
+    sampler = optuna.samplers.TPESampler(
+        seed=seed + 1000 * worker, n_startup_trials=10, multivariate=True, constant_liar=True
+    )
+    return optuna.create_study(
+        study_name=STUDY_NAME,
+        storage=_storage(out),
+        directions=["minimize", "minimize"],
+        sampler=sampler,
+        load_if_exists=True,
+    )
 
 
 def _n_complete(study: Any) -> int:
@@ -164,8 +184,9 @@ def _worker(settings: TuneSettings, worker: int) -> None:
     from optuna.study import MaxTrialsCallback
 
     try:
-        ev = Evaluator(settings.data, base_dir=settings.config.parent, workdir=settings.out / "plants",
-                       duration=settings.duration)
+        ev = Evaluator(
+            settings.data, base_dir=settings.config.parent, workdir=settings.out / "plants", duration=settings.duration
+        )
         base = _base_table(settings.data)
         centre = _centre(ev, base)
         study = _open_study(settings.out, settings.seed, worker)
@@ -180,8 +201,11 @@ def _worker(settings: TuneSettings, worker: int) -> None:
 
         remaining = settings.trials - _n_complete(study)
         if remaining > 0:
-            study.optimize(objective, n_trials=remaining,
-                           callbacks=[MaxTrialsCallback(settings.trials, states=(optuna.trial.TrialState.COMPLETE,))])
+            study.optimize(
+                objective,
+                n_trials=remaining,
+                callbacks=[MaxTrialsCallback(settings.trials, states=(optuna.trial.TrialState.COMPLETE,))],
+            )
     except KeyboardInterrupt:  # the parent reports the interruption
         pass
 
@@ -230,8 +254,9 @@ def _pareto_png(path: Path, trials: list[Any], front: list[Any], chosen: Any, de
     ax.scatter(x, y, s=14, c="0.6", label="trials")
     fr = sorted(front, key=lambda t: t.values[1])
     ax.plot([t.values[1] * 100 for t in fr], [t.values[0] for t in fr], "o-", c="tab:blue", ms=5, label="Pareto front")
-    ax.scatter([defaults["hf"] * 100], [defaults["rms"]], marker="s", s=60, c="tab:orange", label="derived defaults",
-               zorder=3)
+    ax.scatter(
+        [defaults["hf"] * 100], [defaults["rms"]], marker="s", s=60, c="tab:orange", label="derived defaults", zorder=3
+    )
     ax.scatter([chosen.values[1] * 100], [chosen.values[0]], marker="*", s=180, c="tab:red", label="chosen", zorder=4)
     ax.axvline(HF_LIMIT * 100, ls="--", c="k", lw=0.8)
     ax.set_xscale("symlog", linthresh=1.0)
@@ -328,11 +353,23 @@ def run_tune(settings: TuneSettings, *, progress: bool = True) -> dict[str, Any]
         "duration_s": ev.scenario.simulation.duration,
         "variations": [{"mass": v.mass, "friction": v.friction} for v in ev.variations],
         "objectives": ["worst per-joint RMS error (deg)", "worst share of command power above 20 Hz"],
-        "search_space": {"rho": [0.2, 3.0], "rho_j": [0.6, 1.6], "output_gain_factor": [0.5, 1.5],
-                         "eta_factor": [0.25, 4.0], "mu_factor": [0.25, 4.0], "Phi": [0.05, 0.8], "beta": [4.0, 25.0]},
+        "search_space": {
+            "rho": [0.2, 3.0],
+            "rho_j": [0.6, 1.6],
+            "output_gain_factor": [0.5, 1.5],
+            "eta_factor": [0.25, 4.0],
+            "mu_factor": [0.25, 4.0],
+            "Phi": [0.05, 0.8],
+            "beta": [4.0, 25.0],
+        },
         "centre": centre,
-        "chosen": {"trial": chosen.number, "params": chosen.params, "controller": table,
-                   "values": list(chosen.values), "evaluation": chosen_eval},
+        "chosen": {
+            "trial": chosen.number,
+            "params": chosen.params,
+            "controller": table,
+            "values": list(chosen.values),
+            "evaluation": chosen_eval,
+        },
         "defaults": {"params": default_point(n), "evaluation": defaults_eval},
         "pareto_front": [{"trial": t.number, "values": list(t.values), "params": t.params} for t in front],
         "chattering_margin": margin,

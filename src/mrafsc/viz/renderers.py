@@ -162,8 +162,9 @@ def mujoco_available() -> tuple[bool, str, str]:
     os.environ.setdefault("MUJOCO_GL", "egl")
     gl = os.environ.get("MUJOCO_GL")
     try:
-        out = subprocess.run([sys.executable, "-c", _PROBE], capture_output=True, text=True, timeout=60,
-                             env=dict(os.environ))
+        out = subprocess.run(
+            [sys.executable, "-c", _PROBE], capture_output=True, text=True, timeout=60, env=dict(os.environ)
+        )
         ok, why, gl_name = json.loads(out.stdout.strip().splitlines()[-1])
     except (subprocess.TimeoutExpired, OSError, ValueError, IndexError):
         return False, f"no offscreen OpenGL context for MuJoCo (MUJOCO_GL={gl}: the probe failed)", ""
