@@ -5,8 +5,8 @@ output is a voltage ``V`` per joint. Most research arms and other toolboxes' pla
 torque instead: ``Drives(input="torque")`` is the same drive with the command in N m (gain 1,
 command limit = torque limit), so that the compiled loop runs it unchanged. :class:`Drives`
 maps the command to the torque the drive delivers at the joint and adds the friction of the
-motor and gears, referred through the gear ratio the way Corke's Robotics Toolbox does (P. Corke, *Robotics, Vision and Control*, 2nd ed.,
-Sec. 9.1.2; ``roboticstoolbox.robot.Link.friction``).
+motor and gears, referred through the gear ratio the way Corke's Robotics Toolbox does (P. Corke,
+*Robotics, Vision and Control*, 2nd ed., Sec. 9.1.2; ``roboticstoolbox.robot.Link.friction``).
 
 Sign convention: :meth:`Drives.friction` returns the *resisting* torque ``F(qd)`` with
 ``F(qd) qd >= 0``, so that the joint equation is
