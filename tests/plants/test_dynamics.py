@@ -74,15 +74,19 @@ def _samples(n: int, seed: int):
 
 
 def _check_aba(model, chain, seed, label=""):
-    """aba_ws against pin.aba on N_SAMPLES random states, with a NaN-filled work buffer."""
+    """aba_ws and forward_dynamics (the three-joint straight-line kernel at n = 3, else ABA)
+    against pin.aba on N_SAMPLES random states, with a NaN-filled work buffer."""
     n = model.nq
     data = model.createData()
     work = np.full(D.work_shape(n), np.nan)
     out = np.empty(n)
+    fd = np.empty(n)
     for k, (q, qd, _, tau) in enumerate(_samples(n, seed)):
         ref = pin.aba(model, data, q, qd, tau)
         D.aba_ws(chain, q, qd, tau, out, work)
         np.testing.assert_allclose(out, ref, **TOL, err_msg=f"{label} sample {k}")
+        D.forward_dynamics(chain, q, qd, tau, fd, work)
+        np.testing.assert_allclose(fd, ref, **TOL, err_msg=f"{label} forward_dynamics sample {k}")
 
 
 # ----------------------------------------------------------------------------------- UR5

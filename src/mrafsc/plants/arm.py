@@ -24,7 +24,15 @@ import numpy as np
 from .._jit import kernel
 from .._validation import FloatArray, as_vector, check_scalar, fmt_value
 from .actuators import Drives, _net_drive_torque, drive_torque_into
-from .dynamics import ChainData, FrameData, aba_inline, extract_chain, extract_frame, fk_position, work_shape
+from .dynamics import (
+    ChainData,
+    FrameData,
+    extract_chain,
+    extract_frame,
+    fk_position,
+    forward_dynamics,
+    work_shape,
+)
 from .rigid_body import PointMass, URDFRigidBody, urdf_effort_limits
 from .robots import resolve_urdf_path
 from .sensors import Encoder
@@ -70,15 +78,17 @@ def arm_derivatives_into(K, t, x, volts, tau_d, out, tau, work):  # pragma: no c
     """dx/dt = [qd, qdd] of Eq. (8) into ``out`` (2n,): M(q) qdd = tau_drive(V) - F(qd) - tau_d - N(q, qd).
 
     ``tau`` (n,) and ``work`` (``work_shape(n)``) are scratch; ``tau_d`` (n,) is the disturbance
-    torque (zeros for none). The articulated-body algorithm runs on the loaded chain while the
-    payload is carried.
+    torque (zeros for none). The forward dynamics (:func:`~mrafsc.plants.dynamics.forward_dynamics`,
+    one compiled function: inlining its three-joint kernel into the RK4 stages would save about
+    2.5 ms of a 12 s case-1 loop but triple the first-use compilation) run on the loaded chain
+    while the payload is carried.
     """
     n = volts.shape[0]
     drive_torque_into(volts, x, K.drive, tau)
     for i in range(n):
         tau[i] -= tau_d[i]
     ch = K.loaded if K.loaded_from <= t < K.loaded_until else K.bare
-    aba_inline(ch, x[:n], x[n:], tau, out[n:], work)
+    forward_dynamics(ch, x[:n], x[n:], tau, out[n:], work)
     for i in range(n):
         out[i] = x[n + i]
 

@@ -20,6 +20,7 @@ Conventions (those of Pinocchio, Carpentier et al., IEEE/SICE SII 2019):
 Kernels (``chain`` a :class:`ChainData`, ``work = np.empty(work_shape(n))``)::
 
     aba_ws(chain, q, qd, tau, out_qdd, work)     out_qdd = M(q)^-1 (tau - b(q, qd))
+    forward_dynamics(chain, q, qd, tau, out_qdd, work)   the same; for 3 joints straight-line code
     fk_position(chain, q, frame_joint, frame_R, frame_p, out_p)   world position of a frame
 
 Outputs are written in place and must not alias inputs; inputs are not validated here (the plant
@@ -38,6 +39,7 @@ from numpy.typing import NDArray
 from .._jit import kernel
 
 __all__ = [
+    "forward_dynamics",
     "ChainData",
     "FrameData",
     "extract_chain",
@@ -620,3 +622,454 @@ def fk_position(chain, q, frame_joint, frame_R, frame_p, out_p):
     out_p[0] = px + o[0] * fx + o[1] * fy + o[2] * fz
     out_p[1] = py + o[3] * fx + o[4] * fy + o[5] * fz
     out_p[2] = pz + o[6] * fx + o[7] * fy + o[8] * fz
+
+
+# --------------------------------------------------------------------------------------------
+# Three joints: straight-line code in joint 1's frame
+# --------------------------------------------------------------------------------------------
+#
+# Spatial motions / forces below are 6-tuples (linear, angular); a body inertia is the 10-tuple
+# (m, h = m c, I = (xx, xy, xz, yy, yz, zz)). The same forward dynamics as the articulated-body
+# algorithm for exactly three joints, unrolled with every intermediate in registers: 2.2x faster
+# than aba_ws per call (benchmarks/bench_dynamics.py) and 1.5x on the whole 12 s case-1 loop
+# (benchmarks/run_benchmarks.py), which is why a second algorithm is kept;
+# tests/plants/test_dynamics.py checks it against pinocchio.aba on every axis path.
+
+
+@kernel(inline=True)
+def _add10(a, b):
+    return (
+        a[0] + b[0],
+        a[1] + b[1],
+        a[2] + b[2],
+        a[3] + b[3],
+        a[4] + b[4],
+        a[5] + b[5],
+        a[6] + b[6],
+        a[7] + b[7],
+        a[8] + b[8],
+        a[9] + b[9],
+    )
+
+
+@kernel(inline=True)
+def _imul(b, v):
+    """Body inertia b times spatial motion v: (m vl - h x va, h x vl + I va)."""
+    m, hx, hy, hz, i00, i01, i02, i11, i12, i22 = b
+    vx, vy, vz, wx, wy, wz = v
+    return (
+        m * vx - (hy * wz - hz * wy),
+        m * vy - (hz * wx - hx * wz),
+        m * vz - (hx * wy - hy * wx),
+        (hy * vz - hz * vy) + (i00 * wx + i01 * wy + i02 * wz),
+        (hz * vx - hx * vz) + (i01 * wx + i11 * wy + i12 * wz),
+        (hx * vy - hy * vx) + (i02 * wx + i12 * wy + i22 * wz),
+    )
+
+
+@kernel(inline=True)
+def _dot6(a, b):
+    return (a[0] * b[0] + a[1] * b[1] + a[2] * b[2]) + (a[3] * b[3] + a[4] * b[4] + a[5] * b[5])
+
+
+@kernel(inline=True)
+def _crossm(v, u):
+    """Motion cross product v x u = (w x ul + vl x ua, w x ua)."""
+    vx, vy, vz, wx, wy, wz = v
+    ux, uy, uz, ax, ay, az = u
+    return (
+        (wy * uz - wz * uy) + (vy * az - vz * ay),
+        (wz * ux - wx * uz) + (vz * ax - vx * az),
+        (wx * uy - wy * ux) + (vx * ay - vy * ax),
+        wy * az - wz * ay,
+        wz * ax - wx * az,
+        wx * ay - wy * ax,
+    )
+
+
+@kernel(inline=True)
+def _crossf(v, f):
+    """Force cross product v x* f = (w x fl, w x fa + vl x fl)."""
+    vx, vy, vz, wx, wy, wz = v
+    fx, fy, fz, nx, ny, nz = f
+    return (
+        wy * fz - wz * fy,
+        wz * fx - wx * fz,
+        wx * fy - wy * fx,
+        (wy * nz - wz * ny) + (vy * fz - vz * fy),
+        (wz * nx - wx * nz) + (vz * fx - vx * fz),
+        (wx * ny - wy * nx) + (vx * fy - vy * fx),
+    )
+
+
+@kernel(inline=True)
+def _add6(a, b):
+    return (a[0] + b[0], a[1] + b[1], a[2] + b[2], a[3] + b[3], a[4] + b[4], a[5] + b[5])
+
+
+@kernel(inline=True)
+def _scale6(a, s):
+    return (a[0] * s, a[1] * s, a[2] * s, a[3] * s, a[4] * s, a[5] * s)
+
+
+# ------------------------------------------------------------ three-joint kernel, link-1 frame
+#
+# fd3l: forward dynamics of a 3-joint chain, straight-line code with every intermediate in a local
+# variable (no work buffer, no loop): the joint-space inertia M by composite inertias (CRBA), the
+# bias b by RNEA with qdd = 0, and M qdd = tau - b solved by a closed-form LDL^T, all in the
+# coordinates of joint 1's frame instead of the world's (Featherstone's local-frame idea applied
+# once: the world-convention recursions hold in any
+# frame fixed at the current instant). There the link-1 inertia and the motion subspaces of
+# joints 1 and 2 are constant (S_1 = (0, a_1), S_2 = (p_2 x R_2 a_2, R_2 a_2)), only S_0 (through
+# q_1) and the link-2 inertia (through q_2) move, q_0 enters through gravity alone, and body 0
+# only adds its (constant) inertia about its axis and its gravity torque. Rotations by a joint
+# angle are applied to vectors and to body-2's inertia (never as 3x3 products); an axis equal to
+# +-x, +-y or +-z (tested at run time) takes a 2D rotation, any other axis Rodrigues. Gravity
+# enters as the base acceleration (-g, 0) of the RNEA, so the bias forces carry it.
+
+
+@kernel(inline=True)
+def _axis_sc(ax, ay, az, s):
+    """(k, s') with k = 0, 1, 2 for an axis +-x, +-y, +-z (s' = s or -s), k = 3 otherwise."""
+    if ax == 0.0 and ay == 0.0:
+        if az == 1.0:
+            return 2, s
+        if az == -1.0:
+            return 2, -s
+    elif ay == 0.0 and az == 0.0:
+        if ax == 1.0:
+            return 0, s
+        if ax == -1.0:
+            return 0, -s
+    elif ax == 0.0 and az == 0.0:
+        if ay == 1.0:
+            return 1, s
+        if ay == -1.0:
+            return 1, -s
+    return 3, s
+
+
+@kernel(inline=True)
+def _rotv(k, ax, ay, az, s, c, vx, vy, vz):
+    """rot(axis, q) v, s = sin(q), c = cos(q); k, s from :func:`_axis_sc` (s signed for -x/-y/-z)."""
+    if k == 2:
+        return c * vx - s * vy, s * vx + c * vy, vz
+    if k == 0:
+        return vx, c * vy - s * vz, s * vy + c * vz
+    if k == 1:
+        return c * vx + s * vz, vy, c * vz - s * vx
+    # Rodrigues: v c + (a x v) s + a (a . v)(1 - c)
+    d = (ax * vx + ay * vy + az * vz) * (1.0 - c)
+    return (
+        c * vx + s * (ay * vz - az * vy) + d * ax,
+        c * vy + s * (az * vx - ax * vz) + d * ay,
+        c * vz + s * (ax * vy - ay * vx) + d * az,
+    )
+
+
+@kernel(inline=True)
+def _rot2sym(aa, bb, ab, ac, bc, s, c):
+    """Symmetric tensor rotated in its (a, b) plane (a' = c a - s b, b' = s a + c b)."""
+    cc = c * c
+    ss = s * s
+    cs = c * s
+    t = 2.0 * cs * ab
+    return (
+        (cc * aa + ss * bb) - t,
+        (ss * aa + cc * bb) + t,
+        cs * (aa - bb) + (cc - ss) * ab,
+        c * ac - s * bc,
+        s * ac + c * bc,
+    )
+
+
+@kernel(inline=True)
+def _rotsym(k, ax, ay, az, s, c, xx, xy, xz, yy, yz, zz):
+    """rot(axis, q) I rot(axis, q)^T for the symmetric I = (xx, xy, xz, yy, yz, zz)."""
+    if k == 2:
+        n_xx, n_yy, n_xy, n_xz, n_yz = _rot2sym(xx, yy, xy, xz, yz, s, c)
+        return n_xx, n_xy, n_xz, n_yy, n_yz, zz
+    if k == 0:
+        n_yy, n_zz, n_yz, n_xy, n_xz = _rot2sym(yy, zz, yz, xy, xz, s, c)
+        return xx, n_xy, n_xz, n_yy, n_yz, n_zz
+    if k == 1:
+        n_zz, n_xx, n_xz, n_yz, n_xy = _rot2sym(zz, xx, xz, yz, xy, s, c)
+        return n_xx, n_xy, n_xz, yy, n_yz, n_zz
+    t = 1.0 - c
+    tx = t * ax
+    ty = t * ay
+    tz = t * az
+    j = (
+        c + tx * ax,
+        tx * ay - s * az,
+        tx * az + s * ay,
+        tx * ay + s * az,
+        c + ty * ay,
+        ty * az - s * ax,
+        tx * az - s * ay,
+        ty * az + s * ax,
+        c + tz * az,
+    )
+    return _congruence(j, xx, xy, xz, yy, yz, zz)
+
+
+@kernel(inline=True)
+def _congruence(o, xx, xy, xz, yy, yz, zz):
+    """o I o^T for a row-major 9-tuple o and the symmetric I = (xx, xy, xz, yy, yz, zz)."""
+    t00 = o[0] * xx + o[1] * xy + o[2] * xz
+    t01 = o[0] * xy + o[1] * yy + o[2] * yz
+    t02 = o[0] * xz + o[1] * yz + o[2] * zz
+    t10 = o[3] * xx + o[4] * xy + o[5] * xz
+    t11 = o[3] * xy + o[4] * yy + o[5] * yz
+    t12 = o[3] * xz + o[4] * yz + o[5] * zz
+    t20 = o[6] * xx + o[7] * xy + o[8] * xz
+    t21 = o[6] * xy + o[7] * yy + o[8] * yz
+    t22 = o[6] * xz + o[7] * yz + o[8] * zz
+    return (
+        t00 * o[0] + t01 * o[1] + t02 * o[2],
+        t00 * o[3] + t01 * o[4] + t02 * o[5],
+        t00 * o[6] + t01 * o[7] + t02 * o[8],
+        t10 * o[3] + t11 * o[4] + t12 * o[5],
+        t10 * o[6] + t11 * o[7] + t12 * o[8],
+        t20 * o[6] + t21 * o[7] + t22 * o[8],
+    )
+
+
+@kernel(inline=True)
+def _is_identity(R, i):
+    return (
+        R[i, 0, 0] == 1.0
+        and R[i, 1, 1] == 1.0
+        and R[i, 2, 2] == 1.0
+        and R[i, 0, 1] == 0.0
+        and R[i, 0, 2] == 0.0
+        and R[i, 1, 0] == 0.0
+        and R[i, 1, 2] == 0.0
+        and R[i, 2, 0] == 0.0
+        and R[i, 2, 1] == 0.0
+    )
+
+
+@kernel(inline=True)
+def _matv(R, i, x, y, z):
+    return (
+        R[i, 0, 0] * x + R[i, 0, 1] * y + R[i, 0, 2] * z,
+        R[i, 1, 0] * x + R[i, 1, 1] * y + R[i, 1, 2] * z,
+        R[i, 2, 0] * x + R[i, 2, 1] * y + R[i, 2, 2] * z,
+    )
+
+
+@kernel(inline=True)
+def _mattv(R, i, x, y, z):
+    return (
+        R[i, 0, 0] * x + R[i, 1, 0] * y + R[i, 2, 0] * z,
+        R[i, 0, 1] * x + R[i, 1, 1] * y + R[i, 2, 1] * z,
+        R[i, 0, 2] * x + R[i, 1, 2] * y + R[i, 2, 2] * z,
+    )
+
+
+@kernel(inline=True)
+def _body(m, cx, cy, cz, xx, xy, xz, yy, yz, zz):
+    """Body inertia (m, h = m c, I about the origin) from the inertia (xx..zz) about the com c."""
+    hx = m * cx
+    hy = m * cy
+    hz = m * cz
+    a = hx * cx
+    b = hy * cy
+    d = hz * cz
+    return (m, hx, hy, hz, xx + (b + d), xy - hx * cy, xz - hx * cz, yy + (a + d), yz - hy * cz, zz + (a + b))
+
+
+@kernel(inline=True)
+def _imul_ang(b, wx, wy, wz):
+    """Body inertia b times the pure rotation (0, w): (-h x w, I w)."""
+    m, hx, hy, hz, i00, i01, i02, i11, i12, i22 = b
+    return (
+        hz * wy - hy * wz,
+        hx * wz - hz * wx,
+        hy * wx - hx * wy,
+        i00 * wx + i01 * wy + i02 * wz,
+        i01 * wx + i11 * wy + i12 * wz,
+        i02 * wx + i12 * wy + i22 * wz,
+    )
+
+
+@kernel(inline=True)
+def _fd3l_core(R, p, axis, mass, com, inertia, armature, gravity, q, qd, tau, out_qdd):
+    """Forward dynamics of a chain of exactly 3 joints in joint 1's frame (CRBA + RNEA + LDL^T)."""
+    sn0 = np.sin(q[0])
+    cs0 = np.cos(q[0])
+    sn1 = np.sin(q[1])
+    cs1 = np.cos(q[1])
+    sn2 = np.sin(q[2])
+    cs2 = np.cos(q[2])
+    a0x = axis[0, 0]
+    a0y = axis[0, 1]
+    a0z = axis[0, 2]
+    a1x = axis[1, 0]
+    a1y = axis[1, 1]
+    a1z = axis[1, 2]
+    a2x = axis[2, 0]
+    a2y = axis[2, 1]
+    a2z = axis[2, 2]
+    k0, sn0 = _axis_sc(a0x, a0y, a0z, sn0)
+    k1, sn1 = _axis_sc(a1x, a1y, a1z, sn1)
+    k2, sn2 = _axis_sc(a2x, a2y, a2z, sn2)
+    # Gravity in frame 0 (after its rotation) and in frame 1: g_i = rot_i^T R_i^T g_{i-1}.
+    gx, gy, gz = _mattv(R, 0, gravity[0], gravity[1], gravity[2])
+    gx, gy, gz = _rotv(k0, a0x, a0y, a0z, -sn0, cs0, gx, gy, gz)
+    # Body 0: its inertia about its own axis a^T I_o a = a^T I_c a + m |a x c|^2 and its gravity
+    # torque a . (m c x -g) (frame 0, whose origin is on the axis).
+    m0 = mass[0]
+    c0x = com[0, 0]
+    c0y = com[0, 1]
+    c0z = com[0, 2]
+    ux = a0y * c0z - a0z * c0y
+    uy = a0z * c0x - a0x * c0z
+    uz = a0x * c0y - a0y * c0x
+    i00 = (
+        a0x * (inertia[0, 0, 0] * a0x + inertia[0, 0, 1] * a0y + inertia[0, 0, 2] * a0z)
+        + a0y * (inertia[0, 1, 0] * a0x + inertia[0, 1, 1] * a0y + inertia[0, 1, 2] * a0z)
+        + a0z * (inertia[0, 2, 0] * a0x + inertia[0, 2, 1] * a0y + inertia[0, 2, 2] * a0z)
+    ) + m0 * (ux * ux + uy * uy + uz * uz)
+    # a . (c x g) m = m g . (a x c) = m g . u; the torque of -g is -(that)
+    tg0 = -(m0 * (gx * ux + gy * uy + gz * uz))
+    gx, gy, gz = _mattv(R, 1, gx, gy, gz)
+    gx, gy, gz = _rotv(k1, a1x, a1y, a1z, -sn1, cs1, gx, gy, gz)
+    # S_0 in frame 1: rot_1^T R_1^T (a_0 x p_1, a_0).
+    p1x = p[1, 0]
+    p1y = p[1, 1]
+    p1z = p[1, 2]
+    lx, ly, lz = _mattv(R, 1, a0y * p1z - a0z * p1y, a0z * p1x - a0x * p1z, a0x * p1y - a0y * p1x)
+    lx, ly, lz = _rotv(k1, a1x, a1y, a1z, -sn1, cs1, lx, ly, lz)
+    dx, dy, dz = _mattv(R, 1, a0x, a0y, a0z)
+    dx, dy, dz = _rotv(k1, a1x, a1y, a1z, -sn1, cs1, dx, dy, dz)
+    S0 = (lx, ly, lz, dx, dy, dz)
+    # Body 1 (constant in frame 1).
+    B1 = _body(
+        mass[1],
+        com[1, 0],
+        com[1, 1],
+        com[1, 2],
+        inertia[1, 0, 0],
+        inertia[1, 0, 1],
+        inertia[1, 0, 2],
+        inertia[1, 1, 1],
+        inertia[1, 1, 2],
+        inertia[1, 2, 2],
+    )
+    # Joint 2 and body 2 in frame 1: placement (R_2 rot_2, p_2).
+    p2x = p[2, 0]
+    p2y = p[2, 1]
+    p2z = p[2, 2]
+    cx, cy, cz = _rotv(k2, a2x, a2y, a2z, sn2, cs2, com[2, 0], com[2, 1], com[2, 2])
+    jxx, jxy, jxz, jyy, jyz, jzz = _rotsym(
+        k2,
+        a2x,
+        a2y,
+        a2z,
+        sn2,
+        cs2,
+        inertia[2, 0, 0],
+        inertia[2, 0, 1],
+        inertia[2, 0, 2],
+        inertia[2, 1, 1],
+        inertia[2, 1, 2],
+        inertia[2, 2, 2],
+    )
+    if _is_identity(R, 2):
+        u2x = a2x
+        u2y = a2y
+        u2z = a2z
+    else:
+        u2x, u2y, u2z = _matv(R, 2, a2x, a2y, a2z)
+        cx, cy, cz = _matv(R, 2, cx, cy, cz)
+        jxx, jxy, jxz, jyy, jyz, jzz = _congruence(_placement(R, 2), jxx, jxy, jxz, jyy, jyz, jzz)
+    B2 = _body(mass[2], p2x + cx, p2y + cy, p2z + cz, jxx, jxy, jxz, jyy, jyz, jzz)
+    S2 = (p2y * u2z - p2z * u2y, p2z * u2x - p2x * u2z, p2x * u2y - p2y * u2x, u2x, u2y, u2z)
+    # Mass matrix (S_1 = (0, a_1)).
+    C1 = _add10(B1, B2)
+    F2 = _imul(B2, S2)
+    F1 = _imul_ang(C1, a1x, a1y, a1z)
+    F0 = _imul(C1, S0)
+    m00 = (_dot6(S0, F0) + i00) + armature[0]
+    m11 = (a1x * F1[3] + a1y * F1[4] + a1z * F1[5]) + armature[1]
+    m22 = _dot6(S2, F2) + armature[2]
+    m10 = _dot6(S0, F1)
+    m20 = _dot6(S0, F2)
+    m21 = a1x * F2[3] + a1y * F2[4] + a1z * F2[5]
+    # Bias by RNEA with the base acceleration (-g, 0) (a_0 = (-g, 0): v_0 x S_0 qd_0 = 0).
+    J0 = _scale6(S0, qd[0])
+    w1x = a1x * qd[1]
+    w1y = a1y * qd[1]
+    w1z = a1z * qd[1]
+    J2 = _scale6(S2, qd[2])
+    v1 = (J0[0], J0[1], J0[2], J0[3] + w1x, J0[4] + w1y, J0[5] + w1z)
+    v2 = _add6(v1, J2)
+    # a_1 = a_0 + v_1 x (0, w_1) = (-g + v1_lin x w_1, v1_ang x w_1)
+    a1 = (
+        (v1[1] * w1z - v1[2] * w1y) - gx,
+        (v1[2] * w1x - v1[0] * w1z) - gy,
+        (v1[0] * w1y - v1[1] * w1x) - gz,
+        v1[4] * w1z - v1[5] * w1y,
+        v1[5] * w1x - v1[3] * w1z,
+        v1[3] * w1y - v1[4] * w1x,
+    )
+    a2 = _add6(a1, _crossm(v2, J2))
+    f2 = _add6(_imul(B2, a2), _crossf(v2, _imul(B2, v2)))
+    f12 = _add6(_add6(_imul(B1, a1), _crossf(v1, _imul(B1, v1))), f2)
+    r0 = tau[0] - (_dot6(S0, f12) + tg0)
+    r1 = tau[1] - (a1x * f12[3] + a1y * f12[4] + a1z * f12[5])
+    r2 = tau[2] - _dot6(S2, f2)
+    # M qdd = r by M = L diag(d) L^T, three divisions.
+    i0 = 1.0 / m00
+    l10 = m10 * i0
+    l20 = m20 * i0
+    i1 = 1.0 / (m11 - l10 * m10)
+    e21 = m21 - l20 * m10
+    l21 = e21 * i1
+    i2 = 1.0 / (m22 - l20 * m20 - l21 * e21)
+    y1 = r1 - l10 * r0
+    x2 = (r2 - l20 * r0 - l21 * y1) * i2
+    x1 = y1 * i1 - l21 * x2
+    x0 = r0 * i0 - l10 * x1 - l20 * x2
+    out_qdd[0] = x0
+    out_qdd[1] = x1
+    out_qdd[2] = x2
+
+
+# The forward-dynamics kernels used by default. benchmarks/bench_dynamics.py times the kernels in an
+# njit loop: ABA is as fast as CRBA + Cholesky for 3 joints and faster from 1 to 7 joints otherwise
+# (about 10 % for the 6-joint UR5); fd3 (3 joints only) is faster still: PUMA aba_ws 0.42 us ->
+# fd3_ws 0.26 us per call (UR5 reduced 0.45 -> 0.29 us; 2-vCPU VM, time.thread_time medians), and
+# fd3l (joint 1's frame) faster again: 50,000-call njit loop on varying q, fd3_ws and fd3l_ws
+# alternately in one process, medians of 21 repeats (a loaded VM, so slower absolute times than
+# above): PUMA bare 0.545 -> 0.427 us (ratio 0.78), PUMA with payload 0.527 -> 0.425 (0.81), UR5
+# reduced 0.556 -> 0.429 (0.77), random unaligned axes and placements 0.593 -> 0.490 (0.83).
+# simulate_fast on case 1 (12 s, 48,000 calls), three alternating process pairs, medians of 15:
+# fd3 42.7 / 42.8 / 45.3 ms -> fd3l 40.4 / 39.1 / 38.3 ms (same trajectory to 1.6e-14 without
+# encoder quantization). forward_dynamics_ws picks fd3l when n == 3 and aba_ws otherwise (fd3l is
+# compiled only inside it: each compiled copy of the straight-line code costs about 15 s; the
+# world-axes fd3, superseded, was removed). The test
+# costs nothing because the kernels are compiled without reference counting (_NJ_HOT): with it,
+# the branch made numba increment and decrement the counts of the 13 arrays on every call (about
+# 0.2 us), which cancelled fd3's gain.
+FORWARD_DYNAMICS_METHOD = "fd3l for 3 joints, aba otherwise"
+
+
+@kernel(inline=True)
+def _forward_dynamics(chain, q, qd, tau, out_qdd, work):  # pragma: no cover - compiled
+    """The dispatch of :func:`forward_dynamics` (inlined there: measured 11 % faster in the closed loop
+    than the same branch written in ``forward_dynamics`` itself)."""
+    if q.shape[0] == 3:
+        R, p, axis, mass, com, inertia, armature, gravity = chain
+        _fd3l_core(R, p, axis, mass, com, inertia, armature, gravity, q, qd, tau, out_qdd)
+    else:
+        aba_inline(chain, q, qd, tau, out_qdd, work)
+
+
+@kernel
+def forward_dynamics(chain, q, qd, tau, out_qdd, work):  # pragma: no cover - compiled
+    """qdd = M(q)^-1 (tau - b(q, qd)) (Eq. 8): the three-joint straight-line kernel for 3 joints,
+    the articulated-body algorithm otherwise (``work``: ``work_shape(n)``, unused for 3 joints)."""
+    _forward_dynamics(chain, q, qd, tau, out_qdd, work)
