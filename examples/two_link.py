@@ -19,11 +19,11 @@ import numpy as np
 
 from mrafsc.config import trajectory_from_config
 from mrafsc.controllers.mrafsc import MRAFSC, MRAFSCParams
+from mrafsc.feasibility import feasibility, joint_range_ok
 from mrafsc.io import atomic_write_json
 from mrafsc.plants import Encoder
 from mrafsc.plants.planar import TwoLinkArm
 from mrafsc.simulation import SimulationConfig, simulate
-from mrafsc.trajectories import feasibility, joint_range_ok
 
 
 def loop_gain_scale(plant, traj, t, *, output_gain: float, theta_max: float, dt: float, rho: float = 0.5):

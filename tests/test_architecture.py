@@ -39,7 +39,7 @@ PACKAGE = "mrafsc"
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("foundation", (PACKAGE, "_validation", "_jit", "io", "metrics")),
     ("equations", ("fuzzy", "reference", "adaptation", "theory")),
-    ("components", ("plants", "controllers", "trajectories", "faults")),
+    ("components", ("plants", "controllers", "trajectories", "feasibility", "faults")),
     ("simulation", ("simulation",)),
     ("scenarios", ("config",)),
     ("presentation", ("viz",)),

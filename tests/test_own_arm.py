@@ -123,7 +123,7 @@ def test_ur5_mass_matrix_equals_full_model_crba(case):
 
 @needs_erd
 def test_ur5_trajectories_inside_limits_and_envelope():
-    from mrafsc.trajectories import feasibility, joint_range_ok
+    from mrafsc.feasibility import feasibility, joint_range_ok
 
     for case in ("ur5_3dof", "ur5_6dof"):
         sc = load_scenario(CASES_DIR / f"{case}.toml")

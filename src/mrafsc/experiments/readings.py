@@ -252,7 +252,7 @@ def fastest_speed(
 
     Bisects the factor f on [1, 1 / time_scale] (shipped speed to the printed one) on the peak
     torque ratio ``ratio(scenario_dict)`` (inverse dynamics with payload and friction against the
-    limits, :func:`mrafsc.trajectories.feasibility`) for ratio <= 1, the margin 0.8 of the shipped
+    limits, :func:`mrafsc.feasibility.feasibility`) for ratio <= 1, the margin 0.8 of the shipped
     scales removed.
 
     Returns

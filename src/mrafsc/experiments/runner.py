@@ -45,7 +45,7 @@ def list_cases() -> list[tuple[str, str]]:
 def feasibility_of(scenario: Any) -> dict[str, Any]:
     """Torque a scenario's trajectory needs against the drive limits (inverse dynamics, payload and
     friction included), and whether it stays inside the joint limits."""
-    from ..trajectories import feasibility, joint_range_ok
+    from ..feasibility import feasibility, joint_range_ok
 
     plant = scenario.plant
     sim = scenario.simulation

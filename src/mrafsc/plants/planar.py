@@ -4,7 +4,7 @@ Bring your own arm by writing a class like this one. The simulator owns the stat
 ``x = [q1, q2, qd1, qd2]`` and time; the plant only answers questions about them. What the
 simulator calls is :meth:`TwoLinkArm.derivatives` (four times per RK4 step),
 :meth:`~TwoLinkArm.joint_torque` (for the record) and :meth:`~TwoLinkArm.forward_kinematics`
-(for the end-effector error); :func:`mrafsc.trajectories.feasibility` also uses
+(for the end-effector error); :func:`mrafsc.feasibility.feasibility` also uses
 :meth:`~TwoLinkArm.inverse_dynamics` and :attr:`~TwoLinkArm.torque_limit`.
 
 The arm moves in the vertical x-y plane, gravity along -y, angles measured from the x axis
