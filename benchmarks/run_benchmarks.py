@@ -86,7 +86,7 @@ from mrafsc.fuzzy import RuleGrid
 from mrafsc.io import atomic_write_json
 from mrafsc.plants.actuators import _net_drive_torque
 from mrafsc.plants.arm import arm_rk4
-from mrafsc.plants.dynamics import aba_ws, work_shape
+from mrafsc.plants.dynamics import aba_ws, forward_dynamics, work_shape
 from mrafsc.simulation import simulate
 
 CASES = Path(mrafsc.__file__).parent / "experiments" / "cases"
@@ -219,6 +219,13 @@ def _aba_loop(chain, Q, QD, TAU, out):  # pragma: no cover - compiled
     work = np.empty(work_shape(Q.shape[1]))
     for k in range(Q.shape[0]):
         aba_ws(chain, Q[k], QD[k], TAU[k], out[k], work)
+
+
+@numba.njit
+def _fd_loop(chain, Q, QD, TAU, out):  # pragma: no cover - compiled
+    work = np.empty(work_shape(Q.shape[1]))
+    for k in range(Q.shape[0]):
+        forward_dynamics(chain, Q[k], QD[k], TAU[k], out[k], work)
 
 
 @numba.njit
@@ -558,6 +565,7 @@ def bench_plant(tab: Table, quick: bool, rec) -> dict[str, Any]:
     q6, qd6, tau6 = np.r_[q0, 0, 0, 0], np.r_[qd0, 0, 0, 0], np.r_[tau0, 0, 0, 0]
     Qc, QDc = np.ascontiguousarray(X[:, :n]), np.ascontiguousarray(X[:, n:])
     qdd = np.empty((N, n))
+    qdd_fd = np.empty((N, n))
     xnext = np.empty_like(X)
 
     number = 200 if quick else 2000
@@ -575,17 +583,23 @@ def bench_plant(tab: Table, quick: bool, rec) -> dict[str, Any]:
     c = round_robin(
         {
             "aba": lambda: _aba_loop(K.bare, Qc, QDc, TAU, qdd),
+            "fd": lambda: _fd_loop(K.bare, Qc, QDc, TAU, qdd_fd),
             "rk4": lambda: _rk4_loop(K, X, V, 1e-3, 5, xnext),
         },
         reps,
     )
-    tab.add(g, "Arm.derivatives (drives + compiled ABA), from Python", t["arm"], number)
+    tab.add(g, "Arm.derivatives (drives + compiled dynamics), from Python", t["arm"], number)
     tab.add(g, "pinocchio.aba, from Python", t["pin"], number)
     tab.add(g, "Robotics Toolbox accel (6-joint DH, wrist at 0), from Python", r["rtb"], n_rtb)
     tab.add(g, "aba_ws in a compiled loop", c["aba"], N, ref=True)
+    tab.add(g, "forward_dynamics (3 joints: the straight-line kernel) in a compiled loop", c["fd"], N)
     tab.add(g, "one RK4 stage (arm_rk4, 5 steps per call / 20) in a compiled loop", c["rk4"], N * 20)
     pin_qdd = np.array([pin.aba(model, data, Qc[k], QDc[k], TAU[k]) for k in range(N)])
-    return {"max_abs_dqdd_aba_ws_vs_pinocchio": float(np.max(np.abs(qdd - pin_qdd))), "rk4_stages_per_control_step": 20}
+    return {
+        "max_abs_dqdd_aba_ws_vs_pinocchio": float(np.max(np.abs(qdd - pin_qdd))),
+        "max_abs_dqdd_forward_dynamics_vs_pinocchio": float(np.max(np.abs(qdd_fd - pin_qdd))),
+        "rk4_stages_per_control_step": 20,
+    }
 
 
 # processes ------------------------------------------------------------------------------------
@@ -712,7 +726,9 @@ def loop_split(tab: Table, steps: int) -> dict[str, float]:
     loop = tab.median("closed loop, 12 s case 1", f'simulate(engine="compiled"), {what}')
     stage = tab.median("plant (one forward dynamics)", "one RK4 stage")
     step = tab.median("control step", "mrafsc_step in a compiled loop")
-    aba = tab.median("plant (one forward dynamics)", "aba_ws in a compiled loop")
+    aba = tab.median(
+        "plant (one forward dynamics)", "forward_dynamics (3 joints: the straight-line kernel) in a compiled loop"
+    )
     return {
         "loop_s": loop,
         "rk4_stages_s": 20 * steps * stage,
@@ -780,7 +796,8 @@ def main(argv: list[str] | None = None) -> int:
         f"same kernel from Python and in a compiled loop: max |du| "
         f"{c['max_abs_du_python_vs_compiled_loop_V']:.3g} V, "
         f"against the recorded run {c['max_abs_du_compiled_loop_vs_recorded_run_V']:.3g} V; "
-        f"max |dqdd| aba_ws vs pinocchio.aba {p['max_abs_dqdd_aba_ws_vs_pinocchio']:.3g} rad/s^2"
+        f"max |dqdd| aba_ws vs pinocchio.aba {p['max_abs_dqdd_aba_ws_vs_pinocchio']:.3g} rad/s^2, "
+        f"forward_dynamics vs pinocchio.aba {p['max_abs_dqdd_forward_dynamics_vs_pinocchio']:.3g} rad/s^2"
     )
     print(
         f"Python loop overhead included in the 'from Python' step row: "
@@ -788,7 +805,8 @@ def main(argv: list[str] | None = None) -> int:
     )
     print(
         f"compiled case-1 loop {_fmt(split['loop_s'])} = 48,000 RK4 stages {_fmt(split['rk4_stages_s'])} "
-        f"(of which ABA {_fmt(split['aba_in_stages_s'])}) + 2,400 controller steps {_fmt(split['controller_s'])} "
+        f"(of which the forward dynamics {_fmt(split['aba_in_stages_s'])}) "
+        f"+ 2,400 controller steps {_fmt(split['controller_s'])} "
         f"+ rest (trajectory, encoder, record) {_fmt(split['rest_s'])}, from the rows measured on their own"
     )
     print(

@@ -279,6 +279,29 @@ def keys_of(
         If a parameter has no TOML value type (neither documented nor in ``types``): the
         docstring is incomplete.
     """
+    memo = (obj, tuple(sorted(exclude)), tuple(docs_from), _frozen(types), _frozen(defaults))
+    if memo in _KEYS_MEMO:  # a sweep builds thousands of scenarios: parse each docstring once
+        return dict(_KEYS_MEMO[memo])
+    out = _keys_of(obj, exclude=exclude, types=types, docs_from=docs_from, defaults=defaults)
+    _KEYS_MEMO[memo] = out
+    return dict(out)
+
+
+_KEYS_MEMO: dict[tuple[Any, ...], dict[str, Key]] = {}
+
+
+def _frozen(m: Mapping[str, Any] | None) -> tuple[tuple[str, str], ...]:
+    return tuple(sorted((k, repr(v)) for k, v in (m or {}).items()))
+
+
+def _keys_of(
+    obj: Callable[..., Any],
+    *,
+    exclude: Iterable[str],
+    types: Mapping[str, ValueType] | None,
+    docs_from: Iterable[Any],
+    defaults: Mapping[str, Any] | None,
+) -> dict[str, Key]:
     excluded = set(exclude)
     types = dict(types or {})
     defaults = dict(defaults or {})
