@@ -121,30 +121,53 @@ _URDF_DEFAULTS = {
 }
 
 
-def _urdf_table(n: int | None = None) -> Table:
-    from ..plants import Arm, Drives, load_urdf_arm
+def _file_arm_table(
+    model: str, loader: Any, docs_cls: Any, exclude: tuple[str, ...], defaults: dict[str, Any], doc: str
+) -> Table:
+    """The table of an arm loaded from a model file: the loader's parameters and the drive fields."""
+    from ..plants import Drives
     from ..plants.arm import DRIVE_FIELDS
 
-    arm = keys_of(
-        load_urdf_arm,
-        exclude=("drives", "payload", "disturbance"),
-        docs_from=(Arm,),
-        types={"path": Str()},
-        defaults=_URDF_DEFAULTS,
-    )
-    drive = keys_of(Drives, exclude=("enabled_friction",), defaults=_URDF_DEFAULTS)
+    arm = keys_of(loader, exclude=exclude, docs_from=(docs_cls,), types={"path": Str()}, defaults=defaults)
+    drive = keys_of(Drives, exclude=("enabled_friction",), defaults=defaults)
     keys = {
-        "model": _model_key("urdf"),
+        "model": _model_key(model),
         **arm,
         **{k: v for k, v in drive.items() if k in DRIVE_FIELDS},
         "disturbance": _disturbance_key(),
     }
-    return Table(
-        "plant",
-        keys,
-        owner="load_urdf_arm",
-        doc="Any fixed-base URDF arm (mrafsc.plants.load_urdf_arm); per-joint lists have one "
-        "value per entry of 'joints'.",
+    return Table("plant", keys, owner=loader.__name__, doc=doc)
+
+
+def _build_file_arm(loader: Any, kw: dict[str, Any], base_dir: Path | None) -> Any:
+    """An arm from its model file: ``path`` resolved ("example-robot-data:<file>", "mrafsc:<file>" or a
+    path relative to the scenario file), the disturbance built for its joints, errors keyed to [plant]."""
+    from ..plants.robots import resolve_urdf_path
+
+    try:
+        path = resolve_urdf_path(kw["path"], base_dir=base_dir)
+    except (TypeError, FileNotFoundError) as exc:
+        raise type(exc)(f"[plant] 'path': {exc}") from None
+    n = len(kw["joints"])
+    kw = {k: v for k, v in kw.items() if k not in ("model", "path")}
+    if "disturbance" in kw:
+        kw["disturbance"] = _disturbance(kw["disturbance"], n)
+    try:
+        return keyed("plant", loader, path=str(path), **kw)
+    except FileNotFoundError as exc:
+        raise FileNotFoundError(f"[plant] {exc}") from None
+
+
+def _urdf_table(n: int | None = None) -> Table:
+    from ..plants import Arm, load_urdf_arm
+
+    return _file_arm_table(
+        "urdf",
+        load_urdf_arm,
+        Arm,
+        ("drives", "payload", "disturbance"),
+        _URDF_DEFAULTS,
+        "Any fixed-base URDF arm (mrafsc.plants.load_urdf_arm); per-joint lists have one value per entry of 'joints'.",
     )
 
 
@@ -155,17 +178,8 @@ def _urdf_n(t: Mapping[str, Any]) -> int | None:
 
 def _build_urdf(kw: dict[str, Any], base_dir: Path | None) -> Any:
     from ..plants import load_urdf_arm
-    from ..plants.robots import resolve_urdf_path
 
-    try:  # "example-robot-data:<file>" / "mrafsc:<file>" or an ordinary path (relative to the file)
-        path = resolve_urdf_path(kw["path"], base_dir=base_dir)
-    except (TypeError, FileNotFoundError) as exc:
-        raise type(exc)(f"[plant] 'path': {exc}") from None
-    n = len(kw["joints"])
-    kw = {k: v for k, v in kw.items() if k not in ("model", "path")}
-    if "disturbance" in kw:
-        kw["disturbance"] = _disturbance(kw["disturbance"], n)
-    return keyed("plant", load_urdf_arm, path=str(path), **kw)
+    return _build_file_arm(load_urdf_arm, kw, base_dir)
 
 
 # ------------------------------------------------------------------------------ mjcf
@@ -181,49 +195,22 @@ _MJCF_DEFAULTS = {
 
 
 def _mjcf_table(n: int | None = None) -> Table:
-    from ..plants import Drives
-    from ..plants.arm import DRIVE_FIELDS
     from ..plants.mujoco import MJCFArm, load_mjcf_arm
 
-    arm = keys_of(
+    return _file_arm_table(
+        "mjcf",
         load_mjcf_arm,
-        exclude=("drives", "disturbance"),
-        docs_from=(MJCFArm,),
-        types={"path": Str()},
-        defaults=_MJCF_DEFAULTS,
-    )
-    drive = keys_of(Drives, exclude=("enabled_friction",), defaults=_MJCF_DEFAULTS)
-    keys = {
-        "model": _model_key("mjcf"),
-        **arm,
-        **{k: v for k, v in drive.items() if k in DRIVE_FIELDS},
-        "disturbance": _disturbance_key(),
-    }
-    return Table(
-        "plant",
-        keys,
-        owner="load_mjcf_arm",
-        doc="An MJCF (or URDF) arm stepped by MuJoCo (mrafsc.plants.mujoco.load_mjcf_arm); it runs on "
-        "the Python engine.",
+        MJCFArm,
+        ("drives", "disturbance"),
+        _MJCF_DEFAULTS,
+        "An MJCF (or URDF) arm stepped by MuJoCo (mrafsc.plants.mujoco.load_mjcf_arm); it runs on the Python engine.",
     )
 
 
 def _build_mjcf(kw: dict[str, Any], base_dir: Path | None) -> Any:
     from ..plants.mujoco import load_mjcf_arm
-    from ..plants.robots import resolve_urdf_path
 
-    try:  # "mrafsc:puma560.xml" or an ordinary path (relative to the scenario file)
-        path = resolve_urdf_path(kw["path"], base_dir=base_dir)
-    except (TypeError, FileNotFoundError) as exc:
-        raise type(exc)(f"[plant] 'path': {exc}") from None
-    n = len(kw["joints"])
-    kw = {k: v for k, v in kw.items() if k not in ("model", "path")}
-    if "disturbance" in kw:
-        kw["disturbance"] = _disturbance(kw["disturbance"], n)
-    try:
-        return keyed("plant", load_mjcf_arm, path=str(path), **kw)
-    except FileNotFoundError as exc:
-        raise FileNotFoundError(f"[plant] {exc}") from None
+    return _build_file_arm(load_mjcf_arm, kw, base_dir)
 
 
 #: ``model`` name -> :class:`PlantModel`.

@@ -27,7 +27,7 @@ import numpy as np
 
 from .._validation import FloatArray, as_vector, check_choice, check_scalar, fmt_value
 from .actuators import Drives, drive_torque_into
-from .arm import scale_friction
+from .arm import DRIVE_FIELDS, scale_friction
 from .sensors import Encoder
 
 __all__ = ["MJCFArm", "load_mjcf_arm", "mjcf_torque_limits", "MJCF_INTEGRATORS", "PUMA560_MJCF"]
@@ -707,19 +707,6 @@ def _descends(model: Any, b: int, root: int) -> bool:
     return b == root
 
 
-_DRIVE_FIELDS = (
-    "torque_limit",
-    "gear_ratio",
-    "motor_inertia",
-    "viscous",
-    "coulomb_pos",
-    "coulomb_neg",
-    "voltage_limit",
-    "coulomb_velocity",
-    "backlash",
-)
-
-
 def load_mjcf_arm(
     path: str | Path,
     joints: Sequence[str],
@@ -763,11 +750,11 @@ def load_mjcf_arm(
         If no ``drives`` or ``torque_limit`` is given and the file has no force range for a joint.
     """
     owner = "load_mjcf_arm"
-    unknown = sorted(set(drive_fields) - set(_DRIVE_FIELDS))
+    unknown = sorted(set(drive_fields) - set(DRIVE_FIELDS))
     if unknown:
         raise TypeError(
             f"{owner} got unexpected keyword argument(s) {', '.join(map(repr, unknown))}; "
-            f"drive fields are {', '.join(_DRIVE_FIELDS)}."
+            f"drive fields are {', '.join(DRIVE_FIELDS)}."
         )
     p = _check_path(path, owner)
     joints = _check_joints(joints, owner)
