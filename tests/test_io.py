@@ -190,3 +190,12 @@ def test_atomic_files_get_the_mode_of_the_umask(tmp_path, umask, mode):
     for p in paths:
         assert stat.S_IMODE(p.stat().st_mode) == mode, p
     assert sorted(q.name for q in tmp_path.iterdir()) == ["a.txt", "m.json", "plain.txt", "r.npz"]
+
+
+def test_check_writable_tries_a_file_not_the_permission_bits(tmp_path):
+    from mrafsc.io import check_writable
+
+    check_writable(tmp_path)
+    assert list(tmp_path.iterdir()) == []  # the probe file is removed
+    with pytest.raises(PermissionError, match="is not writable"):
+        check_writable(tmp_path / "missing")

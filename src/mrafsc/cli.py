@@ -22,6 +22,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from .io import check_writable
+
 __all__ = ["main", "build_parser", "prepare_out_dir"]
 
 _MAX_MESSAGE = 440  # characters of an error message (the line stays under 500)
@@ -38,6 +40,7 @@ def prepare_out_dir(path: str | Path) -> Path:
         raise PermissionError(f"The output folder {str(out)!r} cannot be created: {exc.strerror}.") from None
     if not os.access(out, os.W_OK | os.X_OK):
         raise PermissionError(f"The output folder {str(out)!r} is not writable.")
+    check_writable(out)  # before any work: permission bits do not tell everything (root, /sys)
     return out
 
 

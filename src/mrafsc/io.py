@@ -16,7 +16,14 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["atomic_write_bytes", "atomic_write_text", "atomic_write_json", "atomic_save_npz", "to_jsonable"]
+__all__ = [
+    "atomic_write_bytes",
+    "atomic_write_text",
+    "atomic_write_json",
+    "atomic_save_npz",
+    "to_jsonable",
+    "check_writable",
+]
 
 
 def _umask() -> int:
@@ -96,3 +103,15 @@ def atomic_save_npz(path: str | os.PathLike[str], arrays: Mapping[str, np.ndarra
     buf = io.BytesIO()
     np.savez_compressed(buf, **{k: np.asarray(v) for k, v in arrays.items()})
     return atomic_write_bytes(path, buf.getvalue())
+
+
+def check_writable(folder: str | Path) -> None:
+    """Raise PermissionError, naming ``folder``, unless a file can be created in it (tried with a
+    temporary file, removed at once: permission bits alone do not tell, e.g. for root or under /sys)."""
+    folder = Path(folder)
+    try:
+        fd, name = tempfile.mkstemp(dir=folder, prefix=".mrafsc-write-test-")
+        os.close(fd)
+        os.unlink(name)
+    except OSError as exc:
+        raise PermissionError(f"The output folder {str(folder)!r} is not writable ({exc.strerror}).") from None

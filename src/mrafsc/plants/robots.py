@@ -82,7 +82,7 @@ def example_robot_data_dir() -> Path:
     if root is None:
         raise RobotDataNotFoundError(
             f"The robot description needs the package {EXAMPLE_ROBOT_DATA!r}, which is not installed; "
-            f"install it with 'pip install {EXAMPLE_ROBOT_DATA}' (it is in mrafsc's [test] extra)."
+            f"install it with 'pip install {EXAMPLE_ROBOT_DATA}' (a dependency of mrafsc)."
         )
     return root
 

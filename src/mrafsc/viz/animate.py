@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 
 from .._validation import FloatArray, check_scalar
+from ..io import check_writable
 from .kinematics import chain_points
 from .renderers import Motion, make_renderer, resolve_renderer
 
@@ -281,6 +282,7 @@ def check_out_path(out_path: str | Path) -> Path:
         raise IsADirectoryError(f"The output path {str(out)!r} is a folder.")
     if out.suffix.lower() == ".mp4" and _ffmpeg_path() is None:
         raise ValueError(f"Writing {out.name!r} needs ffmpeg, which is not installed; write a .gif instead.")
+    check_writable(folder)  # before the frames are drawn
     return out.with_suffix(out.suffix.lower())
 
 
