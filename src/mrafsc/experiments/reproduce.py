@@ -150,6 +150,9 @@ class _Progress:
 
     def close(self) -> None:
         if self.bar is not None:
+            # the total is an upper bound (readings that do not apply to a case skip its runs)
+            self.bar.total = self.bar.n
+            self.bar.refresh()
             self.bar.close()
 
 
