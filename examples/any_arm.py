@@ -104,11 +104,11 @@ def arm_scenarios(duration: float) -> dict[str, dict[str, Any]]:
 
 def run_two_link(form: str, duration: float, controller: dict[str, Any]) -> Any:
     """The torque-driven two-link arm (a Python plant), defaults derived as for a scenario."""
+    from mrafsc.config import trajectory_from_config
     from mrafsc.config.controllers import mrafsc_from_table
     from mrafsc.plants import Encoder
     from mrafsc.plants.planar import TwoLinkArm
     from mrafsc.simulation import SimulationConfig, simulate
-    from mrafsc.trajectories import trajectory_from_config
 
     plant = TwoLinkArm(input="torque")
     sim = SimulationConfig(duration=duration, control_rate=200.0, substeps=5, seed=0, transient=min(2.0, duration / 3))
