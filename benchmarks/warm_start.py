@@ -31,7 +31,7 @@ from mrafsc.experiments.runner import scenario_path
 def first_second_peak(result, window: float = 1.0) -> np.ndarray:
     """Peak |q_d - q| over t < window, per joint (deg)."""
     mask = result.t < window
-    return np.degrees(np.max(np.abs(result.q_d[mask] - result.q[mask]), axis=0))
+    return np.degrees(np.max(np.abs(result.q_des[mask] - result.q[mask]), axis=0))
 
 
 def main(argv: list[str] | None = None) -> int:

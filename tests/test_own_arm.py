@@ -245,8 +245,8 @@ def test_closed_loop_any_number_of_joints(n, tmp_path, monkeypatch):
     assert m["theta_max_abs"] <= sc.controller.params.theta_max.max() + 1e-12
     assert np.all(np.abs(res.volts) <= res.voltage_limit + 1e-12)
     assert not m["joint_limit_violation"]
-    # q_m -> q_d: the reference model converges within the transient
-    np.testing.assert_allclose(res.q_m[-1], res.q_d[-1], atol=1e-6)
+    # q_m -> q_des: the reference model converges within the transient
+    np.testing.assert_allclose(res.q_m[-1], res.q_des[-1], atol=1e-6)
 
     if n in (1, 7):  # figures: one panel per joint
         from mrafsc.experiments import plotting

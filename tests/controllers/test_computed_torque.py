@@ -37,7 +37,7 @@ def run(model_plant: Pendulum):
     ctrl = ComputedTorque(params, PendulumModel(model_plant), dt=cfg.dt)
     res = simulate(PLANT, ctrl, TRAJ, cfg, q0=np.array([0.3]))
     assert np.max(np.abs(res.volts)) < PLANT.voltage_limit  # never saturated: the law acts as designed
-    return res, res.q_d[:, 0] - res.q[:, 0]
+    return res, res.q_des[:, 0] - res.q[:, 0]
 
 
 @pytest.fixture(scope="module")

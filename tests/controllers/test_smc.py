@@ -39,7 +39,7 @@ def run(model, q0: float, kd: float = 0.0):
     ctrl = SlidingModeController(params, dt=cfg.dt, model=model)
     res = simulate(PLANT, ctrl, TRAJ, cfg, q0=np.array([q0]))
     qd_d = TRAJ.sample_many(res.t)[1][:, 0]
-    e = res.q_d[:, 0] - res.q[:, 0]
+    e = res.q_des[:, 0] - res.q[:, 0]
     s = (qd_d - res.qd[:, 0]) + LAM * e  # the true sliding variable
     return res, e, s, ctrl
 

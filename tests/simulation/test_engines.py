@@ -20,7 +20,7 @@ ARRAYS = (
     "q",
     "qd",
     "q_meas",
-    "q_d",
+    "q_des",
     "q_m",
     "e",
     "s",

@@ -36,7 +36,7 @@ def _two_link_record(duration: float = 1.0, rate: float = 100.0) -> tuple[TwoLin
     q = q_d + 1e-3 * np.stack([np.sin(5.0 * t), np.cos(7.0 * t)], axis=1)
     ee = np.stack([arm.forward_kinematics(qk) for qk in q])
     ee_d = np.stack([arm.forward_kinematics(qk) for qk in q_d])
-    return arm, MotionRecord(t=t, q=q, q_d=q_d, ee=ee, ee_d=ee_d, meta={"scenario": "two-link"})
+    return arm, MotionRecord(t=t, q=q, q_des=q_d, ee=ee, ee_d=ee_d, meta={"scenario": "two-link"})
 
 
 def _frames(path: Path) -> tuple[int, tuple[int, int]]:
@@ -208,7 +208,7 @@ def test_cli_bad_inputs_exit_2_with_one_line(case1_run: Path, tmp_path: Path, ca
     assert "folder" in _error(["animate", str(case1_run), "--out", str(tmp_path / "no" / "x.gif")], capsys)
     bad = tmp_path / "partial.npz"
     np.savez(bad, t=np.arange(3.0), q=np.zeros((3, 3)))
-    assert "no q_d, ee, ee_d" in _error(["animate", str(bad), "--out", gif], capsys)
+    assert "no q_des, ee, ee_d" in _error(["animate", str(bad), "--out", gif], capsys)
     assert "'fps'" in _error(["animate", str(case1_run), "--out", gif, "--fps", "-1"], capsys)
 
 

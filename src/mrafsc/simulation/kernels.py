@@ -47,7 +47,7 @@ class Record(NamedTuple):
     q: FloatArray
     qd: FloatArray
     q_meas: FloatArray
-    q_d: FloatArray
+    q_des: FloatArray
     q_m: FloatArray
     e: FloatArray
     s: FloatArray
@@ -159,7 +159,7 @@ def closed_loop(P, S, prog, K, enc, T, h, substeps, stride, t_window, x, rec, sc
                 rec.q[j, i] = x[i]
                 rec.qd[j, i] = x[n + i]
                 rec.q_meas[j, i] = qm[i]
-                rec.q_d[j, i] = rq[i]
+                rec.q_des[j, i] = rq[i]
                 rec.q_m[j, i] = S.q_m[i]
                 rec.e[j, i] = S.q_m[i] - x[i]
                 rec.s[j, i] = S.s[i]

@@ -123,7 +123,7 @@ def run_python(
             rec["q"][j] = q_true
             rec["qd"][j] = x[n:]
             rec["q_meas"][j] = q_meas
-            rec["q_d"][j] = ref.q
+            rec["q_des"][j] = ref.q
             q_m = d.get("q_m", ref.q)
             rec["q_m"][j] = q_m
             rec["e"][j] = q_m - q_true

@@ -51,9 +51,10 @@ class SimulationResult:
     Attributes
     ----------
     t : (N,) s
-    q, qd : (N, n) true joint angles (rad) and velocities (rad/s)
+    q, qd : (N, n) true joint angles (rad) and velocities (rad/s) (qd is a velocity; the desired
+        angles are q_des)
     q_meas : (N, n) measured angles given to the controller (rad)
-    q_d : (N, n) desired angles (rad); q_m : (N, n) reference-model output (rad)
+    q_des : (N, n) desired angles (rad); q_m : (N, n) reference-model output (rad)
     e : (N, n) the paper's error q_m - q (rad); s : (N, n) sliding variables (rad/s)
     volts : (N, n) drive commands (V); torque : (N, n) net joint torque from the drives (N m)
     theta_norm, theta_max_abs : (N,) Frobenius norm and largest |theta_kj|
@@ -68,7 +69,7 @@ class SimulationResult:
     q: FloatArray
     qd: FloatArray
     q_meas: FloatArray
-    q_d: FloatArray
+    q_des: FloatArray
     q_m: FloatArray
     e: FloatArray
     s: FloatArray
@@ -100,8 +101,8 @@ class SimulationResult:
 
     @property
     def tracking_error(self) -> FloatArray:
-        """q_d - q (rad), shape (N, n)."""
-        return self.q_d - self.q
+        """q_des - q (rad), shape (N, n)."""
+        return self.q_des - self.q
 
     @property
     def ee_error(self) -> FloatArray:
@@ -109,11 +110,11 @@ class SimulationResult:
         return self.ee_d - self.ee
 
     def rms_error(self) -> FloatArray:
-        """RMS of q_d - q after the transient, per joint (rad)."""
+        """RMS of q_des - q after the transient, per joint (rad)."""
         return _m.rms(self.tracking_error, self.mask)
 
     def max_error(self) -> FloatArray:
-        """Largest |q_d - q| after the transient, per joint (rad)."""
+        """Largest |q_des - q| after the transient, per joint (rad)."""
         return _m.max_abs(self.tracking_error, self.mask)
 
     def rms_error_deg(self) -> FloatArray:
@@ -131,7 +132,7 @@ class SimulationResult:
     def metrics(self, keys: Sequence[str] | None = None) -> dict[str, Any]:
         """The run's metrics (JSON-able), over the samples after the transient.
 
-        Keys: ``rms_error_deg``, ``max_error_deg`` (tracking error q_d - q, per joint),
+        Keys: ``rms_error_deg``, ``max_error_deg`` (tracking error q_des - q, per joint),
         ``rms_model_error_deg``, ``max_model_error_deg`` (the paper's e = q_m - q; the same
         after the transient in ``feedforward`` mode, smaller in ``filter`` mode),
         ``ee_rms_error_mm``, ``ee_max_error_mm`` (per axis X, Y, Z), ``chattering_tv`` (V/s
@@ -205,7 +206,7 @@ class SimulationResult:
             "q",
             "qd",
             "q_meas",
-            "q_d",
+            "q_des",
             "q_m",
             "e",
             "s",
@@ -263,6 +264,8 @@ class SimulationResult:
             )
         with np.load(io.BytesIO(blob)) as data:
             arrs = {k: data[k] for k in data.files}
+        if "q_d" in arrs and "q_des" not in arrs:  # the desired angles' earlier name
+            arrs["q_des"] = arrs.pop("q_d")
         meta = side.get("meta", {})
         m = side.get("metrics", {})
         return cls(
@@ -314,7 +317,7 @@ def assemble_result(
     """The :class:`SimulationResult` of a finished loop, with its metadata and the end-effector paths
     (shared by both engines)."""
     n = plant.n_joints
-    ee, ee_d = end_effector_positions(plant, rec["q"]), end_effector_positions(plant, rec["q_d"])
+    ee, ee_d = end_effector_positions(plant, rec["q"]), end_effector_positions(plant, rec["q_des"])
     info = {
         "duration": config.duration,
         "control_rate": config.control_rate,
@@ -366,7 +369,7 @@ def end_effector_positions(plant: Any, Q: FloatArray) -> FloatArray:
     return out
 
 
-RECORDED = ("q", "qd", "q_meas", "q_d", "q_m", "e", "s", "volts", "torque")
+RECORDED = ("q", "qd", "q_meas", "q_des", "q_m", "e", "s", "volts", "torque")
 
 
 def allocate_record(

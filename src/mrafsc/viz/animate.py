@@ -49,7 +49,7 @@ __all__ = [
 
 MAX_FRAMES = 3000
 ANIMATION_SUFFIXES = (".gif", ".mp4")
-_REQUIRED = ("t", "q", "q_d", "ee", "ee_d")
+_REQUIRED = ("t", "q", "q_des", "ee", "ee_d")
 
 
 class MotionRecord:
@@ -59,7 +59,7 @@ class MotionRecord:
     ----------
     t : ndarray, shape (N,)
         Time (s).
-    q, q_d : ndarray, shape (N, n)
+    q, q_des : ndarray, shape (N, n)
         Actual and desired joint angles (rad).
     ee, ee_d : ndarray, shape (N, 3)
         Actual and desired end-effector positions (m).
@@ -67,10 +67,10 @@ class MotionRecord:
         The run's metadata (``meta["config"]`` the scenario), empty when the .json is absent.
     """
 
-    def __init__(self, *, t: Any, q: Any, q_d: Any, ee: Any, ee_d: Any, meta: dict[str, Any] | None = None) -> None:
+    def __init__(self, *, t: Any, q: Any, q_des: Any, ee: Any, ee_d: Any, meta: dict[str, Any] | None = None) -> None:
         self.t = np.asarray(t, dtype=float)
         self.q = np.asarray(q, dtype=float)
-        self.q_d = np.asarray(q_d, dtype=float)
+        self.q_des = np.asarray(q_des, dtype=float)
         self.ee = np.asarray(ee, dtype=float)
         self.ee_d = np.asarray(ee_d, dtype=float)
         self.meta = dict(meta or {})
@@ -80,12 +80,12 @@ def _check_record(result: Any, where: str) -> None:
     missing = [k for k in _REQUIRED if getattr(result, k, None) is None]
     if missing:
         raise ValueError(f"{where} has no {', '.join(missing)} array(s); it is not a simulation result.")
-    t, q, q_d, ee, ee_d = (np.asarray(getattr(result, k)) for k in _REQUIRED)
+    t, q, q_des, ee, ee_d = (np.asarray(getattr(result, k)) for k in _REQUIRED)
     n = t.shape[0] if t.ndim == 1 else -1
     if n < 2:
         raise ValueError(f"{where}: t must be a time vector of at least 2 samples. Got shape {t.shape}.")
-    if q.ndim != 2 or q.shape[0] != n or q_d.shape != q.shape:
-        raise ValueError(f"{where}: q and q_d must have shape ({n}, n_joints). Got {q.shape} and {q_d.shape}.")
+    if q.ndim != 2 or q.shape[0] != n or q_des.shape != q.shape:
+        raise ValueError(f"{where}: q and q_des must have shape ({n}, n_joints). Got {q.shape} and {q_des.shape}.")
     if ee.shape != (n, 3) or ee_d.shape != (n, 3):
         raise ValueError(f"{where}: ee and ee_d must have shape ({n}, 3). Got {ee.shape} and {ee_d.shape}.")
     if not np.all(np.diff(t) > 0):
@@ -100,7 +100,7 @@ def load_motion_record(path: str | Path) -> MotionRecord:
     FileNotFoundError
         If the file does not exist.
     ValueError
-        If it is not an .npz file or lacks the arrays t, q, q_d, ee, ee_d; if its .json does not
+        If it is not an .npz file or lacks the arrays t, q, q_des, ee, ee_d; if its .json does not
         belong to it.
     """
     path = Path(path)
@@ -117,7 +117,7 @@ def load_motion_record(path: str | Path) -> MotionRecord:
         except (TypeError, KeyError):  # arrays or metadata missing: named below
             pass
         else:
-            return MotionRecord(t=res.t, q=res.q, q_d=res.q_d, ee=res.ee, ee_d=res.ee_d, meta=res.meta)
+            return MotionRecord(t=res.t, q=res.q, q_des=res.q_des, ee=res.ee, ee_d=res.ee_d, meta=res.meta)
     try:
         with np.load(path) as data:
             arrays = {k: data[k] for k in data.files if k in _REQUIRED}
@@ -304,7 +304,7 @@ def animate_result(
     Parameters
     ----------
     result : SimulationResult or MotionRecord
-        The run: ``t`` (N,) s, ``q`` and ``q_d`` (N, n) rad, ``ee`` and ``ee_d`` (N, 3) m.
+        The run: ``t`` (N,) s, ``q`` and ``q_des`` (N, n) rad, ``ee`` and ``ee_d`` (N, 3) m.
     plant : Plant
         The run's plant (its kinematics draw the arm: :func:`mrafsc.viz.kinematics.chain_points`).
     out_path : str or Path
