@@ -8,7 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mrafsc.fuzzy import RuleGrid, normalize_inputs
+from mrafsc.fuzzy import RuleGrid
 from oracles import firing_strengths, fuzzy_basis
 
 
@@ -102,11 +102,6 @@ def test_basis_sums_to_one_and_is_positive_for_any_input(s, sigma):
         assert np.all(np.isfinite(w))
         assert np.all(w >= 0)
         assert w.sum() == pytest.approx(1.0, abs=1e-12)
-
-
-def test_normalize_divides_and_clips():
-    out = normalize_inputs(np.array([0.15, -0.9, 0.0]), np.array([0.3, 0.3, 0.3]))
-    assert out.tolist() == [0.5, -1.0, 0.0]
 
 
 @pytest.mark.parametrize(

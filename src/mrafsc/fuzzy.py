@@ -28,7 +28,7 @@ import numpy as np
 from ._jit import kernel
 from ._validation import FloatArray, as_vector, check_scalar
 
-__all__ = ["RuleGrid", "BasisParams", "memberships_into", "rule_products_into", "basis_into", "normalize_inputs"]
+__all__ = ["RuleGrid", "BasisParams", "memberships_into", "rule_products_into", "basis_into"]
 
 
 class BasisParams(NamedTuple):
@@ -123,16 +123,6 @@ def basis_into(bp, x, mu, out):  # pragma: no cover - compiled
     for i in range(x.shape[0]):
         memberships_into(bp, x[i], mu[i])
     rule_products_into(mu, x.shape[0], out)
-
-
-def normalize_inputs(s: FloatArray, scale: FloatArray) -> FloatArray:
-    """Divide the sliding variables by their per-joint scale and clip to [-1, 1].
-
-    The paper states that each input is normalized to [-1, 1] (Sec. 2.1) but not by what;
-    mrafsc divides by a per-joint scale S_i (rad/s) and saturates, so that the outer labels
-    N and P are reached at |s_i| = S_i.
-    """
-    return np.clip(s / scale, -1.0, 1.0)
 
 
 @dataclass(frozen=True)

@@ -79,3 +79,13 @@ def test_warm_start_theta0_and_its_checks() -> None:
         ctrl.reset(theta0=3.0 * np.ones((27, 3)))
     ctrl.reset()
     assert not ctrl.theta_.any()
+
+
+def test_fuzzy_inputs_are_s_over_S_clipped():
+    # Sec. 2.1: x = clip(s / S, -1, 1). First step: the model starts at q0 = 0 (so q_m = 0), the
+    # backward difference is 0, so s = beta e = 10 (0 - q); by hand x = (0.5, -1, 0).
+    ctrl = MRAFSC(MRAFSCParams(beta=10.0, scale=0.3), dt=0.005)
+    ctrl.reset(q0=np.zeros(3))
+    ctrl.step(0.0, np.array([-0.015, 0.09, 0.0]), ReferenceSample(q=np.zeros(3), qd=np.zeros(3), qdd=np.zeros(3)))
+    np.testing.assert_allclose(ctrl.s_, [0.15, -0.9, 0.0], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(ctrl.kernel_state.x, [0.5, -1.0, 0.0], rtol=0, atol=1e-15)

@@ -15,22 +15,6 @@ from mrafsc.simulation import SimulationConfig, compiled_support, simulate
 from mrafsc.trajectories import Shifted, Sinusoid
 
 CASES = Path(mrafsc.__file__).parent / "experiments" / "cases"
-ARRAYS = (
-    "t",
-    "q",
-    "qd",
-    "q_meas",
-    "q_des",
-    "q_m",
-    "e",
-    "s",
-    "volts",
-    "torque",
-    "theta_norm",
-    "theta_max_abs",
-    "ee",
-    "ee_d",
-)
 
 
 def _scenario(case: str, duration: float, **sections: dict):
@@ -46,8 +30,8 @@ def _agree(a, b, tol: float = 1e-9) -> None:
     np.testing.assert_array_equal(a.t, b.t)
     dq = float(np.max(np.abs(a.q - b.q)))
     assert dq <= tol, f"max |dq| = {dq:.3g} rad"
-    for name in ARRAYS:
-        x, y = getattr(a, name), getattr(b, name)
+    for name, x in a.arrays().items():  # every recorded array of the result
+        y = getattr(b, name)
         scale = max(1.0, float(np.max(np.abs(x))))
         np.testing.assert_allclose(y, x, rtol=0, atol=1e-9 * scale, err_msg=name)
     ma, mb = a.metrics(), b.metrics()
