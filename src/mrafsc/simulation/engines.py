@@ -26,7 +26,7 @@ from ..controllers.base import Controller
 from ..plants.base import Plant
 from ..plants.checks import check_plant
 from .config import ENGINES, SimulationConfig
-from .python_engine import run_python
+from .python_engine import command_diverged, run_python, state_diverged
 from .result import SimulationResult, allocate_record, assemble_result, full_rate_info
 
 __all__ = ["simulate", "compiled_support", "Fault"]
@@ -239,13 +239,9 @@ def _run_compiled(
     status, k = closed_loop(*args, x, rec, scr)
     wall = time.perf_counter() - start
     if status == 1:
-        raise FloatingPointError(
-            f"The controller returned a non-finite command {S.u.copy()!r} at t = {k * config.dt:.4f} s."
-        )
+        raise command_diverged(S.u.copy(), k * config.dt)
     if status == 2:
-        raise FloatingPointError(
-            f"The plant state became non-finite at t = {(k + 1) * config.dt:.4f} s (the arm ran away)."
-        )
+        raise state_diverged((k + 1) * config.dt)
     arrays = rec._asdict()
     t_rec = arrays.pop("t")
     th_norm, th_max, theta = arrays.pop("theta_norm"), arrays.pop("theta_max_abs"), arrays.pop("theta")

@@ -22,7 +22,7 @@ from .config import SimulationConfig
 from .kernels import theta_stats
 from .result import SimulationResult, allocate_record, assemble_result, full_rate_info
 
-__all__ = ["run_python", "rk4_step"]
+__all__ = ["run_python", "rk4_step", "command_diverged", "state_diverged"]
 
 
 def rk4_step(f: Any, t: float, x: FloatArray, u: FloatArray, h: float) -> FloatArray:
@@ -32,6 +32,16 @@ def rk4_step(f: Any, t: float, x: FloatArray, u: FloatArray, h: float) -> FloatA
     k3 = f(t + 0.5 * h, x + 0.5 * h * k2, u)
     k4 = f(t + h, x + h * k3, u)
     return x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
+def command_diverged(u: FloatArray, t: float) -> FloatingPointError:
+    """The error of a run whose controller returned a non-finite command at ``t`` (s), either engine."""
+    return FloatingPointError(f"The controller returned a non-finite command {np.asarray(u)!r} at t = {t:.4f} s.")
+
+
+def state_diverged(t: float) -> FloatingPointError:
+    """The error of a run whose plant state became non-finite by ``t`` (s), either engine."""
+    return FloatingPointError(f"The plant state became non-finite at t = {t:.4f} s (the arm ran away).")
 
 
 def _plant_step(plant: Any, config: SimulationConfig) -> Any:
@@ -108,7 +118,7 @@ def run_python(
         for hook in cmd_hooks:
             u = hook(t, u)
         if not np.all(np.isfinite(u)):
-            raise FloatingPointError(f"The controller returned a non-finite command {u!r} at t = {t:.4f} s.")
+            raise command_diverged(u, t)
         if t >= t_window:
             if u_prev is None:
                 tv_span[0] = t
@@ -141,7 +151,7 @@ def run_python(
             j += 1
         x = step(t, x, u)
         if not np.all(np.isfinite(x)):
-            raise FloatingPointError(f"The plant state became non-finite at t = {t + T:.4f} s (the arm ran away).")
+            raise state_diverged(t + T)
     wall = time.perf_counter() - start
     return assemble_result(
         plant,
