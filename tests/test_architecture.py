@@ -11,7 +11,7 @@ its submodules is no cycle.
 
 Layers, lowest first. A module may import modules of its own layer or of lower layers:
 
-0. foundation: the package root ``mrafsc`` (``__version__``), ``_validation``, ``io``,
+0. foundation: the package root ``mrafsc`` (``__version__``), ``errors``, ``_validation``, ``io``,
    ``metrics``;
 1. equations: ``fuzzy``, ``reference``, ``adaptation``, ``theory`` (and ``theory._cli``, the
    argparse layer of ``mrafsc certify``, which needs nothing but the theory);
@@ -37,7 +37,7 @@ SRC = Path(__file__).resolve().parents[1] / "src"
 PACKAGE = "mrafsc"
 
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
-    ("foundation", (PACKAGE, "_validation", "_jit", "io", "metrics")),
+    ("foundation", (PACKAGE, "errors", "_validation", "_jit", "io", "metrics")),
     ("equations", ("fuzzy", "reference", "adaptation", "theory")),
     ("components", ("plants", "controllers", "trajectories", "feasibility", "faults")),
     ("simulation", ("simulation",)),
@@ -259,7 +259,8 @@ def test_the_graph_sees_known_edges(graph):
     assert PACKAGE in graph["mrafsc.cli"]  # from . import __version__ (a name of the package root)
     assert "mrafsc.theory.kyp" in graph["mrafsc.theory"]  # a package __init__: "." is the package itself
     assert "mrafsc.plants.puma560" in graph["mrafsc.plants"]  # from . import puma560, rigid_body
-    assert graph["mrafsc._validation"] == set()
+    assert graph["mrafsc._validation"] == {"mrafsc.errors"}  # from .errors import InputError, InputTypeError
+    assert graph["mrafsc.errors"] == set()
 
 
 def test_every_module_has_a_layer(graph):

@@ -18,6 +18,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .errors import InputError, InputTypeError
+
 FloatArray = NDArray[np.float64]
 
 __all__ = [
@@ -80,27 +82,27 @@ def check_scalar(
     where = _where(owner)
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         kind = "an integer" if integer else "a real number"
-        raise TypeError(
+        raise InputTypeError(
             f"The {name!r} parameter{where} must be {kind}. Got {fmt_value(value)} ({type(value).__name__}) instead."
         )
     if integer:
         if isinstance(value, (float, np.floating)) and not float(value).is_integer():
-            raise TypeError(f"The {name!r} parameter{where} must be an integer. Got {value!r} instead.")
+            raise InputTypeError(f"The {name!r} parameter{where} must be an integer. Got {value!r} instead.")
         out: float = int(value)
     else:
         out = float(value)
         if not math.isfinite(out):
-            raise ValueError(f"The {name!r} parameter{where} must be finite. Got {value!r} instead.")
+            raise InputError(f"The {name!r} parameter{where} must be finite. Got {value!r} instead.")
     if low is not None:
         bad = out < low if low_inclusive else out <= low
         if bad:
             op = ">=" if low_inclusive else ">"
-            raise ValueError(f"The {name!r} parameter{where} must be {op} {low:g}. Got {value!r} instead.")
+            raise InputError(f"The {name!r} parameter{where} must be {op} {low:g}. Got {value!r} instead.")
     if high is not None:
         bad = out > high if high_inclusive else out >= high
         if bad:
             op = "<=" if high_inclusive else "<"
-            raise ValueError(f"The {name!r} parameter{where} must be {op} {high:g}. Got {value!r} instead.")
+            raise InputError(f"The {name!r} parameter{where} must be {op} {high:g}. Got {value!r} instead.")
     return out
 
 
@@ -147,43 +149,43 @@ def as_vector(
     """
     where = _where(owner)
     if isinstance(value, (str, bytes)):
-        raise TypeError(f"The {name!r} parameter{where} must be an array of real numbers. Got {value!r} instead.")
+        raise InputTypeError(f"The {name!r} parameter{where} must be an array of real numbers. Got {value!r} instead.")
     raw = np.asarray(value) if not isinstance(value, np.ndarray) else value
     if isinstance(value, (list, tuple)) and raw.dtype.kind != "b" and _has_bool(value):
         raw = np.asarray(value, dtype=object)  # a bool among numbers: refuse below
     if raw.dtype.kind in "bUSO" and not (raw.dtype.kind == "O" and _all_real(raw)):
-        raise TypeError(
+        raise InputTypeError(
             f"The {name!r} parameter{where} must be an array of real numbers (not booleans or strings). "
             f"Got {fmt_value(value)} instead."
         )
     try:
         arr = np.asarray(raw, dtype=np.float64)
     except (TypeError, ValueError):
-        raise TypeError(
+        raise InputTypeError(
             f"The {name!r} parameter{where} must be an array of real numbers. Got {fmt_value(value)} instead."
         ) from None
     if arr.ndim == 0 and broadcast:
         if n is None:
-            raise ValueError(f"The {name!r} parameter{where} cannot be broadcast without a length.")
+            raise InputError(f"The {name!r} parameter{where} cannot be broadcast without a length.")
         arr = np.full(n, float(arr))
     if arr.ndim != 1:
         expected = f"({n},)" if n is not None else "(n,)"
-        raise ValueError(f"The {name!r} parameter{where} must have shape {expected}. Got shape {arr.shape} instead.")
+        raise InputError(f"The {name!r} parameter{where} must have shape {expected}. Got shape {arr.shape} instead.")
     if n is not None and arr.shape[0] != n:
-        raise ValueError(f"The {name!r} parameter{where} must have shape ({n},). Got shape {arr.shape} instead.")
+        raise InputError(f"The {name!r} parameter{where} must have shape ({n},). Got shape {arr.shape} instead.")
     if arr.shape[0] == 0:
-        raise ValueError(f"The {name!r} parameter{where} must not be empty.")
+        raise InputError(f"The {name!r} parameter{where} must not be empty.")
     if not allow_nonfinite and not np.all(np.isfinite(arr)):
-        raise ValueError(f"The {name!r} parameter{where} must be finite. Got {fmt_value(arr)} instead.")
+        raise InputError(f"The {name!r} parameter{where} must be finite. Got {fmt_value(arr)} instead.")
     if low is not None:
         bad = arr < low if low_inclusive else arr <= low
         if np.any(bad):
             op = ">=" if low_inclusive else ">"
-            raise ValueError(
+            raise InputError(
                 f"The {name!r} parameter{where} must be {op} {low:g} elementwise. Got {fmt_value(arr)} instead."
             )
     if high is not None and np.any(arr > high):
-        raise ValueError(
+        raise InputError(
             f"The {name!r} parameter{where} must be <= {high:g} elementwise. Got {fmt_value(arr)} instead."
         )
     out = arr.copy()
@@ -203,14 +205,14 @@ def as_matrix(
     try:
         arr = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError):
-        raise TypeError(
+        raise InputTypeError(
             f"The {name!r} parameter{where} must be a matrix of real numbers. Got {fmt_value(value)} instead."
         ) from None
     exp = "(" + ", ".join("n" if s is None else str(s) for s in shape) + ")"
     if arr.ndim != 2 or any(s is not None and a != s for a, s in zip(arr.shape, shape, strict=True)):
-        raise ValueError(f"The {name!r} parameter{where} must have shape {exp}. Got shape {arr.shape} instead.")
+        raise InputError(f"The {name!r} parameter{where} must have shape {exp}. Got shape {arr.shape} instead.")
     if not np.all(np.isfinite(arr)):
-        raise ValueError(f"The {name!r} parameter{where} must be finite. Got {fmt_value(arr)} instead.")
+        raise InputError(f"The {name!r} parameter{where} must be finite. Got {fmt_value(arr)} instead.")
     out = arr.copy()
     out.setflags(write=False)
     return out
@@ -220,5 +222,5 @@ def check_choice(value: Any, name: str, choices: Sequence[str], *, owner: str | 
     """Validate that ``value`` is one of ``choices`` (strings)."""
     if not isinstance(value, str) or value not in choices:
         opts = ", ".join(repr(c) for c in choices)
-        raise ValueError(f"The {name!r} parameter{_where(owner)} must be one of {opts}. Got {value!r} instead.")
+        raise InputError(f"The {name!r} parameter{_where(owner)} must be one of {opts}. Got {value!r} instead.")
     return value

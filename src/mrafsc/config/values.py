@@ -28,6 +28,8 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
+from ..errors import InputError
+
 __all__ = [
     "MAX_REAL",
     "MAX_INT",
@@ -155,7 +157,7 @@ def reject_unknown(table: Mapping[str, Any], allowed: Iterable[str], section: st
     allowed = list(allowed)
     for key in table:
         if key not in allowed:
-            raise ValueError(
+            raise InputError(
                 f"Unknown key {short(key)} in [{section}]{nearest(key, allowed)} "
                 f"Valid keys: {', '.join(sorted(allowed))}."
             )
@@ -173,7 +175,7 @@ def check_depth(value: Any, section: str, limit: int = MAX_DEPTH) -> None:
         else:
             continue
         if d >= limit:
-            raise ValueError(f"[{path}] is nested {d} levels deep; tables and lists may nest at most {limit} levels.")
+            raise InputError(f"[{path}] is nested {d} levels deep; tables and lists may nest at most {limit} levels.")
         for k, x in items:
             if isinstance(x, (Mapping, list, tuple)):
                 stack.append((x, d + 1, f"{path}.{k}" if not k.startswith("[") else f"{path}{k}"))
@@ -235,8 +237,8 @@ def _check_number(
     if problem == "type":
         t._fail(shown, table, key, owner, n)
     if problem == "nonfinite":
-        raise ValueError(f"{where(table, key, owner)} must be finite. Got {short(shown)} instead.")
-    raise ValueError(
+        raise InputError(f"{where(table, key, owner)} must be finite. Got {short(shown)} instead.")
+    raise InputError(
         f"{where(table, key, owner)} must be at most {MAX_REAL:g} in magnitude. Got {short(shown)} instead."
     )
 
@@ -265,7 +267,7 @@ class Int(ValueType):
         if isinstance(value, bool) or not isinstance(value, int):
             self._fail(value, table, key, owner, n)
         if abs(value) > MAX_INT:
-            raise ValueError(
+            raise InputError(
                 f"{where(table, key, owner)} must be an integer of at most 19 digits (|value| < 2**63). "
                 f"Got {short(value)} instead."
             )
@@ -295,7 +297,7 @@ class Str(ValueType):
         if not isinstance(value, str):
             self._fail(value, table, key, owner, n)
         if len(value) > MAX_STRING:
-            raise ValueError(
+            raise InputError(
                 f"{where(table, key, owner)} must be a string of at most {MAX_STRING} characters. "
                 f"Got {short(value)} instead."
             )
@@ -313,7 +315,7 @@ class Choice(ValueType):
     def read(self, value: Any, table: str, key: str, owner: str | None = None, n: int | None = None) -> Any:
         if not isinstance(value, str) or value not in self.options:
             hint = nearest(value, self.options) if isinstance(value, str) else "."
-            raise ValueError(
+            raise InputError(
                 f"{where(table, key, owner)} must be {self.describe()}. Got {short(value)} instead"
                 f"{hint if hint != '.' else '.'}"
             )
@@ -345,9 +347,9 @@ class Vector(ValueType):
             self._fail(value, table, key, owner, n)
         k = self._len(n)
         if not value:
-            raise ValueError(f"{where(table, key, owner)} must not be empty. Got [] instead.")
+            raise InputError(f"{where(table, key, owner)} must not be empty. Got [] instead.")
         if k is not None and len(value) != k:
-            raise ValueError(
+            raise InputError(
                 f"{where(table, key, owner)} must have shape ({k},) ({self.describe(n)}). "
                 f"Got shape ({len(value)},): {short(value)} instead."
             )
