@@ -112,6 +112,7 @@ def render() -> str:
     """The text of ``docs/config.md``."""
     from .controllers import CONTROLLER_KINDS, controller_table
     from .faults import FAULT_KINDS, fault_table
+    from .hardware import hardware_table
     from .limits import MAX_PLANT_STEPS, MAX_RECORDED_VALUES, MAX_RULE_EVALUATIONS
     from .plants import PLANT_MODELS, sensor_table
     from .scenario import REQUIRED_SECTIONS, simulation_table
@@ -127,7 +128,17 @@ def render() -> str:
         "A scenario file is TOML. Its tables are "
         + ", ".join(
             f"`[{s}]`"
-            for s in ("simulation", "plant", "sensor", "controller", "trajectory", "faults", "meta", "variants")
+            for s in (
+                "simulation",
+                "plant",
+                "sensor",
+                "controller",
+                "trajectory",
+                "faults",
+                "hardware",
+                "meta",
+                "variants",
+            )
         )
         + f"; {', '.join(f'`[{s}]`' for s in REQUIRED_SECTIONS)} are required. Units are SI. "
         "An unknown table or key is refused with the nearest valid one named.",
@@ -189,6 +200,14 @@ def render() -> str:
     ]
     for kind in FAULT_KINDS:
         out += list(_table(fault_table(kind), f"[faults.{kind}]"))
+    out += [
+        "## [hardware]",
+        "",
+        "Optional: the robot `mrafsc deploy` runs the scenario on (`docs/deploy.md`); `mrafsc run` checks",
+        "the table and ignores it.",
+        "",
+    ]
+    out += list(_table(hardware_table(), "[hardware]"))[2:]
     out += [
         "## [meta]",
         "",

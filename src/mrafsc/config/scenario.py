@@ -7,6 +7,7 @@
 [controller]   # kind = "mrafsc" | "siso" | "pd" | "computed_torque" | "smc", its parameters
 [trajectory]   # kind = "sine" | "paper" | "schedule" | "quintic" | ..., its parameters
 [faults]       # optional fault injection, one sub-table per fault
+[hardware]     # optional: the robot mrafsc deploy runs the scenario on (mrafsc run ignores it)
 [meta]         # optional, free-form: description, figures, ... (kept in the result metadata)
 [variants]     # optional: named tables of overrides, each merged over the file
 ```
@@ -28,6 +29,7 @@ from typing import Any
 
 from .controllers import controller_from_config
 from .faults import faults_from_config
+from .hardware import hardware_from_config
 from .limits import check_delay, check_rules, check_run_size
 from .plants import PLANT_MODELS, encoder_from_config, keyed, plant_from_config
 from .schema import Table, keys_of
@@ -47,7 +49,7 @@ __all__ = [
 ]
 
 #: Tables of a scenario file.
-SECTIONS = ("simulation", "plant", "sensor", "controller", "trajectory", "faults", "meta", "variants")
+SECTIONS = ("simulation", "plant", "sensor", "controller", "trajectory", "faults", "hardware", "meta", "variants")
 #: Tables every scenario must have.
 REQUIRED_SECTIONS = ("simulation", "plant", "controller", "trajectory")
 _VARIANT_SECTIONS = ("simulation", "plant", "sensor", "controller", "trajectory", "faults")
@@ -65,6 +67,8 @@ class Scenario:
     faults: tuple[Any, ...]
     source: dict[str, Any]
     name: str = "scenario"
+    #: The ``[hardware]`` settings (:class:`~mrafsc.config.hardware.HardwareSettings`), None without the table.
+    hardware: Any = None
 
     def run(self, *, engine: str | None = None):  # noqa: ANN201 - SimulationResult
         """Run the scenario and return its :class:`~mrafsc.simulation.SimulationResult`.
@@ -196,6 +200,17 @@ def scenario_from_dict(data: Mapping[str, Any], *, name: str = "scenario", base_
     encoder = encoder_from_config(tables["sensor"], plant)
     check_delay(sim, encoder)
     faults = faults_from_config(tables["faults"], n, plant=plant) if tables["faults"] else ()
+    hardware = hardware_from_config(tables["hardware"]) if "hardware" in data else None
     if "variants" in data:
         _check_variants(data, name, base_dir)
-    return Scenario(sim, plant, controller, trajectory, encoder, faults, source=copy.deepcopy(dict(data)), name=name)
+    return Scenario(
+        sim,
+        plant,
+        controller,
+        trajectory,
+        encoder,
+        faults,
+        source=copy.deepcopy(dict(data)),
+        name=name,
+        hardware=hardware,
+    )
