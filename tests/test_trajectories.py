@@ -19,6 +19,7 @@ from mrafsc.config import TRAJECTORY_KINDS, trajectory_from_config
 from mrafsc.controllers.base import ReferenceSample
 from mrafsc.trajectories import (
     Constant,
+    FadeIn,
     Quintic,
     Shifted,
     Sinusoid,
@@ -54,6 +55,8 @@ def _cases() -> dict[str, tuple[Trajectory, list[float]]]:
         "time_scaled": (TimeScaled(Sinusoid.paper(8.0), 0.37, t_offset=0.2), []),
         "time_scaled_schedule": (TimeScaled(sched, 2.0), [4.0]),
         "shifted_quintic": (Shifted(quin, [0.5, 0.0, -1.0]), [0.5, 2.5]),
+        "fade_in": (FadeIn(Sinusoid([0.3, 0.25], [2.0, 1.5], [0.0, 0.7]), [0.1, -1.2], 1.5), [1.5]),
+        "fade_in_now": (FadeIn(Sinusoid.paper(3.0), [0.0, 0.1, 0.2], 0.0), []),
         "from_config": (
             trajectory_from_config({"kind": "paper", "omega": 6, "time_scale": 1.5, "home": [0.1, 0.2, 0.3]}, 3),
             [],
@@ -249,6 +252,31 @@ def test_shifted() -> None:
     np.testing.assert_allclose(a.q, b.q + [0.1, -0.4, 1.0], atol=1e-15)
     np.testing.assert_array_equal(a.qd, b.qd)
     np.testing.assert_array_equal(a.qdd, b.qdd)
+
+
+def test_fade_in_starts_at_rest_and_ends_as_the_moved_motion() -> None:
+    base = Sinusoid([0.3, 0.25], [2.0, 1.5], [0.0, 0.7], [5.0, -5.0])
+    start = np.array([0.1, -1.2])
+    f = FadeIn(base, start, 1.5)
+    s0 = f.sample(0.0)
+    np.testing.assert_allclose(s0.q, start, rtol=0, atol=1e-15)  # at the start pose, at rest
+    np.testing.assert_allclose(s0.qd, 0.0, atol=1e-15)
+    np.testing.assert_allclose(s0.qdd, 0.0, atol=1e-15)
+    t = np.linspace(1.5, 9.0, 31)  # from the end of the ramp on: start + base(t) - base(0), by hand
+    q, qd, qdd = f.sample_many(t)
+    bq0 = np.array([5.0 + 0.3 * math.sin(0.0), -5.0 + 0.25 * math.sin(0.7)])
+    arg = np.outer(t, [2.0, 1.5]) + [0.0, 0.7]
+    np.testing.assert_allclose(q, start + [5.0, -5.0] + [0.3, 0.25] * np.sin(arg) - bq0, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(qd, [0.3 * 2.0, 0.25 * 1.5] * np.cos(arg), rtol=0, atol=1e-13)
+    np.testing.assert_allclose(qdd, -np.array([0.3 * 4.0, 0.25 * 2.25]) * np.sin(arg), rtol=0, atol=1e-12)
+    half = f.sample(0.75)  # mid-ramp: s = 1/2, s' = 15/8 / 1.5 (Quintic's peak slope)
+    d = base.sample(0.75).q - bq0
+    np.testing.assert_allclose(half.q, start + 0.5 * d, rtol=0, atol=1e-14)
+    np.testing.assert_allclose(half.qd, (15 / 8 / 1.5) * d + 0.5 * base.sample(0.75).qd, rtol=0, atol=1e-13)
+    with pytest.raises(ValueError, match=r"'start' parameter of FadeIn.*\(2,\)"):
+        FadeIn(base, [0.0], 1.0)
+    with pytest.raises(ValueError, match=r"'duration' parameter of FadeIn.*>= 0"):
+        FadeIn(base, start, -1.0)
 
 
 def test_frozen_and_read_only() -> None:

@@ -44,6 +44,7 @@ __all__ = [
     "TimeScaled",
     "time_scaled",
     "Shifted",
+    "FadeIn",
     "TrajectoryProgram",
     "trajectory_program",
     "traj_eval",
@@ -532,6 +533,66 @@ class Shifted(_TrajectoryBase):
     def to_dict(self) -> dict[str, Any]:
         """``{"kind": "shifted", "base": {...}, "offset": [...]}``."""
         return {"kind": "shifted", "base": self.traj.to_dict(), "offset": _floats(self.offset)}
+
+
+@dataclass(frozen=True, eq=False)
+class FadeIn(_TrajectoryBase):
+    """Another trajectory's motion, faded in from rest at a start pose: the smooth approach of a robot.
+
+    q(t) = start + s(t) (base.q(t) - base.q(0)), with s the minimum-jerk ramp of :class:`Quintic`
+    from 0 at t = 0 to 1 at t = ``duration`` (s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5). So the
+    motion starts at ``start`` at rest (q, qd and qdd continuous there: s, s', s'' vanish at 0),
+    and from ``duration`` on it is the base motion moved to ``start``: start + base.q(t) - base.q(0).
+    The derivatives are exact: qd = s' d + s base.qd, qdd = s'' d + 2 s' base.qd + s base.qdd, with
+    d = base.q(t) - base.q(0). A robot runs a motion given about another pose this way
+    (``mrafsc deploy``: ``start`` is the measured pose).
+
+    Parameters
+    ----------
+    base : Trajectory
+        The motion.
+    start : array_like, shape (n,)
+        Start pose (rad).
+    duration : float
+        Length of the fade-in (s), >= 0; 0 starts the motion at once (a velocity step if base.qd(0)
+        is not zero).
+    """
+
+    base: Trajectory
+    start: FloatArray
+    duration: float
+
+    def __post_init__(self) -> None:
+        owner = "FadeIn"
+        n = _check_traj(self.base, "base", owner)
+        object.__setattr__(self, "start", as_vector(self.start, "start", n, owner=owner))
+        object.__setattr__(self, "duration", check_scalar(self.duration, "duration", owner=owner, low=0.0))
+
+    @property
+    def n_joints(self) -> int:
+        return int(self.base.n_joints)
+
+    @cached_property
+    def _ramp(self) -> Quintic | None:
+        n = self.n_joints
+        return Quintic(np.zeros(n), np.ones(n), 0.0, self.duration) if self.duration > 0.0 else None
+
+    def _eval_python(self, t: FloatArray) -> SampleArrays:
+        q, qd, qdd = (np.array(a, dtype=float) for a in self.base.sample_many(t))
+        d = q - np.asarray(self.base.sample(0.0).q, dtype=float)
+        if self._ramp is None:
+            return self.start + d, qd, qdd
+        s, ds, dds = self._ramp.sample_many(t)
+        return self.start + s * d, ds * d + s * qd, dds * d + 2.0 * ds * qd + s * qdd
+
+    def to_dict(self) -> dict[str, Any]:
+        """``{"kind": "fade_in", "base": {...}, "start": [...], "duration": ...}``."""
+        return {
+            "kind": "fade_in",
+            "base": self.base.to_dict(),
+            "start": _floats(self.start),
+            "duration": float(self.duration),
+        }
 
 
 # --------------------------------------------------------------------------------------------

@@ -134,6 +134,13 @@ def _shifted_keys() -> dict[str, Key]:
     return {"base": base, **keys_of(Shifted, exclude=("traj",))}
 
 
+def _fade_in_keys() -> dict[str, Key]:
+    from ..trajectories import FadeIn
+
+    base = Key("base", AnyTable(), doc="The motion, a table with its own kind")
+    return {"base": base, **keys_of(FadeIn, exclude=("base",))}
+
+
 def _plain(cls_name: str) -> Callable[[dict[str, Any], int, str], Any]:
     def build(kw: dict[str, Any], n: int, section: str) -> Any:
         from .. import trajectories
@@ -181,6 +188,12 @@ TRAJECTORY_KINDS: dict[str, TrajectoryKind] = {
     ),
     "shifted": TrajectoryKind(
         "shifted", _shifted_keys, _wrapper("Shifted"), "Another trajectory moved by a constant offset (Shifted)."
+    ),
+    "fade_in": TrajectoryKind(
+        "fade_in",
+        _fade_in_keys,
+        _wrapper("FadeIn"),
+        "Another trajectory's motion faded in from rest at a start pose (FadeIn): how a robot approaches it.",
     ),
 }
 
