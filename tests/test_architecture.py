@@ -18,6 +18,7 @@ Layers, lowest first. A module may import modules of its own layer or of lower l
 2. components: ``plants``, ``controllers``, ``trajectories``, ``faults``;
 3. the sampled-data loop: ``simulation``;
 4. scenarios: ``config`` (builds a Scenario from TOML and runs it with the loop);
+   then the runtime: ``runtime`` (a scenario on a robot: hardware protocol, safety, real-time loop);
 5. the compiled engine: ``fast`` (``simulate_fast`` and ``run_fast`` take a Scenario);
 6. studies: ``experiments``, ``sweep``, ``tune``;
 7. the command line: ``cli``.
@@ -42,6 +43,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("components", ("plants", "controllers", "trajectories", "feasibility", "faults")),
     ("simulation", ("simulation",)),
     ("scenarios", ("config",)),
+    ("runtime", ("runtime",)),
     ("presentation", ("viz",)),
     ("studies", ("experiments", "sweep", "tune")),
     ("command line", ("cli", "_fuzz")),

@@ -7,6 +7,8 @@
     mrafsc sweep --config SWEEP.toml --out DIR
     mrafsc tune --config FILE.toml --out DIR [--trials N] [--workers K]
     mrafsc animate RESULT.npz --out FILE.gif [--config FILE.toml] [--renderer auto|stick|mujoco]
+    mrafsc deploy --config FILE.toml --out DIR [--duration S]     (docs/deploy.md)
+    mrafsc serve --config FILE.toml [--host 127.0.0.1] [--port 47810] [--loss P] [--delay-ms D]
 
 Bad input (a malformed file, an unknown key, a value out of range, a folder that cannot be
 written) exits with code 2 and one line on stderr naming what was wrong; ``--debug`` shows
@@ -22,26 +24,11 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from .io import check_writable
+from .io import prepare_out_dir
 
 __all__ = ["main", "build_parser", "prepare_out_dir"]
 
 _MAX_MESSAGE = 440  # characters of an error message (the line stays under 500)
-
-
-def prepare_out_dir(path: str | Path) -> Path:
-    """Create the output folder (and parents) and check that it can be written."""
-    out = Path(path)
-    if out.exists() and not out.is_dir():
-        raise NotADirectoryError(f"The output path {str(out)!r} exists and is not a folder.")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise PermissionError(f"The output folder {str(out)!r} cannot be created: {exc.strerror}.") from None
-    if not os.access(out, os.W_OK | os.X_OK):
-        raise PermissionError(f"The output folder {str(out)!r} is not writable.")
-    check_writable(out)  # before any work: permission bits do not tell everything (root, /sys)
-    return out
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -126,6 +113,7 @@ def _cmd_tune(args: argparse.Namespace) -> int:
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``mrafsc`` command."""
     from . import __version__
+    from .runtime import _cli as runtime_cli
     from .theory import _cli as certify_cli
     from .viz import _cli as animate_cli
 
@@ -189,6 +177,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_tune)
     animate_cli.add_parser(sub)
+    runtime_cli.add_parser(sub)
     return parser
 
 

@@ -23,6 +23,7 @@ __all__ = [
     "atomic_save_npz",
     "to_jsonable",
     "check_writable",
+    "prepare_out_dir",
 ]
 
 
@@ -115,3 +116,18 @@ def check_writable(folder: str | Path) -> None:
         os.unlink(name)
     except OSError as exc:
         raise PermissionError(f"The output folder {str(folder)!r} is not writable ({exc.strerror}).") from None
+
+
+def prepare_out_dir(path: str | Path) -> Path:
+    """Create the output folder (and parents) and check that it can be written, before any work."""
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise NotADirectoryError(f"The output path {str(out)!r} exists and is not a folder.")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise PermissionError(f"The output folder {str(out)!r} cannot be created: {exc.strerror}.") from None
+    if not os.access(out, os.W_OK | os.X_OK):
+        raise PermissionError(f"The output folder {str(out)!r} is not writable.")
+    check_writable(out)  # permission bits do not tell everything (root, /sys)
+    return out

@@ -577,12 +577,17 @@ class FadeIn(_TrajectoryBase):
         n = self.n_joints
         return Quintic(np.zeros(n), np.ones(n), 0.0, self.duration) if self.duration > 0.0 else None
 
+    @cached_property
+    def _q0(self) -> FloatArray:
+        return np.asarray(self.base.sample(0.0).q, dtype=float)
+
     def _eval_python(self, t: FloatArray) -> SampleArrays:
-        q, qd, qdd = (np.array(a, dtype=float) for a in self.base.sample_many(t))
-        d = q - np.asarray(self.base.sample(0.0).q, dtype=float)
+        base = self.base  # a shipped trajectory is evaluated by its compiled program, unvalidated (t is)
+        q, qd, qdd = base._eval(t) if isinstance(base, _TrajectoryBase) else base.sample_many(t)
+        d = np.asarray(q, dtype=float) - self._q0
         if self._ramp is None:
-            return self.start + d, qd, qdd
-        s, ds, dds = self._ramp.sample_many(t)
+            return self.start + d, np.array(qd, dtype=float), np.array(qdd, dtype=float)
+        s, ds, dds = self._ramp._eval(t)
         return self.start + s * d, ds * d + s * qd, dds * d + 2.0 * ds * qd + s * qdd
 
     def to_dict(self) -> dict[str, Any]:

@@ -136,8 +136,8 @@ class HardwareSettings:
             If a list of another length was given.
         """
         value = getattr(self, name)
-        if value is None:
-            return as_vector(default, name, n, owner=_OWNER, broadcast=True)
+        if value is None:  # the hardware's own (inf: none)
+            return as_vector(default, name, n, owner=_OWNER, broadcast=True, allow_nonfinite=True)
         if isinstance(value, np.ndarray) and value.shape != (n,):
             raise InputError(
                 f"[hardware] The {name!r} parameter of {_OWNER} must be one value or one per joint of the hardware "

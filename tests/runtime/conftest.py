@@ -1,0 +1,132 @@
+"""Servers for the runtime's tests: ``mrafsc serve`` and franky-sim, each a process of its own on a free
+loopback address, stopped by its process id when the test ends.
+
+The simulated robot stands in for a robot's real-time controller: where the system allows it (root,
+or CAP_SYS_NICE) it runs under SCHED_RR, so that its clock keeps real time on a loaded machine.
+"""
+
+from __future__ import annotations
+
+import os
+import random
+import signal
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+_MRAFSC = [sys.executable, "-c", "import sys; from mrafsc.cli import main; sys.exit(main())"]
+
+
+def free_loopback(port: int | None = None) -> str:
+    """A loopback address 127.x.y.z (x >= 100) on which ``port`` (TCP and UDP), or any port, is free."""
+    rng = random.Random(os.getpid() ^ time.monotonic_ns())
+    for _ in range(200):
+        host = f"127.{rng.randint(100, 254)}.{rng.randint(0, 254)}.{rng.randint(1, 254)}"
+        try:
+            for kind in (socket.SOCK_STREAM, socket.SOCK_DGRAM):
+                with socket.socket(socket.AF_INET, kind) as s:
+                    s.bind((host, port or 0))
+            return host
+        except OSError:
+            continue
+    raise RuntimeError("no free loopback address")  # pragma: no cover
+
+
+def _realtime() -> None:  # pragma: no cover - runs in the child
+    try:
+        os.sched_setscheduler(0, os.SCHED_RR, os.sched_param(10))
+    except (OSError, AttributeError):
+        pass
+
+
+def _stop(proc: subprocess.Popen) -> None:
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(5)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(5)
+
+
+class Server:
+    """A running server process: its address, port and ``proc`` (kill it to test a robot that dies)."""
+
+    def __init__(self, proc: subprocess.Popen, host: str, port: int) -> None:
+        self.proc, self.host, self.port = proc, host, port
+
+    def kill(self) -> None:
+        self.proc.kill()
+        self.proc.wait(5)
+
+
+def _wait_line(proc: subprocess.Popen, marker: str, timeout: float) -> str:
+    end = time.monotonic() + timeout
+    assert proc.stdout is not None
+    while time.monotonic() < end:
+        line = proc.stdout.readline()
+        if not line:
+            if proc.poll() is not None:
+                break
+            continue
+        if marker in line:
+            return line
+    _stop(proc)
+    raise RuntimeError(f"the server did not start (no {marker!r} within {timeout:g} s)")
+
+
+@pytest.fixture
+def serve() -> Iterator:
+    """``serve(scenario, *options) -> Server``: ``mrafsc serve`` on a free loopback address."""
+    procs: list[subprocess.Popen] = []
+
+    def start(scenario: str | Path, *options: str) -> Server:
+        host = free_loopback()
+        proc = subprocess.Popen(
+            [*_MRAFSC, "serve", "--config", str(scenario), "--host", host, "--port", "0", *options],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+            cwd=ROOT,
+            preexec_fn=_realtime,
+        )
+        procs.append(proc)
+        line = _wait_line(proc, "serving", 60.0)
+        port = int(line.split(f"udp://{host}:")[1].split()[0])
+        return Server(proc, host, port)
+
+    yield start
+    for p in procs:
+        _stop(p)
+
+
+@pytest.fixture
+def franky_sim() -> Iterator:
+    """``franky_sim() -> Server``: a franky-sim FR3 (MuJoCo) on a free loopback address (libfranka port 1337)."""
+    pytest.importorskip("franky")
+    pytest.importorskip("franky_sim")
+    procs: list[subprocess.Popen] = []
+
+    def start() -> Server:
+        host = free_loopback(1337)
+        exe = [sys.executable, "-c", "from franky_sim.run_server import main; main()"]
+        proc = subprocess.Popen(
+            [*exe, "--simulator", "mujoco", "--hostname", host],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+            preexec_fn=_realtime,
+        )
+        procs.append(proc)
+        _wait_line(proc, "Connect to the server", 60.0)
+        return Server(proc, host, 1337)
+
+    yield start
+    for p in procs:
+        _stop(p)
