@@ -106,27 +106,38 @@ def serve() -> Iterator:
         _stop(p)
 
 
+def _start_franky(procs: list[subprocess.Popen]) -> Server:
+    host = free_loopback(1337)
+    exe = [sys.executable, "-c", "from franky_sim.run_server import main; main()"]
+    proc = subprocess.Popen(
+        [*exe, "--simulator", "mujoco", "--hostname", host],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        preexec_fn=_realtime,
+    )
+    procs.append(proc)
+    _wait_line(proc, "Connect to the server", 60.0)
+    return Server(proc, host, 1337)
+
+
 @pytest.fixture
 def franky_sim() -> Iterator:
-    """``franky_sim() -> Server``: a franky-sim FR3 (MuJoCo) on a free loopback address (libfranka port 1337)."""
+    """``franky_sim() -> Server``: a franky-sim FR3 (MuJoCo) of this test on a free loopback address."""
     pytest.importorskip("franky")
     pytest.importorskip("franky_sim")
     procs: list[subprocess.Popen] = []
+    yield lambda: _start_franky(procs)
+    for p in procs:
+        _stop(p)
 
-    def start() -> Server:
-        host = free_loopback(1337)
-        exe = [sys.executable, "-c", "from franky_sim.run_server import main; main()"]
-        proc = subprocess.Popen(
-            [*exe, "--simulator", "mujoco", "--hostname", host],
-            stdout=subprocess.PIPE,
-            stderr=subprocess.STDOUT,
-            text=True,
-            preexec_fn=_realtime,
-        )
-        procs.append(proc)
-        _wait_line(proc, "Connect to the server", 60.0)
-        return Server(proc, host, 1337)
 
-    yield start
+@pytest.fixture(scope="module")
+def shared_franky_sim() -> Iterator[Server]:
+    """One franky-sim FR3 for a module's tests (each leaves the arm at rest, where its safe stop put it)."""
+    pytest.importorskip("franky")
+    pytest.importorskip("franky_sim")
+    procs: list[subprocess.Popen] = []
+    yield _start_franky(procs)
     for p in procs:
         _stop(p)

@@ -52,6 +52,7 @@ def _cmd_serve(args: argparse.Namespace) -> int:
         f"{'; ' + ', '.join(faults) if faults else ''}; Ctrl-C stops",
         flush=True,
     )
+    server.on_activate = lambda addr: print(f"client udp://{addr[0]}:{addr[1]} activated the robot", flush=True)
     server.serve_forever(should_stop=lambda: bool(stop))
     print(f"mrafsc serve: stopped ({stop[0] if stop else 'done'})", file=sys.stderr)
     return 0

@@ -265,7 +265,7 @@ def deploy_scenario(
         )
     hw = make_hardware(settings) if hardware is None else hardware
     manager = ControllerManager(hw, rate=rate, joints=joints, faults=sc.faults, seed=sim.seed)
-    with manager:
+    with _stop_on_signals(manager), manager:  # a signal from here on asks for the safe stop
         start = manager.configure()
         kind = plant_command_kind(sc.plant)
         if kind != hw.command_kind:
@@ -295,15 +295,19 @@ def deploy_scenario(
             hold_ref = Constant(q0[list(held)])
         limits = _safety_limits(settings, hw, T)
         manager.activate(controller, reference, safety=limits, hold=hold, hold_reference=hold_ref)
-        with _stop_on_signals(manager):
-            record = manager.run(dur, progress=progress)
+        record = manager.run(dur, progress=progress)
     source["trajectory"] = reference.to_dict()
     source.setdefault("simulation", {})
     source["simulation"] = {**source["simulation"], "control_rate": rate, "duration": dur}
+    window = "after the transient"
+    if record.n_cycles and not np.any(record.t >= sim.transient - 1e-12):  # stopped before the transient
+        cfg = SimulationConfig(duration=dur, control_rate=rate, transient=0.0, seed=sim.seed, substeps=1)
+        window = f"the whole run: it stopped before the transient of {sim.transient:g} s"
     result = _result(record, model, controller, reference, cfg, sc, source, hw, limits, hold)
+    result.meta["deployed"]["metrics_window"] = window
     metrics = _metrics(result, record, hw)
     out = Path(out)
-    if record.n_cycles:
+    if record.n_cycles >= 2:
         result.save(out / "result.npz")
     atomic_write_json(out / "metrics.json", metrics)
     return Deployment(record, result, metrics, hw.name)
@@ -378,7 +382,7 @@ def _result(
 
 
 def _metrics(result: Any, rec: RunRecord, hw: Any) -> dict[str, Any]:
-    m = result.metrics() if rec.n_cycles and np.any(result.mask) else {}  # no samples after the transient: none
+    m = result.metrics() if rec.n_cycles >= 2 else {}
     dep = result.meta["deployed"]
     m.update(
         engine="deploy",
@@ -390,6 +394,7 @@ def _metrics(result: Any, rec: RunRecord, hw: Any) -> dict[str, Any]:
         safety_events=dep["safety_events"],
         stop=dep["stop"],
         stop_action=dep["stop_action"],
+        metrics_window=dep["metrics_window"],
     )
     if "derived_gains" in result.meta:
         m["derived_gains"] = result.meta["derived_gains"]

@@ -174,6 +174,8 @@ class PlantServer:
         self.seq = 0
         self.last_command = -math.inf
         self.activated_at: float | None = None
+        #: Called with the client's address when a client activates the robot (the command line prints it).
+        self.on_activate: Callable[[Any], None] | None = None
         self._inbox: collections.deque[tuple[float, bytes, Any]] = collections.deque()
         self._outbox: collections.deque[tuple[float, bytes]] = collections.deque()
         self._state = struct.Struct(f"<BQdB{2 * n}d")
@@ -207,6 +209,8 @@ class PlantServer:
             self.client = addr
             self.sock.sendto(bytes([INFO]) + json.dumps(self.info).encode(), addr)
         elif kind == ACTIVATE and addr == self.client:
+            if self.status != 1 and self.on_activate is not None:
+                self.on_activate(addr)
             self.status = 1
             self.last_command = now
             if self.activated_at is None:
