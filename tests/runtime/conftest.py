@@ -7,10 +7,7 @@ or CAP_SYS_NICE) it runs under SCHED_RR, so that its clock keeps real time on a 
 
 from __future__ import annotations
 
-import os
-import random
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -19,30 +16,11 @@ from pathlib import Path
 
 import pytest
 
+from mrafsc.runtime.loopback import free_loopback
+from mrafsc.runtime.timing import request_realtime
+
 ROOT = Path(__file__).resolve().parents[2]
 _MRAFSC = [sys.executable, "-c", "import sys; from mrafsc.cli import main; sys.exit(main())"]
-
-
-def free_loopback(port: int | None = None) -> str:
-    """A loopback address 127.x.y.z (x >= 100) on which ``port`` (TCP and UDP), or any port, is free."""
-    rng = random.Random(os.getpid() ^ time.monotonic_ns())
-    for _ in range(200):
-        host = f"127.{rng.randint(100, 254)}.{rng.randint(0, 254)}.{rng.randint(1, 254)}"
-        try:
-            for kind in (socket.SOCK_STREAM, socket.SOCK_DGRAM):
-                with socket.socket(socket.AF_INET, kind) as s:
-                    s.bind((host, port or 0))
-            return host
-        except OSError:
-            continue
-    raise RuntimeError("no free loopback address")  # pragma: no cover
-
-
-def _realtime() -> None:  # pragma: no cover - runs in the child
-    try:
-        os.sched_setscheduler(0, os.SCHED_RR, os.sched_param(10))
-    except (OSError, AttributeError):
-        pass
 
 
 def _stop(proc: subprocess.Popen) -> None:
@@ -94,7 +72,7 @@ def serve() -> Iterator:
             stderr=subprocess.STDOUT,
             text=True,
             cwd=ROOT,
-            preexec_fn=_realtime,
+            preexec_fn=request_realtime,
         )
         procs.append(proc)
         line = _wait_line(proc, "serving", 60.0)
@@ -114,7 +92,7 @@ def _start_franky(procs: list[subprocess.Popen]) -> Server:
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
         text=True,
-        preexec_fn=_realtime,
+        preexec_fn=request_realtime,
     )
     procs.append(proc)
     _wait_line(proc, "Connect to the server", 60.0)

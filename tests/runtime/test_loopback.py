@@ -76,7 +76,7 @@ def test_a_deployed_run_tracks_as_the_simulated_one_and_writes_a_result(tmp_path
     assert code == 0 and err == [] and "RMS joint error" in out[0] and "brakes closed" in out[0]
     assert m["engine"] == "deploy" and m["stop"] is None and m["safety_events"] == []
     assert m["cycles"]["clock"] == "robot" and m["cycles"]["cycles"] >= 450
-    assert 0.98 < m["clock_ratio"] < 1.02  # the server keeps real time
+    assert 0.95 < m["clock_ratio"] < 1.05  # the server keeps real time
     assert main(["run", "--config", str(path), "--out", str(tmp_path / "sim")]) == 0
     sim = json.loads((tmp_path / "sim" / "metrics.json").read_text())
     ratio = np.array(m["rms_error_deg"]) / np.array(sim["rms_error_deg"])

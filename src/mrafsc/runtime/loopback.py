@@ -48,12 +48,33 @@ from ..errors import InputError
 from .hardware import HardwareFault, HardwareState, plant_command_kind
 from .timing import RateTimer, reduce_timer_slack
 
-__all__ = ["PlantServer", "LoopbackHardware", "STATUS", "serve_scenario"]
+__all__ = ["PlantServer", "LoopbackHardware", "STATUS", "serve_scenario", "free_loopback"]
 
 HELLO, INFO, ACTIVATE, COMMAND, STOP, STATE, BYE = 1, 2, 3, 4, 5, 6, 7
 #: Status codes of a STATE packet.
 STATUS = {0: "idle", 1: "active", 2: "stopped by its watchdog", 3: "stopped on request"}
 _MAX_DATAGRAM = 65507
+
+
+def free_loopback(port: int | None = None, *, seed: int | None = None) -> str:
+    """A loopback address 127.x.y.z (x >= 100) on which ``port`` (TCP and UDP), or a port, is free.
+
+    Robots on fixed ports (libfranka's 1337) need an address each: this picks one at random for a
+    server of a test or a benchmark, so that runs in parallel do not collide.
+    """
+    import random
+
+    rng = random.Random(seed if seed is not None else os.getpid() ^ time.monotonic_ns())
+    for _ in range(200):
+        host = f"127.{rng.randint(100, 254)}.{rng.randint(0, 254)}.{rng.randint(1, 254)}"
+        try:
+            for kind in (socket.SOCK_STREAM, socket.SOCK_DGRAM):
+                with socket.socket(socket.AF_INET, kind) as s:
+                    s.bind((host, port or 0))
+            return host
+        except OSError:
+            continue
+    raise OSError("No free loopback address found (200 tried).")  # pragma: no cover
 
 
 def _udp_socket(host: str, port: int) -> socket.socket:

@@ -35,7 +35,7 @@ import numpy as np
 
 from .._validation import check_scalar
 
-__all__ = ["LATENESS_EDGES", "CycleStats", "RateTimer", "RobotClockTimer", "reduce_timer_slack"]
+__all__ = ["LATENESS_EDGES", "CycleStats", "RateTimer", "RobotClockTimer", "reduce_timer_slack", "request_realtime"]
 
 #: Edges of the lateness histogram, in periods (the last bin is "later than half a period").
 LATENESS_EDGES = (0.0, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5)
@@ -55,6 +55,22 @@ def reduce_timer_slack() -> bool:
         return int(libc.prctl(29, 1000, 0, 0, 0)) == 0  # PR_SET_TIMERSLACK, in ns
     except (OSError, AttributeError):  # pragma: no cover - not Linux
         return False
+
+
+def request_realtime(priority: int = 10) -> bool:
+    """Put the calling process under SCHED_RR at ``priority`` where the system allows it (root or CAP_SYS_NICE).
+
+    For a process that stands for a robot's real-time controller (a simulated robot's server) on a
+    loaded machine; usable as ``subprocess.Popen(..., preexec_fn=request_realtime)``. Returns whether it
+    was granted.
+    """
+    import os
+
+    try:
+        os.sched_setscheduler(0, os.SCHED_RR, os.sched_param(int(priority)))
+    except (OSError, AttributeError):
+        return False
+    return True
 
 
 @dataclass(frozen=True)
