@@ -300,7 +300,7 @@ def deploy_scenario(
     source.setdefault("simulation", {})
     source["simulation"] = {**source["simulation"], "control_rate": rate, "duration": dur}
     window = "after the transient"
-    if record.n_cycles and not np.any(record.t >= sim.transient - 1e-12):  # stopped before the transient
+    if record.n_cycles and not np.any(record.cycle / rate >= sim.transient - 1e-12):  # stopped before the transient
         cfg = SimulationConfig(duration=dur, control_rate=rate, transient=0.0, seed=sim.seed, substeps=1)
         window = f"the whole run: it stopped before the transient of {sim.transient:g} s"
     result = _result(record, model, controller, reference, cfg, sc, source, hw, limits, hold)
@@ -325,7 +325,12 @@ def _result(
     limits: SafetyLimits,
     hold: Any,
 ) -> Any:
-    """The run as a :class:`~mrafsc.simulation.SimulationResult` of the driven joints."""
+    """The run as a :class:`~mrafsc.simulation.SimulationResult` of the driven joints.
+
+    Its ``t`` is each cycle's release on the robot's clock (k T from the start), increasing even where a
+    stale reading repeated the robot's time; the robot's time of every reading is in the record
+    (:attr:`RunRecord.t`), and the reading's lateness in the cycle statistics.
+    """
     from ..simulation import assemble_result
 
     d = list(rec.driven)
@@ -370,7 +375,7 @@ def _result(
         controller,
         reference,
         cfg,
-        t_rec=rec.t,
+        t_rec=rec.cycle * cfg.dt,  # the cycles' releases (a stale reading repeats the robot's time)
         rec=arrays,
         theta_norm=rec.theta_norm,
         theta_max_abs=rec.theta_max_abs,
