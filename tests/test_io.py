@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import mrafsc.io as mio
+from mrafsc.errors import InputError
 from mrafsc.cli import main
 from mrafsc.config import load_scenario
 from mrafsc.experiments.runner import CASES_DIR
@@ -83,7 +84,7 @@ def test_interrupted_write_keeps_the_old_file_and_no_temp(tmp_path, monkeypatch,
 
 
 def test_interrupted_first_write_leaves_no_file(tmp_path, monkeypatch):
-    monkeypatch.setattr(mio.os, "replace", lambda *a: (_ for _ in ()).throw(OSError("killed")))
+    monkeypatch.setattr(mio.os, "replace", lambda *a, **k: (_ for _ in ()).throw(OSError("killed")))
     with pytest.raises(OSError, match="killed"):
         mio.atomic_save_npz(tmp_path / "r.npz", {"a": np.arange(3)})
     assert list(tmp_path.iterdir()) == []
@@ -199,3 +200,155 @@ def test_check_writable_tries_a_file_not_the_permission_bits(tmp_path):
     assert list(tmp_path.iterdir()) == []  # the probe file is removed
     with pytest.raises(PermissionError, match="is not writable"):
         check_writable(tmp_path / "missing")
+
+
+# ------------------------------------------------------------------ links planted in an output folder
+def test_atomic_write_replaces_a_planted_link_and_leaves_its_target_alone(tmp_path):
+    victim = tmp_path / "victim.txt"
+    victim.write_text("precious")
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "metrics.json").symlink_to(victim)
+    (out / "dangling.npz").symlink_to(tmp_path / "created-elsewhere.npz")
+    mio.atomic_write_json(out / "metrics.json", {"a": 1})
+    mio.atomic_save_npz(out / "dangling.npz", {"q": np.zeros(2)})
+    assert victim.read_text() == "precious"
+    assert not (tmp_path / "created-elsewhere.npz").exists()
+    for name in ("metrics.json", "dangling.npz"):
+        assert not (out / name).is_symlink() and (out / name).is_file()
+    assert json.loads((out / "metrics.json").read_text()) == {"a": 1}
+    assert leftovers(out) == []
+
+
+def test_temporary_names_are_unpredictable(tmp_path, monkeypatch):
+    seen = []
+    real = mio.os.replace
+
+    def spy(src, dst, **kw):
+        seen.append(src)
+        return real(src, dst, **kw)
+
+    monkeypatch.setattr(mio.os, "replace", spy)
+    for _ in range(3):
+        mio.atomic_write_text(tmp_path / "a.txt", "x")
+    assert len(set(seen)) == 3 and all(s.startswith(".a.txt.") and s.endswith(".tmp") for s in seen)
+
+
+def test_make_folder_refuses_a_planted_link(tmp_path):
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    (tmp_path / "chunks").symlink_to(elsewhere)
+    with pytest.raises(InputError, match=r"chunks' is a symbolic link"):
+        mio.make_folder(tmp_path / "chunks")
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(InputError, match="is not a folder"):
+        mio.make_folder(tmp_path / "file")
+    assert mio.make_folder(tmp_path / "new").is_dir()
+    assert mio.make_folder(tmp_path / "new").is_dir()  # an existing folder is fine
+
+
+# ------------------------------------------------------------------ bounded reads
+def _zip(members):
+    import io
+    import zipfile
+
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as z:
+        for name, data in members:
+            z.writestr(name, data)
+    return buf.getvalue()
+
+
+def _npy(arr):
+    import io
+
+    buf = io.BytesIO()
+    np.save(buf, arr)
+    return buf.getvalue()
+
+
+def test_read_npz_round_trips_numbers_and_strings(tmp_path):
+    arrays = {"t": np.linspace(0, 1, 5), "theta": np.ones((3, 2)), "format": np.array("x"), "ok": np.array(True)}
+    p = mio.atomic_save_npz(tmp_path / "a.npz", arrays)
+    back = mio.read_npz(p, what="test file")
+    assert set(back) == set(arrays)
+    for k, a in arrays.items():
+        assert np.array_equal(back[k], a) and back[k].dtype == a.dtype
+    assert set(mio.read_npz(p, what="test file", names=["t"])) == {"t"}
+
+
+def test_read_npz_refuses_a_decompression_bomb_before_allocating(tmp_path):
+    """100 MiB of zeros compress to about 100 kB; the budget is checked before the array is built."""
+    import tracemalloc
+
+    p = tmp_path / "bomb.npz"
+    p.write_bytes(_zip([("theta.npy", _npy(np.zeros(100 * 2**20 // 8)))]))
+    assert p.stat().st_size < 2**20
+    tracemalloc.start()
+    try:
+        with pytest.raises(InputError, match=r"bomb.npz'.*'theta' unpacks to 100 MiB; at most 10 MiB"):
+            mio.read_npz(p, what="theta0 file", max_bytes=10 * 2**20)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < 5 * 2**20
+
+
+def test_read_npz_refuses_a_header_that_declares_more_than_it_holds(tmp_path):
+    head = _npy(np.zeros(4))
+    forged = head[:10] + head[10:].replace(b"(4,)", b"(99,)")
+    p = tmp_path / "forged.npz"
+    p.write_bytes(_zip([("q.npy", forged)]))
+    with pytest.raises(InputError, match=r"'q' declares shape \(99,\) but holds fewer bytes"):
+        mio.read_npz(p, what="result file")
+
+
+@pytest.mark.parametrize(
+    ("content", "match"),
+    [
+        (b"", "is empty"),
+        (b"not a zip at all", "not an .npz file"),
+        ("members", "has 2000 members; at most 1024"),
+        ("object", "dtype object; only numbers and strings"),
+        ("garbage", "'q' is not a readable array"),
+    ],
+)
+def test_read_npz_answers_bad_files_in_one_line(tmp_path, content, match):
+    p = tmp_path / "x.npz"
+    if content == "members":
+        content = _zip([(f"a{i}.npy", b"") for i in range(2000)])
+    elif content == "object":
+        content = _zip([("q.npy", _npy(np.array([{"a": 1}], dtype=object)))])
+    elif content == "garbage":
+        content = _zip([("q.npy", b"\x93NUMPY garbage")])
+    p.write_bytes(content)
+    with pytest.raises(InputError, match=match) as err:
+        mio.read_npz(p, what="theta0 file")
+    assert "\n" not in str(err.value) and "x.npz" in str(err.value)
+
+
+def test_read_bounded_refuses_large_and_special_files(tmp_path):
+    big = tmp_path / "big.urdf"
+    big.write_bytes(b"x" * 2000)
+    with pytest.raises(InputError, match=r"big.urdf' is 0.00191 MiB; at most 0.000954 MiB"):
+        mio.read_bounded(big, what="URDF file", max_bytes=1000)
+    assert mio.read_bounded(big, what="URDF file", max_bytes=2000) == b"x" * 2000
+    with pytest.raises(InputError, match="is a folder"):
+        mio.read_bounded(tmp_path, what="URDF file", max_bytes=1000)
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    with pytest.raises(InputError, match="is not a regular file"):
+        mio.read_bounded(fifo, what="URDF file", max_bytes=1000)
+    with pytest.raises(InputError, match="larger than"):  # /proc files report size 0
+        mio.read_bounded("/proc/self/maps", what="URDF file", max_bytes=10)
+    with pytest.raises(InputError, match="does not exist"):
+        mio.read_bounded(tmp_path / "nope", what="URDF file", max_bytes=10)
+
+
+def test_read_json_answers_in_one_line(tmp_path):
+    p = tmp_path / "r.json"
+    p.write_text("[1, 2")
+    with pytest.raises(InputError, match=r"r.json' is not valid JSON"):
+        mio.read_json(p, what="result sidecar")
+    p.write_text('{"a": 1}')
+    assert mio.read_json(p, what="result sidecar") == {"a": 1}

@@ -58,3 +58,42 @@ def test_theta0_errors_name_the_key(tmp_path):
         scenario_from_dict(_scenario({"theta0": str(tmp_path / "bad.npz")}))
     with pytest.raises(TypeError, match=r"\[controller\] The 'theta0' parameter.*must be a string"):
         scenario_from_dict(_scenario({"theta0": 3}))
+
+
+@pytest.mark.parametrize(
+    ("arrays", "match"),
+    [
+        ({}, "is empty"),  # an empty file
+        ({"theta": np.zeros((0, 27, 3))}, r"'theta' must be a non-empty 2-D or 3-D array. Got shape \(0, 27, 3\)"),
+        ({"theta_final": np.ones((27, 3)) * (1 + 1j)}, "'theta_final' must hold real numbers. Got dtype complex128"),
+        ({"theta_final": np.full((27, 3), "x")}, "must hold real numbers. Got dtype <U1"),
+        ({"theta_final": np.full((27, 3), np.nan)}, "'theta_final' must be finite. Got 81 NaN"),
+        ({"theta_final": np.ones((27, 3), bool)}, "must hold real numbers. Got dtype bool"),
+        ({"theta_final": np.ones(81)}, r"non-empty 2-D array. Got shape \(81,\)"),
+        ("npy", r"is not an .npz file"),
+        ("bomb", r"'theta_final' unpacks to 1.04e\+03 MiB; at most 256 MiB"),
+    ],
+)
+def test_theta0_files_are_read_strictly_before_use(tmp_path, arrays, match):
+    """Each answer is one line naming the file and the key; none is a traceback or accepted."""
+    p = tmp_path / "theta0.npz"
+    if arrays == "npy":
+        np.save(tmp_path / "theta0.npy", np.zeros((27, 3)))
+        p = tmp_path / "theta0.npy"
+    elif arrays == "bomb":  # a forged size in the zip directory: refused before anything is unpacked
+        import zipfile
+
+        with zipfile.ZipFile(p, "w") as z:
+            z.writestr("theta_final.npy", b"")
+        blob = bytearray(p.read_bytes())
+        at = blob.rfind(b"PK\x01\x02")  # the central directory entry: uncompressed size at +24
+        blob[at + 24 : at + 28] = (2**30 + 2**24).to_bytes(4, "little")
+        p.write_bytes(bytes(blob))
+    elif arrays:
+        np.savez(p, **arrays)
+    else:
+        p.write_bytes(b"")
+    with pytest.raises(ValueError, match=match) as err:
+        scenario_from_dict(_scenario({"theta0": str(p)}))
+    msg = str(err.value)
+    assert msg.startswith("[controller]") and str(p) in msg and "\n" not in msg

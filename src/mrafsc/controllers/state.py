@@ -22,8 +22,9 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import FloatArray
-from ..io import atomic_write_bytes
+from .._validation import FloatArray, is_file
+from ..errors import InputError
+from ..io import atomic_write_bytes, read_npz
 
 __all__ = ["save_state", "read_state", "load_theta0"]
 
@@ -61,26 +62,58 @@ def save_state(controller: Any, path: str | Path) -> Path:
     return atomic_write_bytes(path, buf.getvalue())
 
 
-def _read(path: str | Path, owner: str) -> dict[str, np.ndarray]:
+#: Largest theta0 / controller-state file and the most its arrays may take when read: 256 MiB
+#: (a 3-joint MIMO of 7 labels has 343 x 3 consequents, 8 kB; a result records far more).
+MAX_STATE_BYTES = 256 * 2**20
+
+
+def _read(path: str | Path, owner: str, names: tuple[str, ...] | None = None) -> dict[str, np.ndarray]:
+    """The arrays ``names`` (all when None) of the .npz ``path``, read within bounds
+    (:func:`mrafsc.io.read_npz`)."""
     p = Path(path)
-    if not p.is_file():
+    if not is_file(p) and not p.exists():
         raise FileNotFoundError(f"The {owner} file {str(p)!r} does not exist or is not a file.")
-    try:
-        with np.load(p, allow_pickle=False) as data:
-            return {k: data[k] for k in data.files}
-    except (OSError, ValueError) as exc:
-        raise ValueError(f"The {owner} file {str(p)!r} is not an .npz file: {exc}.") from None
+    return read_npz(p, what=f"{owner} file", names=names, max_members=64, max_bytes=MAX_STATE_BYTES)
+
+
+def _consequents(arr: np.ndarray, path: Any, key: str, ndim: tuple[int, ...]) -> FloatArray:
+    """``arr`` as float64 consequents: real numbers (no complex, string or bool), finite, of a
+    dimension in ``ndim`` with no empty axis; else one line naming the file and the member."""
+    where = f"The theta0 file {str(path)!r}: its {key!r}"
+    if arr.dtype.kind not in "fiu":
+        raise InputError(f"{where} must hold real numbers. Got dtype {arr.dtype} instead.")
+    if arr.ndim not in ndim or 0 in arr.shape:
+        want = " or ".join(f"{d}-D" for d in ndim)
+        raise InputError(f"{where} must be a non-empty {want} array. Got shape {arr.shape} instead.")
+    out = np.asarray(arr, dtype=float)
+    if not np.all(np.isfinite(out)):
+        bad = int(np.count_nonzero(~np.isfinite(out)))
+        raise InputError(f"{where} must be finite. Got {bad} NaN or infinite value(s).")
+    return out
 
 
 def read_state(path: str | Path) -> tuple[dict[str, Any], float, FloatArray]:
     """The parameters (keyword arguments of ``MRAFSCParams``), the period (s) and the consequents
     (m, n) of a file written by :func:`save_state`."""
-    arrs = _read(path, "controller state")
-    if str(arrs.get("format", "")) != _FORMAT:
-        raise ValueError(f"{str(path)!r} is not a controller state written by save_state.")
-    kw = json.loads(str(arrs["params_json"]))
+    arrs = _read(path, "controller state", ("theta", "dt", "params_json", "format"))
+    fmt = arrs.get("format")
+    if fmt is None or fmt.dtype.kind != "U" or fmt.ndim != 0 or str(fmt) != _FORMAT:
+        raise InputError(f"{str(path)!r} is not a controller state written by save_state.")
+    missing = [k for k in ("theta", "dt", "params_json") if k not in arrs]
+    if missing:
+        raise InputError(f"The controller state {str(path)!r} has no {', '.join(missing)} array(s).")
+    dt = arrs["dt"]
+    if dt.dtype.kind != "f" or dt.ndim != 0 or not (np.isfinite(dt) and float(dt) > 0):
+        raise InputError(f"The controller state {str(path)!r}: its 'dt' must be one period > 0 (s). Got {dt!r}.")
+    pj = arrs["params_json"]
+    try:
+        kw = json.loads(str(pj)) if pj.dtype.kind == "U" and pj.ndim == 0 else None
+    except (json.JSONDecodeError, RecursionError):
+        kw = None
+    if not isinstance(kw, dict) or not isinstance(kw.get("labels"), list):
+        raise InputError(f"The controller state {str(path)!r}: its 'params_json' is not the parameters' JSON object.")
     kw["labels"] = tuple(kw["labels"])
-    return kw, float(arrs["dt"]), np.asarray(arrs["theta"], dtype=float)
+    return kw, float(dt), _consequents(arrs["theta"], path, "theta", (2,))
 
 
 def load_theta0(path: str | Path, *, n_rules: int | None = None, n_joints: int | None = None) -> FloatArray:
@@ -97,23 +130,27 @@ def load_theta0(path: str | Path, *, n_rules: int | None = None, n_joints: int |
 
     Raises
     ------
-    FileNotFoundError, ValueError
+    FileNotFoundError
+        If the file does not exist.
+    InputError
+        If it is not an .npz within the bounds of :func:`mrafsc.io.read_npz` (at most 64 members,
+        :data:`MAX_STATE_BYTES`), or its consequents are not real, finite, non-empty numbers of
+        the expected shape.
     """
-    arrs = _read(path, "theta0")
+    arrs = _read(path, "theta0", ("theta_final", "theta"))
     if "theta_final" in arrs:
-        th = arrs["theta_final"]
+        th = _consequents(arrs["theta_final"], path, "theta_final", (2,))
     elif "theta" in arrs:
-        th = arrs["theta"]
+        th = _consequents(arrs["theta"], path, "theta", (2, 3))
         th = th[-1] if th.ndim == 3 else th
     else:
-        raise ValueError(
+        raise InputError(
             f"The theta0 file {str(path)!r} holds no consequents (no 'theta_final' or 'theta'): give a result "
             "of mrafsc run or a state written by MRAFSC.save_state."
         )
-    th = np.asarray(th, dtype=float)
     want = (n_rules, n_joints)
-    if th.ndim != 2 or any(w is not None and w != g for w, g in zip(want, th.shape, strict=False)):
-        raise ValueError(
+    if any(w is not None and w != g for w, g in zip(want, th.shape, strict=True)):
+        raise InputError(
             f"The theta0 file {str(path)!r} holds consequents of shape {th.shape}; this controller needs "
             f"({n_rules}, {n_joints}) (rules x joints: same form, labels and joints)."
         )
