@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 import mrafsc.io as mio
-from mrafsc.errors import InputError
 from mrafsc.cli import main
 from mrafsc.config import load_scenario
+from mrafsc.errors import InputError
 from mrafsc.experiments.runner import CASES_DIR
 from mrafsc.simulation import SimulationResult
 

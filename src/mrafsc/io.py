@@ -258,9 +258,7 @@ def read_bounded(path: str | os.PathLike[str], *, what: str, max_bytes: int) -> 
             kind = "a folder" if stat.S_ISDIR(st.st_mode) else "not a regular file"
             raise InputError(f"The {what} {str(p)!r} is {kind}.")
         if st.st_size > max_bytes:
-            raise InputError(
-                f"The {what} {str(p)!r} is {_mib(st.st_size)}; at most {_mib(max_bytes)} is read."
-            )
+            raise InputError(f"The {what} {str(p)!r} is {_mib(st.st_size)}; at most {_mib(max_bytes)} is read.")
         chunks = []
         left = max_bytes + 1
         while left > 0:

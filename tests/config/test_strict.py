@@ -213,6 +213,15 @@ def test_urdfdom_error_lines_do_not_reach_the_terminal(tmp_path, capfd):
         .replace("locked_pose = { joint4 = 0.0, joint5 = 0.0, joint6 = 0.0 }", "")
     )
     code, err, _ = run(tmp_path, text, capfd)
+    line = assert_refused(code, err, "[plant]", "URDF file", "joint 'j'", "'missing'")
+    assert "bad.urdf" in line
+    # a file the tree checks pass but urdfdom refuses (a revolute joint without <limit>): its line, once
+    bad.write_text(
+        '<?xml version="1.0"?>\n<robot name="r"><link name="a"/><link name="b"><inertial><mass value="1"/>'
+        '<inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial></link>'
+        '<joint name="j" type="revolute"><parent link="a"/><child link="b"/></joint></robot>\n'
+    )
+    code, err, _ = run(tmp_path, text, capfd)
     line = assert_refused(code, err, "[plant]", "'path'")
     assert "bad.urdf" in line
 

@@ -152,23 +152,53 @@ def test_zero_effort_needs_explicit_drives(tmp_path):
     np.testing.assert_array_equal(arm.torque_limit, [50.0, 10.0])
 
 
+_INERTIAL = (
+    '<inertial><origin xyz="0.3 0 0"/><mass value="{m}"/>'
+    '<inertia ixx="0.01" iyy="0.02" izz="0.02" ixy="0" ixz="0" iyz="0"/></inertial>'
+)
+
+
+def _two_joint(j1_type: str) -> str:
+    limit = '<limit lower="-3" upper="3" effort="4" velocity="1"/>' if j1_type == "revolute" else ""
+    return (
+        f'<robot name="c"><link name="a"/><link name="b">{_INERTIAL.format(m=2.0)}</link>'
+        f'<link name="c">{_INERTIAL.format(m=1.0)}</link>'
+        f'<joint name="j1" type="{j1_type}"><parent link="a"/><child link="b"/><axis xyz="0 1 0"/>{limit}</joint>'
+        '<joint name="j2" type="revolute"><parent link="b"/><child link="c"/><origin xyz="0.6 0 0"/>'
+        '<axis xyz="0 1 0"/><limit lower="-1" upper="1" effort="7.5" velocity="1"/></joint></robot>'
+    )
+
+
 def test_effort_limit_is_nan_where_absent(tmp_path):
     p = tmp_path / "cont.urdf"
-    p.write_text(
-        '<robot name="c"><link name="a"/><link name="b"/><link name="c"/>'
-        '<joint name="j1" type="continuous"><parent link="a"/><child link="b"/><axis xyz="0 0 1"/></joint>'
-        '<joint name="j2" type="revolute"><parent link="b"/><child link="c"/><axis xyz="0 0 1"/>'
-        '<limit lower="-1" upper="1" effort="7.5" velocity="1"/></joint></robot>'
-    )
+    p.write_text(_two_joint("continuous"))
     eff = urdf_effort_limits(p, ["j2", "j1"])
     assert eff[0] == 7.5 and np.isnan(eff[1])
     with pytest.raises(ValueError, match="'joints'.*'j3'"):
         urdf_effort_limits(p, ["j3"])
-    # a continuous joint has two configuration coordinates: it can be locked, not controlled
-    with pytest.raises(ValueError, match="'joints'.*revolute or prismatic"):
-        URDFRigidBody(p, ["j1", "j2"], ee_frame="c")
     body = URDFRigidBody(p, ["j2"], ee_frame="c", locked_pose={"j1": 0.3})
     assert body.n_joints == 1 and body.effort_limit[0] == 7.5
+
+
+def test_a_continuous_joint_is_controlled_by_its_angle(tmp_path):
+    """A continuous joint is a revolute joint without limits: the same M(q) and gravity as the
+    revolute version of the file at any angle (also past +-pi), limits +-inf, one coordinate."""
+    cont, rev = tmp_path / "cont.urdf", tmp_path / "rev.urdf"
+    cont.write_text(_two_joint("continuous"))
+    rev.write_text(_two_joint("revolute"))
+    a = URDFRigidBody(cont, ["j1", "j2"], ee_frame="c")
+    b = URDFRigidBody(rev, ["j1", "j2"], ee_frame="c")
+    assert a.model.nq == a.model.nv == 2
+    assert a.q_lower[0] == -np.inf and a.q_upper[0] == np.inf and a.q_upper[1] == 1.0
+    for q in ([0.3, -0.2], [2.5, 0.4], [-2.9, 0.9]):
+        np.testing.assert_allclose(a.mass_matrix(q), b.mass_matrix(q), rtol=1e-12)
+        np.testing.assert_allclose(a.gravity(q), b.gravity(q), rtol=1e-12, atol=1e-12)
+    # past pi the angle keeps counting: q1 = 4 is the pose of 4 - 2 pi, the same arm
+    np.testing.assert_allclose(a.forward_kinematics([4.0, 0.1]), a.forward_kinematics([4.0 - 2 * np.pi, 0.1]))
+    # closed form of the gravity torque on j2: link c, 1 kg at 0.3 m along x from j2, turning about y,
+    # sits at height z = -0.3 sin(q2), so g2 = dV/dq2 = -m g 0.3 cos(q2)
+    q = np.array([0.0, 0.5])
+    assert a.gravity(q)[1] == pytest.approx(-1.0 * 9.81 * 0.3 * np.cos(0.5), rel=1e-12)
 
 
 # ---------------------------------------------------------------------------- bad inputs
@@ -180,7 +210,7 @@ def test_bad_urdf_inputs(tmp_path):
         URDFRigidBody(3, ["shoulder"], ee_frame="tip")
     bad = tmp_path / "bad.urdf"
     bad.write_text("<robot><link")
-    with pytest.raises(ValueError, match="'path'"):
+    with pytest.raises(ValueError, match=r"URDF file '.*bad.urdf' is not well-formed XML"):
         URDFRigidBody(bad, ["shoulder"], ee_frame="tip")
     with pytest.raises(ValueError, match="'joints'.*unknown joint 'wrist'"):
         URDFRigidBody(path, ["shoulder", "wrist"], ee_frame="tip")

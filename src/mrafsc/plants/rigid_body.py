@@ -27,6 +27,8 @@ import numpy as np
 import pinocchio as pin
 
 from .._validation import FloatArray, as_vector, check_scalar, fmt_value, is_file
+from ..errors import InputError
+from .model_files import URDFInfo, check_moving_mass, moved_links, read_urdf
 
 __all__ = ["PointMass", "URDFRigidBody", "urdf_effort_limits", "tip_frame"]
 
@@ -110,14 +112,14 @@ def _captured_stderr() -> Iterator[list[str]]:
 # version (mtime_ns, size), so a file edited in place is parsed again; bounded. The cached model is
 # never handed out (callers get a copy); the cached arrays are read-only.
 _CACHE_SIZE = 32
-_EFFORT_CACHE: dict[tuple[Any, ...], dict[str, float]] = {}
+_INFO_CACHE: dict[tuple[Any, ...], URDFInfo] = {}
 _REDUCED_CACHE: dict[tuple[Any, ...], tuple[Any, ...]] = {}
 
 
 def clear_urdf_caches() -> None:
     """Forget every parsed URDF and reduced model of this process (tests; files edited in place
     are noticed anyway)."""
-    _EFFORT_CACHE.clear()
+    _INFO_CACHE.clear()
     _REDUCED_CACHE.clear()
 
 
@@ -132,34 +134,20 @@ def _remember(cache: dict[tuple[Any, ...], Any], key: tuple[Any, ...], value: An
     cache[key] = value
 
 
-def _effort_table(p: Path) -> dict[str, float]:
-    """``{joint name: <limit effort> or NaN}`` of the URDF file ``p`` (parsed once per version of it)."""
+def _urdf_info(p: Path) -> URDFInfo:
+    """The checked URDF of the file ``p`` (:func:`~mrafsc.plants.model_files.read_urdf`: bounded,
+    every element checked), parsed once per version of it."""
     key = _file_key(p)
-    found = _EFFORT_CACHE.get(key)
-    if found is not None:
-        return found
-    try:
-        root = ET.parse(p).getroot()
-    except (ET.ParseError, OSError) as exc:
-        raise ValueError(
-            f"The 'path' parameter of urdf_effort_limits must be valid XML. Got {fmt_value(str(exc))}."
-        ) from None
-    found = {}
-    for j in root.iter("joint"):
-        name = j.get("name")
-        if name is None or j.get("type") is None:  # transmission <joint> elements have no type
-            continue
-        lim = j.find("limit")
-        eff = lim.get("effort") if lim is not None else None
-        try:
-            found[name] = float(eff) if eff is not None else math.nan
-        except ValueError:
-            raise ValueError(
-                f"The 'path' parameter of urdf_effort_limits names a URDF whose joint {fmt_value(name)} has "
-                f"a <limit effort> that is not a number. Got {fmt_value(eff)}."
-            ) from None
-    _remember(_EFFORT_CACHE, key, found)
+    found = _INFO_CACHE.get(key)
+    if found is None:
+        found = read_urdf(p)
+        _remember(_INFO_CACHE, key, found)
     return found
+
+
+def _effort_table(p: Path) -> dict[str, float]:
+    """``{joint name: <limit effort> or NaN}`` of the URDF file ``p``."""
+    return {name: j.effort for name, j in _urdf_info(p).joints.items()}
 
 
 def urdf_effort_limits(path: str | Path, joints: Sequence[str]) -> FloatArray:
@@ -198,9 +186,17 @@ def urdf_effort_limits(path: str | Path, joints: Sequence[str]) -> FloatArray:
 def _build_reduced(p: Path, joints: Any, locked_pose: Any) -> tuple[Any, tuple[str, ...], FloatArray, tuple[str, ...]]:
     """Parse the URDF, check the joints and the locked pose, build the reduced model:
     ``(model, joint names, locked configuration of the full model, tip frames)``."""
+    info = _urdf_info(p)
+    if isinstance(joints, (list, tuple)) and all(isinstance(j, str) for j in joints):
+        wanted = set(joints)
+    else:
+        wanted = set()
+    # a controlled continuous joint is a revolute joint without limits: its coordinate stays the angle
+    turned = [j for j in info.joints.values() if j.name in wanted and j.type == "continuous"]
+    text = _revolute_for_continuous(info, turned) if turned else info.text
     with _captured_stderr() as said:
         try:
-            full = pin.buildModelFromUrdf(str(p))
+            full = pin.buildModelFromXML(text)
         except Exception as exc:  # pinocchio raises ValueError/RuntimeError on bad URDF
             err: Exception | None = exc
         else:
@@ -211,6 +207,11 @@ def _build_reduced(p: Path, joints: Any, locked_pose: Any) -> tuple[Any, tuple[s
             f"The 'path' parameter of {_OWNER} must be a readable URDF file. Got {fmt_value(str(p))} "
             f"({fmt_value(why)})."
         ) from None
+    _name_frames_apart(full)
+    for j in turned:  # unbounded, as the URDF says
+        jm = full.joints[full.getJointId(j.name)]
+        full.lowerPositionLimit[jm.idx_q] = -math.inf
+        full.upperPositionLimit[jm.idx_q] = math.inf
 
     if isinstance(joints, str) or not isinstance(joints, Sequence):
         raise TypeError(
@@ -277,7 +278,49 @@ def _build_reduced(p: Path, joints: Any, locked_pose: Any) -> tuple[Any, tuple[s
     model = pin.buildReducedModel(full, lock, q_ref) if lock else pin.Model(full)
     if tuple(model.names[1:]) != names:  # pragma: no cover - guarded by the order check above
         raise RuntimeError(f"reduced model joints {tuple(model.names[1:])} differ from {names}")
+    _check_moving_inertia(info, names)
+    q0 = np.array([q_ref[full.joints[i].idx_q] for i in ids])
+    check_moving_mass(p, names, np.diag(pin.crba(model, model.createData(), q0)))
     return model, names, q_ref, _tip_frames(full, ids[-1])
+
+
+def _check_moving_inertia(info: URDFInfo, names: Sequence[str]) -> None:
+    """Refuse an inertia that is not positive semi-definite on a link the controlled joints move (it
+    can make M(q) indefinite); elsewhere it has no effect on the dynamics."""
+    moving = moved_links(info, names)
+    for link, (kind, text) in info.inertia_issues.items():
+        if kind == "indefinite" and link in moving:
+            raise InputError(text)
+
+
+def _revolute_for_continuous(info: URDFInfo, turned: Sequence[Any]) -> str:
+    """The URDF text with the ``continuous`` joints ``turned`` made ``revolute`` with unbounded limits
+    (the same dynamics, one coordinate: the angle; Pinocchio models a continuous joint by its cosine
+    and sine). The limits are set back to +-inf on the built model."""
+    root = ET.fromstring(info.text)
+    names = {j.name for j in turned}
+    for el in root.findall("joint"):
+        if el.get("name") in names:
+            el.set("type", "revolute")
+            lim = el.find("limit")
+            if lim is None:
+                lim = ET.SubElement(el, "limit", {"effort": "0", "velocity": "0"})
+            lim.set("lower", "-1e300")
+            lim.set("upper", "1e300")
+    return ET.tostring(root, encoding="unicode")
+
+
+def _name_frames_apart(full: Any) -> None:
+    """Give a joint frame that shares its name with a link frame the name ``"<name> (joint)"``.
+
+    A URDF may name a joint and a link alike; Pinocchio keeps both frames and then cannot tell which
+    one a name means ("Several frames match the filter"). The link keeps the name (``ee_frame``,
+    payload frames and the tip name links); the joint itself keeps its name among the joints."""
+    bodies = {f.name for f in full.frames if f.type == pin.FrameType.BODY}
+    for i, f in enumerate(full.frames):
+        if f.type != pin.FrameType.BODY and f.name in bodies:
+            f.name = f"{f.name} (joint)"
+            full.frames[i] = f
 
 
 def _tip_frames(full: Any, last_joint: int) -> tuple[str, ...]:
@@ -348,8 +391,8 @@ class URDFRigidBody:
     path : str or Path
         URDF file (fixed base).
     joints : sequence of str
-        Names of the n controlled joints, in kinematic-tree order. Each must have one
-        configuration and one velocity coordinate (revolute or prismatic).
+        Names of the n controlled joints, in kinematic-tree order: revolute, prismatic or
+        continuous (an unbounded revolute joint: its coordinate is the angle, its limits +-inf).
     locked_pose : mapping of str to float, optional
         Angle (rad, or m for prismatic joints) at which each *other* joint is locked; joints not
         listed are locked at 0 (Pinocchio's neutral configuration for joints other than

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import hashlib
-import io
-import json
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -14,7 +12,8 @@ import numpy as np
 
 from .. import metrics as _m
 from .._validation import FloatArray
-from ..io import atomic_save_npz, atomic_write_json, to_jsonable
+from ..errors import InputError
+from ..io import atomic_write_bytes, atomic_write_json, npz_bytes, read_bounded, read_json, read_npz, to_jsonable
 from .config import SimulationConfig
 
 __all__ = [
@@ -24,6 +23,9 @@ __all__ = [
     "full_rate_info",
     "end_effector_positions",
     "METRIC_KEYS",
+    "MAX_RESULT_BYTES",
+    "check_result_arrays",
+    "read_sidecar",
 ]
 
 METRIC_KEYS = (
@@ -230,15 +232,17 @@ class SimulationResult:
     def save(self, path: str | Path) -> Path:
         """Write ``path`` (.npz, the arrays) and ``path`` with suffix .json (metadata and metrics), atomically.
 
-        Each file is replaced atomically; the .json records the SHA-256 of the .npz, so that a
-        save interrupted between the two files is detected by :meth:`load` (not read as a mix
-        of two runs).
+        Each file is replaced atomically (:func:`mrafsc.io.atomic_write_bytes`: never through a
+        link planted at either name); the .json records the SHA-256 of the .npz, so that a save
+        interrupted between the two files is detected by :meth:`load` (not read as a mix of two
+        runs).
         """
         path = Path(path)
         if path.suffix != ".npz":
             path = path.with_suffix(".npz")
-        atomic_save_npz(path, self.arrays())
-        digest = hashlib.sha256(path.read_bytes()).hexdigest()
+        blob = npz_bytes(self.arrays())
+        atomic_write_bytes(path, blob)
+        digest = hashlib.sha256(blob).hexdigest()
         atomic_write_json(
             path.with_suffix(".json"), {"meta": self.meta, "metrics": self.metrics(), "npz_sha256": digest}
         )
@@ -246,36 +250,142 @@ class SimulationResult:
 
     @classmethod
     def load(cls, path: str | Path) -> SimulationResult:
-        """Read a result written by :meth:`save`.
+        """Read a result written by :meth:`save`, strictly.
+
+        Both files are read within bounds (:func:`mrafsc.io.read_npz`, :func:`mrafsc.io.read_json`)
+        and checked before anything is built: the .json is an object whose ``meta`` holds the
+        period ``dt`` (> 0) and ``transient`` (>= 0); the .npz holds exactly the arrays of
+        :meth:`arrays` (``theta`` and ``theta_final`` optional), each of real floating-point
+        numbers, of the shapes a run of N samples, n joints and m rules has, ``t`` finite and
+        increasing, ``theta_final`` finite.
 
         Raises
         ------
-        ValueError
-            If the .json sidecar does not belong to the .npz (a save interrupted between them).
+        FileNotFoundError
+            If either file is missing.
+        InputError
+            If a file is not what :meth:`save` writes, naming the file and the array or key; if
+            the .json sidecar does not belong to the .npz (a save interrupted between them).
         """
         path = Path(path)
-        blob = path.read_bytes()
-        side = json.loads(path.with_suffix(".json").read_text())
+        side_path = path.with_suffix(".json")
+        for p in (path, side_path):
+            if not p.exists():
+                raise FileNotFoundError(f"The result file {str(p)!r} does not exist.")
+        blob = read_bounded(path, what="result file", max_bytes=MAX_RESULT_BYTES)
+        side = read_json(side_path, what="result sidecar")
+        meta, metrics = read_sidecar(side, side_path)
         want = side.get("npz_sha256")
         if want is not None and hashlib.sha256(blob).hexdigest() != want:
-            raise ValueError(
-                f"{str(path.with_suffix('.json'))!r} does not belong to {str(path)!r} (SHA-256 of the .npz "
+            raise InputError(
+                f"{str(side_path)!r} does not belong to {str(path)!r} (SHA-256 of the .npz "
                 "differs): a save was interrupted between the two files; rerun to rewrite them."
             )
-        with np.load(io.BytesIO(blob)) as data:
-            arrs = {k: data[k] for k in data.files}
+        arrs = read_npz(path, what="result file", max_members=64, max_bytes=MAX_RESULT_BYTES)
         if "q_d" in arrs and "q_des" not in arrs:  # the desired angles' earlier name
             arrs["q_des"] = arrs.pop("q_d")
-        meta = side.get("meta", {})
-        m = side.get("metrics", {})
+        check_result_arrays(arrs, path)
         return cls(
-            **arrs,
+            **{k: np.asarray(v, dtype=float) for k, v in arrs.items()},
             transient=float(meta["transient"]),
             dt=float(meta["dt"]),
-            wall_time_s=float(m.get("wall_time_s", 0.0)),
-            n_faults=int(m.get("n_faults", 0)),
+            wall_time_s=float(_number(metrics.get("wall_time_s", 0.0), 0.0)),
+            n_faults=int(_number(metrics.get("n_faults", 0), 0)),
             meta=meta,
         )
+
+
+#: Largest result file read (a run records at most 1e7 values, 76 MiB, plus theta(t)).
+MAX_RESULT_BYTES = 512 * 2**20
+_SERIES = ("q", "qd", "q_meas", "q_des", "q_m", "e", "s", "volts", "torque")
+_SCALARS_T = ("theta_norm", "theta_max_abs")
+_PER_JOINT = ("voltage_limit", "q_lower", "q_upper")
+
+
+def _number(v: Any, default: float) -> float:
+    return float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v) else default
+
+
+def read_sidecar(side: Any, where: str | Path) -> tuple[dict[str, Any], dict[str, Any]]:
+    """``(meta, metrics)`` of a parsed ``result.json``: an object whose ``meta`` is an object with a
+    finite ``dt`` > 0 and ``transient`` >= 0, and whose ``metrics`` (optional) is an object."""
+    name = str(where)
+    if not isinstance(side, dict):
+        raise InputError(f"The result sidecar {name!r} must be a JSON object. Got a {type(side).__name__}.")
+    meta = side.get("meta")
+    if not isinstance(meta, dict):
+        raise InputError(f"The result sidecar {name!r} has no 'meta' object; it was not written by mrafsc run.")
+    for key, low in (("dt", 0.0), ("transient", None)):
+        v = meta.get(key)
+        ok = isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v)
+        if not ok or (low is not None and v <= low) or (low is None and v < 0):
+            want = "> 0 (s)" if low is not None else ">= 0 (s)"
+            raise InputError(f"The result sidecar {name!r}: meta.{key} must be a number {want}. Got {v!r}.")
+    metrics = side.get("metrics", {})
+    if not isinstance(metrics, dict):
+        raise InputError(f"The result sidecar {name!r}: 'metrics' must be an object. Got a {type(metrics).__name__}.")
+    return meta, metrics
+
+
+def check_result_arrays(
+    arrs: dict[str, np.ndarray], where: str | Path, *, required: Sequence[str] | None = None
+) -> None:
+    """Check the arrays of a result file before use: names, real floating-point dtype, shapes
+    consistent with N samples, n joints and m rules, ``t`` finite and increasing, ``theta_final``
+    finite. ``required`` (default every array of :meth:`SimulationResult.arrays` but the optional
+    ``theta`` and ``theta_final``) are those that must be present; others present are checked too."""
+    name = str(where)
+    known = ("t", *_SERIES, *_SCALARS_T, "ee", "ee_d", *_PER_JOINT, "theta", "theta_final")
+    unknown = sorted(set(arrs) - set(known))
+    if unknown:
+        raise InputError(f"The result file {name!r} holds unknown array(s) {', '.join(map(repr, unknown[:5]))}.")
+    need = tuple(required) if required is not None else tuple(k for k in known if k not in ("theta", "theta_final"))
+    missing = [k for k in need if k not in arrs]
+    if missing:
+        raise InputError(
+            f"The result file {name!r} has no {', '.join(missing)} array(s); it is not a simulation result."
+        )
+    for k, a in arrs.items():
+        if a.dtype.kind != "f":
+            raise InputError(
+                f"The result file {name!r}: its {k!r} must hold real floating-point numbers. Got {a.dtype}."
+            )
+    t = arrs.get("t")
+    if t is None:
+        return
+    if t.ndim != 1 or t.shape[0] < 1:
+        raise InputError(f"The result file {name!r}: 't' must be a non-empty time vector. Got shape {t.shape}.")
+    if not np.all(np.isfinite(t)) or not np.all(np.diff(t) > 0):
+        raise InputError(f"The result file {name!r}: 't' must be finite and increasing.")
+    N = t.shape[0]
+    joints = {a.shape[1] for k, a in arrs.items() if k in _SERIES and a.ndim == 2}
+    n = joints.pop() if len(joints) == 1 else None
+    if n is None or n < 1:
+        raise InputError(f"The result file {name!r}: the recorded signals must share one shape ({N}, n_joints).")
+
+    def want(k: str, shape: tuple[int, ...]) -> None:
+        if k in arrs and arrs[k].shape != shape:
+            raise InputError(f"The result file {name!r}: {k!r} must have shape {shape}. Got {arrs[k].shape}.")
+
+    for k in _SERIES:
+        want(k, (N, n))
+    for k in _SCALARS_T:
+        want(k, (N,))
+    for k in ("ee", "ee_d"):
+        want(k, (N, 3))
+    for k in _PER_JOINT:
+        want(k, (n,))
+    tf = arrs.get("theta_final")
+    if tf is not None:
+        if tf.ndim != 2 or tf.shape[1] != n or tf.shape[0] < 1 or not np.all(np.isfinite(tf)):
+            raise InputError(
+                f"The result file {name!r}: 'theta_final' must be finite consequents of shape (m, {n}). "
+                f"Got shape {tf.shape}."
+            )
+    th = arrs.get("theta")
+    if th is not None:
+        m = tf.shape[0] if tf is not None else (th.shape[1] if th.ndim == 3 else -1)
+        want("theta", (N, m, n))
 
 
 def _per_joint(value: Any, n: int) -> FloatArray:
