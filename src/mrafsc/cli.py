@@ -61,6 +61,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
     )
     if metrics["engine_reason"]:
         print(f"python engine: {metrics['engine_reason']}")
+    if metrics.get("plant_timestep", {}).get("note"):
+        print(f"plant: {metrics['plant_timestep']['note']}")
+    for line in metrics.get("warnings", []):
+        print(f"warning: {line}")
     print(f"wrote {out / 'metrics.json'} and {out / 'result.npz'}")
     return 0
 

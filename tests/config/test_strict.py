@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import time
 
+import numpy as np
 import pytest
 
 from mrafsc.cli import main
@@ -265,3 +266,20 @@ def test_load_scenario_refuses_a_huge_file(tmp_path):
     big.write_text(BASE + "\n[meta]\nnote = '" + "x" * (1 << 20) + "'\n")
     with pytest.raises(ValueError, match="bytes; at most"):
         load_scenario(big)
+
+
+def test_plant_counts_per_rev_is_the_encoders_count_or_refused():
+    """[plant] counts_per_rev was accepted and ignored: the encoder kept [sensor]'s default of 4000."""
+    base = parse_toml(_urdf_scenario(str(PUMA560_URDF)))
+    base["sensor"] = {}
+    base["plant"]["counts_per_rev"] = 16384
+    sc = scenario_from_dict(base)
+    assert sc.encoder.counts_per_rev == 16384 == sc.plant.counts_per_rev
+    np.testing.assert_allclose(sc.encoder.resolution, 2 * np.pi / (16384 * np.abs(sc.plant.drives.gear_ratio)))
+    base["sensor"] = {"counts_per_rev": 16384}
+    assert scenario_from_dict(base).encoder.counts_per_rev == 16384
+    base["sensor"] = {"counts_per_rev": 4000}
+    with pytest.raises(ValueError, match=r"\[sensor\] The 'counts_per_rev' key \(4000\) disagrees with \[plant\]"):
+        scenario_from_dict(base)
+    del base["plant"]["counts_per_rev"]
+    assert scenario_from_dict(base).encoder.counts_per_rev == 4000

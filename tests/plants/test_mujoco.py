@@ -394,7 +394,10 @@ def test_errors_name_the_parameter(arm4, tmp_path):
         MJCFArm(tmp_path / "missing.xml", ["yaw", "shoulder"], d2)
     bad = tmp_path / "bad.xml"
     bad.write_text("<mujoco><worldbody><body><joint/></body></worldbody>")
-    with pytest.raises(ValueError, match="'path' parameter of MJCFArm: MuJoCo cannot load"):
+    with pytest.raises(ValueError, match=r"MJCF file '.*bad.xml' is not well-formed XML"):
+        MJCFArm(bad, ["j"], _drives(1))
+    bad.write_text("<mujoco><worldbody><body><joint/></body></worldbody></mujoco>")
+    with pytest.raises(ValueError, match=r"MJCF file '.*bad.xml' does not load in MuJoCo \(MJCFArm\): Error: "):
         MJCFArm(bad, ["j"], _drives(1))
     valid = "Its joints are: yaw, shoulder, elbow, wrist, roll, slide, ball"
     with pytest.raises(ValueError, match=rf"'joints' parameter.*'knee'.*{valid}"):
@@ -432,3 +435,83 @@ def test_errors_name_the_parameter(arm4, tmp_path):
         arm.advance(0.0, np.zeros(4), np.zeros(2), 5e-3)
     with pytest.raises(TypeError, match="unexpected keyword argument"):
         load_mjcf_arm(arm4, ["yaw"], ee_frame="tool")
+
+
+# ---------------------------------------------------------------------------- the file's timestep
+def _puma_with_timestep(tmp_path, h):
+    p = tmp_path / "puma_h.xml"
+    p.write_text(PUMA560_MJCF.read_text().replace('timestep="0.001"', f'timestep="{h}"'))
+    return p
+
+
+def test_a_file_timestep_that_does_not_divide_the_period_is_shortened_and_reported(tmp_path, drives):
+    """A 2 ms file at 200 Hz: three steps of 5/3 ms per period, agreeing with a fine-step reference
+    (0.1 ms) as RK4 should; a 2 ms step the user sets is refused, naming the key."""
+    path = _puma_with_timestep(tmp_path, 0.002)
+    arm = MJCFArm(path, PUMA560_JOINTS, drives)
+    assert not arm.timestep_given and arm.timestep == 0.002
+    k, h = arm.steps_per_period(0.005)
+    assert k == 3 and h == pytest.approx(0.005 / 3, rel=1e-15)
+    note = arm.timestep_note(0.005)
+    assert "timestep 0.002 s does not divide the control period 0.005 s" in note and "0.00166667 s (3 per" in note
+    assert arm.timestep_note(0.004) == ""  # 2 ms divides 4 ms: the file's step
+    fine = MJCFArm(path, PUMA560_JOINTS, drives, timestep=1e-4)
+    x0 = np.array([0.1, 0.5, -0.5, 1.0, -0.5, 0.8])
+    u = np.array([2.0, -1.0, 0.5])
+    a = arm.advance(0.0, x0, u, 0.005)
+    b = fine.advance(0.0, x0, u, 0.005)
+    assert np.max(np.abs(a - b)) < 1e-6 and np.max(np.abs(a - x0)) > 1e-3
+    given = MJCFArm(path, PUMA560_JOINTS, drives, timestep=0.002)
+    with pytest.raises(ValueError, match=r"integer multiple of MJCFArm's timestep \(0.002 s\).*\[plant\] timestep"):
+        given.steps_per_period(0.005)
+
+
+def _mjcf_scenario(path, **plant):
+    return {
+        "simulation": {"duration": 1.0, "control_rate": 200.0, "transient": 0.2},
+        "plant": {"model": "mjcf", "path": str(path), "joints": list(PUMA560_JOINTS), **plant},
+        "controller": {"kind": "pd", "kp": [100.0, 100.0, 100.0], "kd": [10.0, 10.0, 10.0]},
+        "trajectory": {"kind": "sine", "amplitude": [0.2] * 3, "omega": [2.0] * 3, "offset": [0.0, 0.5, -0.5]},
+    }
+
+
+@pytest.mark.parametrize(("where", "h"), [("file", "1e-9"), ("key", 1e-9)])
+def test_the_plant_step_limit_counts_mujoco_steps(tmp_path, where, h):
+    """A 1 ns step (in the file or in [plant] timestep) bypassed the plant-step limit and hung."""
+    import time
+
+    path = _puma_with_timestep(tmp_path, h) if where == "file" else PUMA560_MJCF
+    data = _mjcf_scenario(path, **({"timestep": h} if where == "key" else {}))
+    t0 = time.perf_counter()
+    with pytest.raises(ValueError, match=r"\[plant\] The run is too large: 200 control steps x 5000000 MuJoCo steps"):
+        scenario_from_dict(data)
+    assert time.perf_counter() - t0 < 10.0
+
+
+def test_a_scenario_records_the_adjusted_step(tmp_path):
+    sc = scenario_from_dict(_mjcf_scenario(_puma_with_timestep(tmp_path, 0.002)))
+    with pytest.raises(ValueError, match=r"\[plant\] Control timestep"):
+        scenario_from_dict(_mjcf_scenario(_puma_with_timestep(tmp_path, 0.002), timestep=0.002))
+    res = sc.run()
+    assert res.meta["plant_timestep"]["steps_per_period"] == 3
+    assert res.meta["plant_file"].endswith("puma_h.xml") and len(res.meta["plant_file_sha256"]) == 64
+
+
+def test_bad_mjcf_numbers_are_named_by_file_and_element(tmp_path, drives):
+    text = PUMA560_MJCF.read_text()
+    cases = {
+        "nan axis": (text.replace('axis="0 0 1"', 'axis="nan 0 0"', 1), r"joint 'joint1': jnt_axis must be finite"),
+        "nan damping": (
+            text.replace('<joint name="joint2"', '<joint damping="nan" name="joint2"'),
+            r"joint 'joint2': dof_damping must be finite",
+        ),
+        "timestep": (text.replace('timestep="0.001"', 'timestep="-1"'), r"<option timestep> must be > 0"),
+        "mass": (text.replace('mass="17.4"', 'mass="-17.4"'), r"does not load in MuJoCo .*link2"),
+        "entity": ('<!DOCTYPE m [<!ENTITY a "b">]>' + text, "declares a DOCTYPE or ENTITY"),
+    }
+    for name, (body, match) in cases.items():
+        p = tmp_path / "bad.xml"
+        p.write_text(body)
+        with pytest.raises(ValueError, match=match) as err:
+            MJCFArm(p, PUMA560_JOINTS, drives)
+        assert "bad.xml" in str(err.value) and "\n" not in str(err.value), name

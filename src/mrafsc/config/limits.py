@@ -17,6 +17,7 @@ __all__ = [
     "MAX_RECORDED_VALUES",
     "MAX_RULE_EVALUATIONS",
     "check_run_size",
+    "check_plant_steps",
     "check_rules",
     "check_delay",
     "recorded_values",
@@ -65,6 +66,30 @@ def check_run_size(sim: Any, n: int | None) -> None:
     if too_big:
         hint = (hint + ", or " if hint else "") + "a larger record_every (record every k-th step)"
     raise ValueError(f"[simulation] The run is too large: {'; '.join(parts)}. Ask for less: {hint}.")
+
+
+def check_plant_steps(sim: Any, plant: Any) -> None:
+    """Refuse a plant that steps itself (an MJCF arm) whose own steps over the run exceed
+    :data:`MAX_PLANT_STEPS`, or whose ``timestep`` the user set does not divide the control period.
+
+    Such a plant is advanced once per control period and splits the period into its own steps
+    (``plant.steps_per_period(period) -> (k, h)``): a run costs ``n_steps * k`` of them, whatever
+    ``[simulation] substeps`` says (a file's ``timestep`` of 1e-9 s would take 5e6 steps per period).
+    """
+    steps_of = getattr(plant, "steps_per_period", None)
+    if steps_of is None:
+        return
+    try:
+        k, h = steps_of(sim.dt)
+    except ValueError as exc:
+        raise ValueError(f"[plant] {exc}") from None
+    total = sim.n_steps * k
+    if total > MAX_PLANT_STEPS:
+        raise ValueError(
+            f"[plant] The run is too large: {sim.n_steps} control steps x {k} MuJoCo steps of {h:.3g} s "
+            f"(the plant's timestep) = {total:.3g} plant steps (at most {MAX_PLANT_STEPS:.0e}). Ask for less: a "
+            "longer [plant] timestep (or the file's <option timestep>), or a shorter duration."
+        )
 
 
 def check_rules(sim: Any, params: Any) -> None:

@@ -248,14 +248,26 @@ def sensor_table() -> Table:
     )
 
 
-def encoder_from_config(t: Mapping[str, Any], plant: Any) -> Any:
-    """The :class:`~mrafsc.plants.Encoder` of a ``[sensor]`` table, or None if ``enabled = false``."""
+def encoder_from_config(t: Mapping[str, Any], plant: Any, plant_table: Mapping[str, Any] | None = None) -> Any:
+    """The :class:`~mrafsc.plants.Encoder` of a ``[sensor]`` table, or None if ``enabled = false``.
+
+    ``[plant] counts_per_rev`` (``plant_table``, the raw ``[plant]`` table) is the encoder's count
+    when ``[sensor]`` gives none; both given and different is refused, naming both keys.
+    """
     from ..plants import Encoder
 
     n = int(plant.n_joints)
     kw = sensor_table().read(t, "sensor", n=n)
     if not kw.pop("enabled", True):
         return None
+    if plant_table is not None and "counts_per_rev" in plant_table:
+        given = int(plant.counts_per_rev)
+        if "counts_per_rev" in kw and int(kw["counts_per_rev"]) != given:
+            raise ValueError(
+                f"[sensor] The 'counts_per_rev' key ({kw['counts_per_rev']}) disagrees with [plant] counts_per_rev "
+                f"({given}); the encoder has one count: give it in [sensor] only."
+            )
+        kw["counts_per_rev"] = given
     if "gear_ratio" not in kw:
         kw["gear_ratio"] = plant.drives.gear_ratio if hasattr(plant, "drives") else np.ones(n)
     return keyed("sensor", Encoder, **kw)

@@ -28,7 +28,7 @@ from typing import Any
 
 from .controllers import controller_from_config
 from .faults import faults_from_config
-from .limits import check_delay, check_rules, check_run_size
+from .limits import check_delay, check_plant_steps, check_rules, check_run_size
 from .plants import PLANT_MODELS, encoder_from_config, keyed, plant_from_config
 from .schema import Table, keys_of
 from .toml import read_toml
@@ -65,6 +65,8 @@ class Scenario:
     faults: tuple[Any, ...]
     source: dict[str, Any]
     name: str = "scenario"
+    base_dir: Path | None = None
+    """The scenario file's folder (relative model and theta0 paths are taken against it)."""
 
     def run(self, *, engine: str | None = None):  # noqa: ANN201 - SimulationResult
         """Run the scenario and return its :class:`~mrafsc.simulation.SimulationResult`.
@@ -80,7 +82,12 @@ class Scenario:
             self.simulation,
             encoder=self.encoder,
             faults=self.faults,
-            meta={"scenario": self.name, "config": self.source, **getattr(self.controller, "info", {})},
+            meta={
+                "scenario": self.name,
+                "config": self.source,
+                **plant_record(self.plant, self.simulation.dt, self.base_dir),
+                **getattr(self.controller, "info", {}),
+            },
             engine=engine,
         )
 
@@ -193,9 +200,40 @@ def scenario_from_dict(data: Mapping[str, Any], *, name: str = "scenario", base_
         duration=sim.duration,
         base_dir=base_dir,
     )
-    encoder = encoder_from_config(tables["sensor"], plant)
+    check_plant_steps(sim, plant)
+    encoder = encoder_from_config(tables["sensor"], plant, tables["plant"])
     check_delay(sim, encoder)
     faults = faults_from_config(tables["faults"], n, plant=plant) if tables["faults"] else ()
     if "variants" in data:
         _check_variants(data, name, base_dir)
-    return Scenario(sim, plant, controller, trajectory, encoder, faults, source=copy.deepcopy(dict(data)), name=name)
+    return Scenario(
+        sim,
+        plant,
+        controller,
+        trajectory,
+        encoder,
+        faults,
+        source=copy.deepcopy(dict(data)),
+        name=name,
+        base_dir=base_dir,
+    )
+
+
+def plant_record(plant: Any, period: float, base_dir: Path | None) -> dict[str, Any]:
+    """What a result records of its plant beside the scenario: the model file it was built from
+    (absolute path and SHA-256, so that ``mrafsc animate`` rebuilds that plant or says why not), the
+    scenario's folder, and the step of a plant that steps itself when it is not the file's."""
+    from ..plants.model_files import file_digest
+
+    out: dict[str, Any] = {}
+    if base_dir is not None:
+        out["scenario_dir"] = str(Path(base_dir).resolve())
+    path = getattr(plant, "path", None) or getattr(getattr(plant, "rigid_body", None), "path", None)
+    if path is not None:
+        out["plant_file"] = str(Path(path).resolve())
+        out["plant_file_sha256"] = file_digest(path)
+    note_of = getattr(plant, "timestep_note", None)
+    if note_of is not None:
+        k, h = plant.steps_per_period(period)
+        out["plant_timestep"] = {"timestep_s": h, "steps_per_period": k, "note": note_of(period)}
+    return out

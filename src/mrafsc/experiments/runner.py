@@ -55,9 +55,38 @@ def feasibility_of(scenario: Any) -> dict[str, Any]:
         rep = feasibility(plant, scenario.trajectory, t, plant.torque_limit)
         out["feasibility_ratio"] = rep.ratio.tolist()
         out["feasible"] = bool(rep.feasible)
+        warning = torque_warning(rep, getattr(plant, "joint_names", None))
+        if warning:
+            out["warnings"] = [warning]
     rng = joint_range_ok(scenario.trajectory, t, plant.q_lower, plant.q_upper)
     out["trajectory_within_joint_limits"] = bool(rng.all_ok)
     return out
+
+
+#: Above this factor of the torque limit a motion is not merely too fast: the model's units are suspect.
+UNITS_HINT_RATIO = 10.0
+
+
+def torque_warning(rep: Any, joint_names: Any = None) -> str:
+    """One line when the motion's inverse dynamics exceed the torque limits (``""`` when they do not):
+    the worst joint, its peak and limit; far beyond (more than :data:`UNITS_HINT_RATIO` times) a hint
+    at the usual causes, a model file's units or a reference too fast for the arm."""
+    if rep.feasible:
+        return ""
+    j = int(np.argmax(rep.ratio))
+    name = str(joint_names[j]) if joint_names is not None and len(joint_names) > j else f"{j + 1}"
+    over = [i + 1 for i, r in enumerate(rep.ratio) if r > 1.0]
+    line = (
+        f"the motion needs {rep.ratio[j]:.3g}x the torque limit of joint {name} (peak {rep.peak_torque[j]:.4g} N m "
+        f"at t = {rep.peak_time[j]:.3g} s, limit {rep.torque_limit[j]:.4g} N m; joints over their limit: "
+        f"{', '.join(map(str, over))}): the drives saturate and the arm cannot follow the reference"
+    )
+    if rep.ratio[j] > UNITS_HINT_RATIO:
+        line += (
+            "; so far beyond the limit, check the model's units (an MJCF file's angles are in degrees unless "
+            '<compiler angle="radian">, masses in kg, lengths in m) and the reference\'s amplitude and speed'
+        )
+    return line
 
 
 def run_scenario_to_dir(
@@ -85,6 +114,8 @@ def run_scenario_to_dir(
     if "derived_gains" in result.meta:  # which MRAFSC gains were derived from the plant, and from what
         metrics["derived_gains"] = result.meta["derived_gains"]
     metrics.update(feasibility_of(scenario))
+    if result.meta.get("plant_timestep", {}).get("note"):
+        metrics["plant_timestep"] = result.meta["plant_timestep"]
     metrics["scenario"] = scenario.name
     result.save(out / "result.npz")
     atomic_write_json(out / "metrics.json", metrics)

@@ -18,6 +18,7 @@ The file's own actuators are removed: the drives are the arm's only actuation. S
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -26,8 +27,10 @@ import numba
 import numpy as np
 
 from .._validation import FloatArray, as_vector, check_choice, check_scalar, fmt_value
+from ..errors import InputError
 from .actuators import Drives, drive_torque_into
 from .arm import DRIVE_FIELDS, scale_friction
+from .model_files import capture_mujoco_warnings, read_model_xml
 from .sensors import Encoder
 
 __all__ = ["MJCFArm", "load_mjcf_arm", "mjcf_torque_limits", "MJCF_INTEGRATORS", "PUMA560_MJCF"]
@@ -79,13 +82,57 @@ def _check_joints(joints: Any, owner: str) -> tuple[str, ...]:
 
 
 def _parse(path: Path, owner: str) -> Any:
+    """MjSpec and compiled model of a file, after it passed the bounded XML checks of
+    :func:`~mrafsc.plants.model_files.read_model_xml` (size, entities, depth); MuJoCo's warnings
+    are captured (:func:`~mrafsc.plants.model_files.capture_mujoco_warnings`) and its errors told in
+    one line naming the file."""
     mj = _mujoco()
+    what = "URDF file" if path.suffix.lower() == ".urdf" else "MJCF file"
+    read_model_xml(path, what=what)
+    capture_mujoco_warnings()
     try:
         spec = mj.MjSpec.from_file(str(path))
         model = spec.compile()
     except Exception as exc:  # mujoco raises ValueError for parse and compile errors
-        raise ValueError(f"The 'path' parameter of {owner}: MuJoCo cannot load {str(path)!r}: {exc}") from None
+        why = " ".join(str(exc).split())[:300]
+        raise InputError(f"The {what} {str(path)!r} does not load in MuJoCo ({owner}): {why}") from None
+    _check_compiled(model, path, what)
     return spec, model
+
+
+def _check_compiled(model: Any, path: Path, what: str) -> None:
+    """Refuse a compiled model whose bodies, joints or options hold a non-finite number (MuJoCo
+    parses "nan" and "inf"), naming the file, the element and the value."""
+    mj = _mujoco()
+    checks = (
+        ("body", "body_mass", mj.mjtObj.mjOBJ_BODY),
+        ("body", "body_inertia", mj.mjtObj.mjOBJ_BODY),
+        ("body", "body_pos", mj.mjtObj.mjOBJ_BODY),
+        ("body", "body_ipos", mj.mjtObj.mjOBJ_BODY),
+        ("joint", "jnt_axis", mj.mjtObj.mjOBJ_JOINT),
+        ("joint", "jnt_pos", mj.mjtObj.mjOBJ_JOINT),
+        ("joint", "jnt_range", mj.mjtObj.mjOBJ_JOINT),
+        ("joint", "dof_damping", mj.mjtObj.mjOBJ_JOINT),
+        ("joint", "dof_frictionloss", mj.mjtObj.mjOBJ_JOINT),
+        ("joint", "dof_armature", mj.mjtObj.mjOBJ_JOINT),
+    )
+    for kind, field, obj in checks:
+        arr = np.asarray(getattr(model, field), dtype=float).reshape(getattr(model, field).shape[0], -1)
+        bad = np.flatnonzero(~np.all(np.isfinite(arr), axis=1))
+        if bad.size:
+            i = int(bad[0])
+            if field.startswith("dof_"):
+                i = int(model.dof_jntid[i])
+            name = mj.mj_id2name(model, obj, i) or f"#{i}"
+            raise InputError(
+                f"The {what} {str(path)!r}, {kind} {name!r}: {field} must be finite. Got {arr[int(bad[0])].tolist()}."
+            )
+    h = float(model.opt.timestep)
+    if not (np.isfinite(h) and h > 0):
+        raise InputError(f"The {what} {str(path)!r}: <option timestep> must be > 0 (s). Got {h!r}.")
+    g = np.asarray(model.opt.gravity, dtype=float)
+    if not np.all(np.isfinite(g)):
+        raise InputError(f"The {what} {str(path)!r}: <option gravity> must be finite. Got {g.tolist()}.")
 
 
 def _joint_ids(model: Any, joints: tuple[str, ...], owner: str) -> list[int]:
@@ -267,7 +314,9 @@ class MJCFArm:
         every stage, as mrafsc's own loop does with URDF arms.
     timestep : float, optional
         Integration step (s); the control period must be a whole multiple of it. Default the file's
-        ``<option timestep>`` (the packaged PUMA 560: 1 ms, the 1 kHz of the paper's cases).
+        ``<option timestep>`` (the packaged PUMA 560: 1 ms, the 1 kHz of the paper's cases), which,
+        where it does not divide the control period, is shortened to the largest step that does
+        (:meth:`steps_per_period`, reported by :meth:`timestep_note`).
     gravity : array_like, shape (3,), optional
         m/s^2 in the world frame; default the file's ``<option gravity>``.
     disturbance : callable, optional
@@ -293,6 +342,9 @@ class MJCFArm:
     path : Path
     integrator : str
     timestep : float
+        The step given or the file's (s).
+    timestep_given : bool
+        Whether ``timestep`` was given (then the control period must be a whole multiple of it).
 
     Notes
     -----
@@ -420,6 +472,7 @@ class MJCFArm:
         self.drives = drives
         self.integrator = integrator
         self.timestep = float(model.opt.timestep)
+        self.timestep_given = h is not None
         self.disturbance = disturbance
         self.n_joints = n
         self.joint_names = joints
@@ -493,6 +546,44 @@ class MJCFArm:
         n = self.n_joints
         return np.concatenate((x[n:], self._accel(t, x, volts)))
 
+    def steps_per_period(self, period: float) -> tuple[int, float]:
+        """MuJoCo steps per control period and their length: ``(k, period / k)``.
+
+        A ``timestep`` the user set must divide the period (``k = period / timestep``, else a
+        ValueError naming both). The file's own ``<option timestep>`` is a default, not a demand:
+        when it does not divide the period, the step is the largest one that does and is no longer
+        than the file's, ``period / ceil(period / timestep)`` (a 2 ms file at 200 Hz steps at
+        5/3 ms), and :meth:`timestep_note` says so.
+
+        Parameters
+        ----------
+        period : float
+            Control period (s), > 0.
+        """
+        h = self.timestep
+        ratio = period / h
+        k = round(ratio)
+        if k >= 1 and abs(ratio - k) <= 1e-9 * max(1.0, ratio):
+            return k, h if k * h == period else period / k
+        if self.timestep_given:
+            raise ValueError(
+                f"Control timestep ({period!r} s) must be an integer multiple of {_OWNER}'s timestep ({h!r} s); "
+                f"their ratio is {ratio:.9g}. Set [plant] timestep to a divisor of the period, or leave it out "
+                "to let the file's step be adjusted."
+            )
+        k = max(1, math.ceil(ratio - 1e-9))
+        return k, period / k
+
+    def timestep_note(self, period: float) -> str:
+        """One line on the MuJoCo step used at ``period`` when it is not the file's, else ``""``."""
+        k, h = self.steps_per_period(period)
+        if abs(h - self.timestep) <= 1e-12 * self.timestep:
+            return ""
+        return (
+            f"the file's timestep {self.timestep:g} s does not divide the control period {period:g} s; "
+            f"MuJoCo steps at {h:.6g} s ({k} per period), the largest step that does"
+        )
+
     def advance(self, t: float, x: FloatArray, volts: FloatArray, period: float) -> FloatArray:
         """The state one control period later, the command held (zero-order hold).
 
@@ -505,7 +596,7 @@ class MJCFArm:
         volts : ndarray, shape (n,)
             The held command (V).
         period : float
-            Control period (s), a whole multiple of :attr:`timestep`.
+            Control period (s), split into MuJoCo steps by :meth:`steps_per_period`.
 
         Returns
         -------
@@ -515,16 +606,11 @@ class MJCFArm:
         Raises
         ------
         ValueError
-            If ``period`` is not a whole multiple of :attr:`timestep`.
+            If ``period`` is not a whole multiple of a ``timestep`` the user set.
         """
-        h = self.timestep
-        ratio = period / h
-        k = round(ratio)
-        if k < 1 or abs(ratio - k) > 1e-9 * max(1.0, ratio):
-            raise ValueError(
-                f"Control timestep ({period!r} s) must be an integer multiple of {_OWNER}'s timestep ({h!r} s); "
-                f"their ratio is {ratio:.9g}. Set 'timestep' to the simulation's integration step."
-            )
+        k, h = self.steps_per_period(period)
+        if self.model.opt.timestep != h:  # mj_step integrates with the model's own step
+            self.model.opt.timestep = h
         n = self.n_joints
         x = np.array(x, dtype=float)
         if self.integrator == "rk4":
