@@ -294,3 +294,61 @@ def test_ur5_reduced_mass_matrix_equals_full_crba_block():
         np.testing.assert_allclose(
             body.forward_kinematics(q[:3]), d.oMf[full.getFrameId("tool0")].translation, atol=1e-12
         )
+
+
+# ---------------------------------------------------------------------------- <dynamics damping friction>
+def _with_dynamics(tmp_path, damping, friction):
+    from tests.plants.test_model_files import ARM
+
+    text = ARM.replace(
+        '<axis xyz="0 0 1"/>', f'<axis xyz="0 0 1"/><dynamics damping="{damping[0]}" friction="{friction[0]}"/>'
+    )
+    text = text.replace(
+        '<axis xyz="0 1 0"/>', f'<axis xyz="0 1 0"/><dynamics damping="{damping[1]}" friction="{friction[1]}"/>'
+    )
+    p = tmp_path / f"dyn_{damping[0]}_{friction[0]}.urdf"
+    p.write_text(text)
+    return p
+
+
+def test_urdf_joint_damping_and_friction_enter_the_drives_friction(tmp_path):
+    """Joint side: F(qd) = damping qd + friction tanh(qd / v) on top of the drives' own (G = 50 here)."""
+    p = _with_dynamics(tmp_path, (0.8, 0.4), (0.5, 0.3))
+    arm = load_urdf_arm(p, ["j1", "j2"], ee_frame="tip", gear_ratio=[50.0, -50.0])
+    assert arm.drives.enabled_friction
+    qd = np.array([3.0, -2.0])  # |qd| >> v = 0.05 rad/s: tanh = +-1 to 1e-26
+    np.testing.assert_allclose(arm.drives.friction(qd), [0.8 * 3.0 + 0.5, 0.4 * -2.0 - 0.3], rtol=1e-12)
+    own = load_urdf_arm(p, ["j1", "j2"], ee_frame="tip", gear_ratio=[50.0, 50.0], viscous=[1e-4, 1e-4])
+    np.testing.assert_allclose(own.drives.friction(qd), [(1e-4 * 2500 + 0.8) * 3.0 + 0.5, (0.25 + 0.4) * -2.0 - 0.3])
+    plain = load_urdf_arm(_with_dynamics(tmp_path, (0, 0), (0, 0)), ["j1", "j2"], ee_frame="tip")
+    assert not plain.drives.enabled_friction
+
+
+def _rms(path, model):
+    from mrafsc.config import scenario_from_dict
+
+    plant = {"model": model, "path": str(path), "joints": ["j1", "j2"]}
+    if model == "urdf":
+        plant["ee_frame"] = "tip"
+    data = {
+        "simulation": {"duration": 4.0, "control_rate": 200.0, "transient": 1.0, "engine": "python"},
+        "plant": plant,
+        "controller": {"kind": "mrafsc", "form": "mimo"},
+        "trajectory": {"kind": "sine", "amplitude": [0.3, 0.3], "omega": [2.0, 2.0]},
+        "sensor": {"enabled": False},
+    }
+    return scenario_from_dict(data).run().rms_error_deg()
+
+
+def test_the_urdf_and_mjcf_loaders_agree_on_one_file_with_joint_dynamics(tmp_path):
+    """One URDF, two plants: MuJoCo applies <dynamics> as joint damping and frictionloss; the URDF
+    loader dropped them (0.0016/0.0025 deg against MuJoCo's 0.0035/0.0216 deg on this file). Damping
+    alone is the same viscous law in both: equal errors; dry friction is a constraint in MuJoCo and a
+    tanh of width 0.05 rad/s here: within 30 %."""
+    damped = _with_dynamics(tmp_path, (0.8, 0.4), (0.0, 0.0))
+    np.testing.assert_allclose(_rms(damped, "urdf"), _rms(damped, "mjcf"), rtol=1e-3)
+    both = _with_dynamics(tmp_path, (0.8, 0.4), (0.5, 0.3))
+    a, b = _rms(both, "urdf"), _rms(both, "mjcf")
+    np.testing.assert_allclose(a, b, rtol=0.3)
+    bare = _rms(_with_dynamics(tmp_path, (0, 0), (0, 0)), "urdf")
+    assert np.all(np.abs(a - b) < 0.5 * np.abs(bare - b))  # far closer than the file without them

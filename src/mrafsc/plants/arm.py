@@ -33,7 +33,7 @@ from .dynamics import (
     forward_dynamics,
     work_shape,
 )
-from .rigid_body import PointMass, URDFRigidBody, urdf_effort_limits
+from .rigid_body import PointMass, URDFRigidBody, urdf_effort_limits, urdf_joint_dynamics
 from .robots import resolve_urdf_path
 from .sensors import Encoder
 
@@ -48,6 +48,7 @@ __all__ = [
     "default_drives",
     "build_urdf_rigid_body",
     "scale_friction",
+    "with_joint_dynamics",
     "Disturbance",
 ]
 
@@ -621,7 +622,10 @@ def load_urdf_arm(
         ``coulomb_pos``, ``coulomb_neg``, ``voltage_limit``, ``coulomb_velocity``,
         ``backlash``, ``coulomb_sign``, ``input`` (:data:`DRIVE_FIELDS`; ``input = "torque"``: the
         command is the joint torque in N m, limited at ``torque_limit``; default ``"voltage"``, 10 V).
-        Friction is enabled when a viscous or Coulomb coefficient is given.
+        Friction is enabled when a viscous or Coulomb coefficient is given, or when the URDF gives
+        a controlled joint ``<dynamics damping friction>``, which is added to the drives' friction
+        (:func:`with_joint_dynamics`; ``friction_scale`` does not scale it, as MuJoCo's joint
+        damping of the same file is not scaled).
 
     Returns
     -------
@@ -656,6 +660,7 @@ def load_urdf_arm(
             f"{', '.join(sorted(drive_fields))}; put them in the Drives object."
         )
     drives = scale_friction(drives, friction_scale, owner="load_urdf_arm")
+    drives = with_joint_dynamics(drives, *urdf_joint_dynamics(path, joints))
     body = build_urdf_rigid_body(path, joints, drives, locked_pose=locked_pose, ee_frame=ee_frame, gravity=gravity)
     payload = _payload_from(payload, payload_mass, payload_offset, payload_frame or body.ee_frame, "load_urdf_arm")
     return Arm(
@@ -666,6 +671,29 @@ def load_urdf_arm(
         disturbance=disturbance,
         counts_per_rev=counts_per_rev,
     )
+
+
+def with_joint_dynamics(drives: Drives, damping: Any, friction: Any) -> Drives:
+    """``drives`` with a model file's joint damping and dry friction added to its friction.
+
+    A URDF's ``<dynamics damping friction>`` (joint side: N m s/rad and N m) is the joint's own
+    friction, which MuJoCo applies as joint ``damping`` and ``frictionloss``. It is added to the
+    drives' motor-side coefficients referred through the gear (:class:`Drives`: joint-side
+    ``B G^2`` and ``|G| Tc``): ``B += damping / G^2``, ``Tc+ += friction / |G|``,
+    ``Tc- -= friction / |G|``, so the joint feels ``damping qd + friction tanh(qd / v)`` on top of
+    the drives' own friction (the dry friction smoothed over ``coulomb_velocity`` as every Coulomb
+    term of the drives). Drives whose friction was off keep their own coefficients off.
+    """
+    d = np.asarray(damping, dtype=float)
+    f = np.asarray(friction, dtype=float)
+    if not (np.any(d > 0.0) or np.any(f > 0.0)):
+        return drives
+    G = drives.gear_ratio
+    on = drives.enabled_friction
+    visc = (drives.viscous if on else 0.0) + d / G**2
+    cp = (drives.coulomb_pos if on else 0.0) + f / np.abs(G)
+    cn = (drives.coulomb_neg if on else 0.0) - f / np.abs(G)
+    return drives.replace(viscous=visc, coulomb_pos=cp, coulomb_neg=cn, enabled_friction=True)
 
 
 def scale_friction(drives: Drives, friction_scale: float, *, owner: str = "scale_friction") -> Drives:

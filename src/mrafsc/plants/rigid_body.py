@@ -30,7 +30,7 @@ from .._validation import FloatArray, as_vector, check_scalar, fmt_value, is_fil
 from ..errors import InputError
 from .model_files import URDFInfo, check_moving_mass, moved_links, read_urdf
 
-__all__ = ["PointMass", "URDFRigidBody", "urdf_effort_limits", "tip_frame"]
+__all__ = ["PointMass", "URDFRigidBody", "urdf_effort_limits", "urdf_joint_dynamics", "tip_frame"]
 
 _OWNER = "URDFRigidBody"
 
@@ -181,6 +181,27 @@ def urdf_effort_limits(path: str | Path, joints: Sequence[str]) -> FloatArray:
             )
         out[i] = found[name]
     return out
+
+
+def urdf_joint_dynamics(path: str | Path, joints: Sequence[str]) -> tuple[FloatArray, FloatArray]:
+    """``<dynamics damping friction>`` of URDF joints (joint side; 0 where absent).
+
+    Returns
+    -------
+    (ndarray, ndarray), each shape (len(joints),)
+        Damping (N m s/rad) and dry friction (N m) per joint.
+    """
+    p = _check_path(path, "urdf_joint_dynamics")
+    info = _urdf_info(p)
+    unknown = [j for j in joints if j not in info.joints]
+    if unknown:
+        raise ValueError(
+            f"The 'joints' parameter of urdf_joint_dynamics names a joint not in {str(p)!r}. Got {unknown[0]!r}."
+        )
+    return (
+        np.array([info.joints[j].damping for j in joints]),
+        np.array([info.joints[j].friction for j in joints]),
+    )
 
 
 def _build_reduced(p: Path, joints: Any, locked_pose: Any) -> tuple[Any, tuple[str, ...], FloatArray, tuple[str, ...]]:
