@@ -108,7 +108,7 @@ def test_basis_sums_to_one_and_is_positive_for_any_input(s, sigma):
     ("kwargs", "match"),
     [
         ({"n_inputs": 0}, "'n_inputs' parameter of RuleGrid must be >= 1. Got 0"),
-        ({"n_inputs": 3, "sigma": -1.0}, "'sigma' parameter of RuleGrid must be > 0. Got -1.0"),
+        ({"n_inputs": 3, "sigma": -1.0}, "'sigma' parameter of RuleGrid must be >= 0.001. Got -1.0"),
         ({"n_inputs": 3, "sigma": float("nan")}, "'sigma' parameter of RuleGrid must be finite"),
         (
             {"n_inputs": 3, "labels": (0.0, -1.0, 1.0)},
@@ -195,3 +195,29 @@ def test_compiled_basis_equals_the_oracle_for_any_clipped_input(n, xs, labels, s
     g = RuleGrid(n, labels, sigma)
     s = np.array(xs[:n])
     np.testing.assert_allclose(g.basis(s), fuzzy_basis(s, g.centers, g.widths), rtol=0.0, atol=BASIS_TOL)
+
+
+# ------------------------------------------------------------------ bounds that keep the kernels finite
+def test_sigma_and_labels_are_bounded_where_the_kernels_stay_finite():
+    """sigma = 1e-300 made sigma^2 = 0 and kernel_params divide by zero (a ZeroDivisionError from a
+    scenario); labels of 1e200 overflowed. The bounds are refused by name; at the bounds the basis is
+    finite and sums to 1."""
+    from mrafsc.config import load_scenario
+    from mrafsc.experiments.runner import CASES_DIR
+    from mrafsc.fuzzy import LABEL_MAX, SIGMA_MAX, SIGMA_MIN
+
+    for sigma in (1e-300, 0.5 * SIGMA_MIN, 2 * SIGMA_MAX):
+        with pytest.raises(ValueError, match=r"\[controller\] The 'sigma' parameter of MRAFSCParams must be"):
+            load_scenario(CASES_DIR / "case1.toml", overrides={"controller": {"sigma": sigma}})
+        with pytest.raises(ValueError, match="The 'sigma' parameter of RuleGrid"):
+            RuleGrid(2, (-1.0, 0.0, 1.0), sigma)
+    with pytest.raises(ValueError, match=r"'labels' parameter of RuleGrid must lie within \+-1000"):
+        RuleGrid(2, (1e10, 2e10), 1.0)
+    rng = np.random.default_rng(3)
+    for sigma in (SIGMA_MIN, SIGMA_MAX):
+        for labs in ((-1.0, 0.0, 1.0), (-LABEL_MAX, 0.0, LABEL_MAX), (LABEL_MAX - 1.0, LABEL_MAX)):
+            g = RuleGrid(3, labs, sigma)
+            for s in rng.uniform(-1.0, 1.0, (20, 3)):
+                with np.errstate(all="raise"):
+                    w = g.basis(s)
+                assert np.all(np.isfinite(w)) and abs(w.sum() - 1.0) <= 1e-12, (sigma, labs)

@@ -28,7 +28,23 @@ import numpy as np
 from ._jit import kernel
 from ._validation import FloatArray, as_vector, check_scalar
 
-__all__ = ["RuleGrid", "BasisParams", "memberships_into", "rule_products_into", "basis_into"]
+__all__ = [
+    "RuleGrid",
+    "BasisParams",
+    "memberships_into",
+    "rule_products_into",
+    "basis_into",
+    "SIGMA_MIN",
+    "SIGMA_MAX",
+    "LABEL_MAX",
+]
+
+#: Narrowest and widest Gaussian width sigma (normalized units): the basis kernels compute
+#: ``(x - c)^2 / sigma^2`` and ``2 D / sigma^2`` in float64 without overflow or a zero sigma^2 for
+#: every sigma in this range and labels within +-LABEL_MAX (the property tests cover it).
+SIGMA_MIN, SIGMA_MAX = 1e-3, 1e3
+#: Largest |label centre| (the inputs are normalized to [-1, 1]).
+LABEL_MAX = 1e3
 
 
 class BasisParams(NamedTuple):
@@ -135,9 +151,10 @@ class RuleGrid:
         Number of inputs n (>= 1).
     labels : sequence of float
         Label centres on each normalized input, shared by all inputs; the paper's N, Z, P
-        are ``(-1.0, 0.0, 1.0)``. Strictly increasing.
+        are ``(-1.0, 0.0, 1.0)``. Strictly increasing, within +-:data:`LABEL_MAX`.
     sigma : float
-        Gaussian width, the same for every rule (paper: 1). Must be > 0.
+        Gaussian width, the same for every rule (paper: 1), in [:data:`SIGMA_MIN`,
+        :data:`SIGMA_MAX`]: a narrower width underflows ``sigma^2`` (1e-300 divided by zero).
 
     Attributes
     ----------
@@ -160,7 +177,12 @@ class RuleGrid:
             raise ValueError(
                 f"The 'labels' parameter of RuleGrid must be strictly increasing. Got {labels.tolist()} instead."
             )
-        sigma = check_scalar(self.sigma, "sigma", owner="RuleGrid", low=0.0, low_inclusive=False)
+        if np.any(np.abs(labels) > LABEL_MAX):
+            raise ValueError(
+                f"The 'labels' parameter of RuleGrid must lie within +-{LABEL_MAX:g} (the inputs are normalized to "
+                f"[-1, 1]; farther labels overflow the rule strengths). Got {labels.tolist()} instead."
+            )
+        sigma = check_scalar(self.sigma, "sigma", owner="RuleGrid", low=SIGMA_MIN, high=SIGMA_MAX)
         m = labels.size**n
         if m > 2_000_000:
             raise ValueError(

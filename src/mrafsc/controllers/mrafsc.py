@@ -45,7 +45,7 @@ import numpy as np
 from .._jit import kernel
 from .._validation import FloatArray, as_vector, check_choice, check_scalar
 from ..adaptation import LAW_CODES, LAWS, adapt_column
-from ..fuzzy import BasisParams, RuleGrid, memberships_into, rule_products_into
+from ..fuzzy import LABEL_MAX, SIGMA_MAX, SIGMA_MIN, BasisParams, RuleGrid, memberships_into, rule_products_into
 from ..reference import (
     REFERENCE_MODES,
     ReferenceModel,
@@ -101,9 +101,9 @@ class MRAFSCParams:
     voltage_limit : float or (n,)
         Largest command |V| (V); the drives accept +-10 V.
     labels : tuple of float
-        Label centres on each normalized input (paper: N, Z, P = -1, 0, 1).
+        Label centres on each normalized input (paper: N, Z, P = -1, 0, 1), within +-1000.
     sigma : float
-        Gaussian width (paper: 1).
+        Gaussian width (paper: 1), in [0.001, 1000] (:data:`mrafsc.fuzzy.SIGMA_MIN`, ``SIGMA_MAX``).
     ref_a1, ref_a2 : float or (n,)
         Reference model D(l) = l^2 + a2 l + a1 (paper Eq. 34: 400 and 40).
     reference_mode : {'feedforward', 'filter'}
@@ -170,13 +170,13 @@ class MRAFSCParams:
                 f"to [-1, 1], so a dead zone of width {self.Phi[j]!r} on joint {j + 1} would never adapt). "
                 f"Got {self.Phi.tolist()} instead."
             )
-        object.__setattr__(self, "sigma", check_scalar(self.sigma, "sigma", owner=owner, low=0.0, low_inclusive=False))
+        object.__setattr__(self, "sigma", check_scalar(self.sigma, "sigma", owner=owner, low=SIGMA_MIN, high=SIGMA_MAX))
         object.__setattr__(
             self,
             "derivative_filter",
             check_scalar(self.derivative_filter, "derivative_filter", owner=owner, low=0.0),
         )
-        labels = as_vector(self.labels, "labels", owner=owner)
+        labels = as_vector(self.labels, "labels", owner=owner, low=-LABEL_MAX, high=LABEL_MAX)
         object.__setattr__(self, "labels", tuple(labels.tolist()))
         if self.form == "mimo" and len(self.labels) ** n > 200_000:
             raise ValueError(
