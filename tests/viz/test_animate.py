@@ -267,3 +267,111 @@ def test_renderer_choice_and_fallback_note(monkeypatch: pytest.MonkeyPatch) -> N
     assert renderers.resolve_renderer("mujoco") == ("mujoco", None)
     monkeypatch.setattr(renderers, "mujoco_available", lambda: (True, "ok", "NVIDIA GeForce"))
     assert renderers.resolve_renderer("auto") == ("mujoco", None)
+
+
+# ------------------------------------------------------------------ after mrafsc run, from anywhere
+_GIF = ["--fps", "2", "--size", "160x120", "--dpi", "30", "--renderer", "stick"]
+
+
+@pytest.fixture()
+def urdf_run(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture) -> Path:
+    """``mrafsc run --config cfg/s.toml`` whose ``path = "arm.urdf"`` is relative to cfg/ (the form
+    docs/mujoco.md shows), run from tmp_path; the model is not next to the result."""
+    from tests.plants.test_model_files import ARM, SCENARIO
+
+    cfg = tmp_path / "cfg"
+    cfg.mkdir()
+    (cfg / "arm.urdf").write_text(ARM)
+    (cfg / "s.toml").write_text(SCENARIO.replace('joints = ["j1", "j2"]', 'joints = ["j1", "j2"]\nee_frame = "tip"'))
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", "--config", "cfg/s.toml", "--out", "out", "--quick"]) == 0
+    capsys.readouterr()
+    return tmp_path / "out" / "result.npz"
+
+
+def test_animate_right_after_run_with_a_relative_model_path(urdf_run, tmp_path, monkeypatch, capsys):
+    """It looked for the model next to the result (out/arm.urdf); --config was the workaround."""
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    assert main(["animate", str(urdf_run), "--out", "a.gif", *_GIF]) == 0
+    out = capsys.readouterr().out
+    assert f"model file {tmp_path / 'cfg' / 'arm.urdf'}" in out  # the file read is named
+    assert (elsewhere / "a.gif").is_file()
+
+
+def test_animate_refuses_a_model_file_changed_since_the_run(urdf_run, tmp_path, capsys):
+    model = tmp_path / "cfg" / "arm.urdf"
+    model.write_text(model.read_text().replace('value="2.0"', 'value="2.5"'))
+    err = _error(["animate", str(urdf_run), "--out", str(tmp_path / "a.gif")], capsys)
+    assert f"{model}' of the recorded scenario 's' has changed since the run" in err and "--config" in err
+    model.unlink()
+    assert "is gone" in _error(["animate", str(urdf_run), "--out", str(tmp_path / "a.gif")], capsys)
+
+
+def test_a_recorded_scenario_pointing_at_another_file_is_not_read_silently(urdf_run, tmp_path, capsys):
+    """A result.json whose recorded scenario points at another file loaded that file as the plant: the
+    recorded model file (with its SHA-256) wins, and the file used is named."""
+    other = tmp_path / "other.urdf"
+    other.write_text((tmp_path / "cfg" / "arm.urdf").read_text().replace('value="1.0"', 'value="9.0"'))
+    side = json.loads(urdf_run.with_suffix(".json").read_text())
+    side["meta"]["config"]["plant"]["path"] = str(other)
+    urdf_run.with_suffix(".json").write_text(json.dumps(side))
+    assert main(["animate", str(urdf_run), "--out", str(tmp_path / "a.gif"), *_GIF]) == 0
+    out = capsys.readouterr().out
+    assert f"model file {tmp_path / 'cfg' / 'arm.urdf'}" in out and "other.urdf" not in out
+    # without the recorded file (a result written before it was recorded) the path used is named
+    del side["meta"]["plant_file"], side["meta"]["plant_file_sha256"]
+    urdf_run.with_suffix(".json").write_text(json.dumps(side))
+    assert main(["animate", str(urdf_run), "--out", str(tmp_path / "a.gif"), *_GIF]) == 0
+    assert f"model file {other} (not checked)" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    ("damage", "needle"),
+    [
+        ("json_list", "must be a JSON object. Got a list"),
+        ("json_no_meta", "has no 'meta' object"),
+        ("json_bad_dt", "meta.dt must be a number > 0"),
+        ("truncated_no_json", "not an .npz file"),
+        ("truncated", "does not belong to"),
+        ("complex_q", "'q' must hold real floating-point numbers"),
+        ("short_q", "'q_des' must have shape (200, 3). Got (199, 3)"),
+    ],
+)
+def test_a_damaged_result_is_one_line(case1_run, tmp_path, capsys, damage, needle):
+    """A truncated result.npz without its .json, or with a .json that is a list, ended in a traceback."""
+    import io as _io
+
+    d = tmp_path / "r"
+    d.mkdir()
+    npz, side = d / "result.npz", d / "result.json"
+    blob = case1_run.read_bytes()
+    meta = json.loads(case1_run.with_suffix(".json").read_text())
+    npz.write_bytes(blob)
+    side.write_text(json.dumps(meta))
+    if damage == "json_list":
+        side.write_text("[1, 2, 3]")
+    elif damage == "json_no_meta":
+        side.write_text('{"metrics": {}}')
+    elif damage == "json_bad_dt":
+        meta["meta"]["dt"] = -1
+        side.write_text(json.dumps(meta))
+    elif damage.startswith("truncated"):
+        npz.write_bytes(blob[: len(blob) // 2])
+        if damage == "truncated_no_json":
+            side.unlink()
+    else:
+        with np.load(case1_run) as z:
+            arrays = {k: z[k] for k in z.files}
+        if damage == "complex_q":
+            arrays["q"] = arrays["q"] + 1j
+        else:
+            arrays["q_des"] = arrays["q_des"][:-1]
+        buf = _io.BytesIO()
+        np.savez(buf, **arrays)
+        npz.write_bytes(buf.getvalue())
+        side.unlink()
+    err = _error(["animate", str(npz), "--out", str(tmp_path / "x.gif")], capsys)
+    assert needle in err.replace("\\'", "'") or pytest.fail(err)
+    assert str(d) in err

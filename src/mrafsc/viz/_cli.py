@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import re
 import time
-from pathlib import Path
 from typing import Any
 
 __all__ = ["add_parser"]
@@ -24,7 +23,7 @@ def _cmd_animate(args: argparse.Namespace) -> int:
 
     out = check_out_path(args.out)
     result = load_motion_record(args.result)
-    plant = plant_for_result(result, config=args.config, base_dir=Path(args.result).parent)
+    plant = plant_for_result(result, config=args.config, say=print)
     kind, note = resolve_renderer(args.renderer)
     if note:
         print(note)

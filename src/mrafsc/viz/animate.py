@@ -23,7 +23,6 @@ backend are not touched.
 
 from __future__ import annotations
 
-import json
 import os
 import tempfile
 from collections.abc import Sequence
@@ -33,7 +32,8 @@ from typing import Any
 import numpy as np
 
 from .._validation import FloatArray, check_scalar
-from ..io import check_writable
+from ..errors import InputError
+from ..io import check_writable, read_npz
 from .kinematics import chain_points
 from .renderers import Motion, make_renderer, resolve_renderer
 
@@ -95,50 +95,48 @@ def _check_record(result: Any, where: str) -> None:
 def load_motion_record(path: str | Path) -> MotionRecord:
     """Read the arrays an animation needs from a ``result.npz`` (and its ``.json`` when present).
 
+    Both files are read strictly (:meth:`mrafsc.simulation.SimulationResult.load` when the .json
+    exists, else the five arrays by :func:`mrafsc.io.read_npz` and
+    :func:`mrafsc.simulation.result.check_result_arrays`): bounded, real, consistent shapes.
+
     Raises
     ------
     FileNotFoundError
         If the file does not exist.
-    ValueError
-        If it is not an .npz file or lacks the arrays t, q, q_des, ee, ee_d; if its .json does not
-        belong to it.
+    InputError
+        If it is not an .npz file, lacks the arrays t, q, q_des, ee, ee_d or holds bad ones; if its
+        .json is not a result's sidecar or does not belong to it.
     """
+    from ..simulation import SimulationResult
+    from ..simulation.result import MAX_RESULT_BYTES, check_result_arrays
+
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"The result file {str(path)!r} does not exist.")
     if path.suffix != ".npz":
-        raise ValueError(f"The result file must be a .npz written by mrafsc run. Got {str(path)!r}.")
-    side = path.with_suffix(".json")
-    if side.is_file():
-        from ..simulation import SimulationResult
-
-        try:
-            res = SimulationResult.load(path)
-        except (TypeError, KeyError):  # arrays or metadata missing: named below
-            pass
-        else:
-            return MotionRecord(t=res.t, q=res.q, q_des=res.q_des, ee=res.ee, ee_d=res.ee_d, meta=res.meta)
-    try:
-        with np.load(path) as data:
-            arrays = {k: data[k] for k in data.files if k in _REQUIRED}
-    except (OSError, ValueError) as exc:
-        raise ValueError(f"The result file {str(path)!r} is not a readable .npz ({exc}).") from None
-    missing = [k for k in _REQUIRED if k not in arrays]
-    if missing:
-        raise ValueError(f"The result file {str(path)!r} has no {', '.join(missing)} array(s).")
-    meta: dict[str, Any] = {}
-    if side.is_file():
-        try:
-            meta = dict(json.loads(side.read_text(encoding="utf-8")).get("meta", {}))
-        except (OSError, ValueError, AttributeError):
-            meta = {}
-    rec = MotionRecord(**arrays, meta=meta)
+        raise InputError(f"The result file must be a .npz written by mrafsc run. Got {str(path)!r}.")
+    if path.with_suffix(".json").exists():
+        res = SimulationResult.load(path)
+        rec = MotionRecord(t=res.t, q=res.q, q_des=res.q_des, ee=res.ee, ee_d=res.ee_d, meta=res.meta)
+    else:
+        arrays = read_npz(path, what="result file", names=_REQUIRED, max_members=64, max_bytes=MAX_RESULT_BYTES)
+        check_result_arrays(arrays, path, required=_REQUIRED)
+        rec = MotionRecord(**arrays, meta={})
     _check_record(rec, f"The result file {str(path)!r}")
     return rec
 
 
-def plant_for_result(result: Any, *, config: str | Path | None = None, base_dir: str | Path | None = None) -> Any:
-    """The plant of a run: from the scenario file ``config``, else from ``result.meta["config"]``.
+def plant_for_result(
+    result: Any, *, config: str | Path | None = None, base_dir: str | Path | None = None, say: Any = None
+) -> Any:
+    """The plant of a run: from the scenario file ``config``, else from the scenario the result records.
+
+    The recorded scenario's model file is the one the run was built from: the result records its
+    absolute path and SHA-256 (``meta["plant_file"]``, ``meta["plant_file_sha256"]``) and the
+    scenario's folder (``meta["scenario_dir"]``), against which a relative ``path`` is taken (so
+    ``mrafsc animate out/result.npz`` works right after ``mrafsc run`` from any folder). A model
+    file that has changed since the run is refused, naming it; the file used is told through
+    ``say`` (one line), never read silently.
 
     Parameters
     ----------
@@ -147,16 +145,19 @@ def plant_for_result(result: Any, *, config: str | Path | None = None, base_dir:
     config : str or Path, optional
         A scenario TOML file naming the plant (overrides the recorded scenario).
     base_dir : str or Path, optional
-        Folder against which relative URDF paths of the recorded scenario are tried (the result's
-        folder); the current folder is tried first.
+        Folder against which relative paths of a recorded scenario without ``scenario_dir`` are
+        taken (results written before it was recorded); default the current folder.
+    say : callable, optional
+        ``say(line)`` is told which model file the recorded scenario's plant is built from.
 
     Raises
     ------
-    ValueError
+    InputError
         If the result records no scenario and no ``config`` is given, or the plant cannot be
-        rebuilt from it (e.g. a relative URDF path that resolves nowhere).
+        rebuilt from it (a model file that is missing or changed since the run).
     """
     from ..config import load_scenario, scenario_from_dict
+    from ..plants.model_files import file_digest
 
     if config is not None:
         plant = load_scenario(config).plant
@@ -164,18 +165,45 @@ def plant_for_result(result: Any, *, config: str | Path | None = None, base_dir:
         meta = getattr(result, "meta", {}) or {}
         source = meta.get("config")
         if not isinstance(source, dict):
-            raise ValueError("The result records no scenario (meta['config']); name it with --config FILE.toml.")
+            raise InputError("The result records no scenario (meta['config']); name it with --config FILE.toml.")
         name = str(meta.get("scenario", "scenario"))
+        folder = meta.get("scenario_dir") if isinstance(meta.get("scenario_dir"), str) else None
+        recorded = meta.get("plant_file") if isinstance(meta.get("plant_file"), str) else None
+        digest = meta.get("plant_file_sha256")
+        if recorded is not None and isinstance(digest, str):
+            p = Path(recorded)
+            try:
+                now = file_digest(p) if p.is_file() else None
+            except (OSError, ValueError):
+                now = None
+            if now is None:
+                raise InputError(
+                    f"The model file {recorded!r} of the recorded scenario {name!r} is gone; name the scenario "
+                    "with --config FILE.toml."
+                )
+            if now != digest:
+                raise InputError(
+                    f"The model file {recorded!r} of the recorded scenario {name!r} has changed since the run "
+                    "(its SHA-256 differs); name the scenario with --config FILE.toml."
+                )
+            if isinstance(source.get("plant"), dict) and "path" in source["plant"]:
+                # the file the run was built from, not whatever a relative path names from here
+                source = {**source, "plant": {**source["plant"], "path": recorded}}
+            if say is not None:
+                say(f"plant: {name!r} as recorded in the result, model file {recorded}")
+        elif say is not None and isinstance((source.get("plant") or {}).get("path"), str):
+            say(f"plant: {name!r} as recorded in the result, model file {source['plant']['path']} (not checked)")
+        where = Path(folder) if folder else (Path(base_dir) if base_dir else None)
         try:
-            plant = scenario_from_dict(source, name=name, base_dir=Path(base_dir) if base_dir else None).plant
+            plant = scenario_from_dict(source, name=name, base_dir=where).plant
         except (ValueError, TypeError, OSError) as exc:
-            raise ValueError(
+            raise InputError(
                 f"The plant of the recorded scenario {name!r} cannot be rebuilt ({exc}); "
                 "name the scenario with --config FILE.toml."
             ) from None
     n = np.asarray(result.q).shape[1]
     if plant.n_joints != n:
-        raise ValueError(f"The plant has {plant.n_joints} joints but the result has {n}; check --config.")
+        raise InputError(f"The plant has {plant.n_joints} joints but the result has {n}; check --config.")
     return plant
 
 
