@@ -352,3 +352,111 @@ def test_read_json_answers_in_one_line(tmp_path):
         mio.read_json(p, what="result sidecar")
     p.write_text('{"a": 1}')
     assert mio.read_json(p, what="result sidecar") == {"a": 1}
+
+
+# ------------------------------------------------------------------ every command, with links planted in --out
+def _plant_links(out, names, victim_dir):
+    """A link in ``out`` for each name, to a file of ``victim_dir`` holding "precious"."""
+    out.mkdir(parents=True, exist_ok=True)
+    victims = {}
+    for name in names:
+        v = victim_dir / f"victim-{name.replace('/', '_')}"
+        v.write_text("precious")
+        (out / name).symlink_to(v)
+        victims[name] = v
+    return victims
+
+
+def _untouched(out, victims):
+    for name, v in victims.items():
+        assert v.read_text() == "precious", name
+        assert not (out / name).is_symlink() and (out / name).is_file(), name
+    assert not [p for p in out.rglob("*.tmp")]
+
+
+def test_run_replaces_planted_links_and_never_writes_through_them(tmp_path, capsys):
+    out = tmp_path / "out"
+    victims = _plant_links(out, ["result.npz", "result.json", "metrics.json"], tmp_path)
+    assert main(["run", "case1", "--quick", "--out", str(out)]) == 0
+    _untouched(out, victims)
+    SimulationResult.load(out / "result.npz")
+    capsys.readouterr()
+
+
+def test_sweep_refuses_a_planted_chunks_link_and_replaces_file_links(tmp_path, capsys):
+    from tests.sweep.helpers import quick_dict, write_toml
+
+    d = quick_dict()
+    d["sweep"]["engine"] = "python"
+    cfg = write_toml(tmp_path / "q.toml", d)
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "chunks").symlink_to(elsewhere)
+    args = ["sweep", "--config", str(cfg), "--out", str(out), "--workers", "0", "--no-progress"]
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert "chunks' is a symbolic link" in err and err.count("\n") == 1
+    assert list(elsewhere.iterdir()) == []
+    (out / "chunks").unlink()
+    (out / "manifest.json").unlink()
+    victims = _plant_links(out, ["summary.json", "summary.md", "invocations.jsonl"], tmp_path)
+    (tmp_path / "victim-invocations.jsonl").write_text("")  # an empty log: its content is read, then replaced
+    victims["invocations.jsonl"].write_text("")
+    assert main(args) == 0
+    for name in ("summary.json", "summary.md"):
+        assert victims[name].read_text() == "precious" and not (out / name).is_symlink()
+    assert victims["invocations.jsonl"].read_text() == "" and not (out / "invocations.jsonl").is_symlink()
+    capsys.readouterr()
+
+
+def test_sweep_reads_a_planted_manifest_link_within_bounds(tmp_path, capsys):
+    from tests.sweep.helpers import quick_dict, write_toml
+
+    d = quick_dict()
+    d["sweep"]["engine"] = "python"
+    cfg = write_toml(tmp_path / "q.toml", d)
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "manifest.json").symlink_to("/dev/zero")
+    assert main(["sweep", "--config", str(cfg), "--out", str(out), "--workers", "0", "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert "manifest.json' is not a regular file" in err and err.count("\n") == 1
+
+
+def test_reproduce_refuses_a_planted_case_folder_link(tmp_path):
+    from mrafsc.experiments.reproduce import _save_run
+
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "case1").symlink_to(elsewhere)
+    with pytest.raises(InputError, match=r"case1' is a symbolic link"):
+        _save_run(out, "case1", "mimo", None, {"a": 1}, quick=True)
+    assert list(elsewhere.iterdir()) == []
+    (out / "case1").unlink()
+    victims = _plant_links(out / "case2" / "tune", ["metrics.json"], tmp_path)
+    _save_run(out, "case2", "tune", None, {"a": 1}, quick=True)
+    _untouched(out / "case2" / "tune", victims)
+    (out / "case3").mkdir()
+    (out / "case3" / "tune").symlink_to(elsewhere)  # a link deeper down, too
+    with pytest.raises(InputError, match=r"tune' is a symbolic link"):
+        _save_run(out, "case3", "tune/saturated", None, {"a": 1}, quick=True)
+
+
+def test_animate_replaces_a_planted_link_at_its_output(tmp_path, capsys):
+    from mrafsc.viz import animate_result
+    from mrafsc.viz.animate import load_motion_record
+
+    res = short_run(simulation={"duration": 1.0, "transient": 0.2})
+    path = res.save(tmp_path / "result.npz")
+    out = tmp_path / "anim"
+    victims = _plant_links(out, ["a.gif"], tmp_path)
+    rec = load_motion_record(path)
+    from mrafsc.plants import Puma560
+
+    animate_result(rec, Puma560(), out / "a.gif", fps=2, size=(96, 64), dpi=20)
+    _untouched(out, victims)
+    assert (out / "a.gif").read_bytes()[:3] == b"GIF"

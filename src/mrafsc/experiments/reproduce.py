@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from ..config import merge, scenario_from_dict
-from ..io import atomic_write_json, atomic_write_text
+from ..io import atomic_write_json, atomic_write_text, make_folder
 from ..simulation import SimulationResult
 from .claims import Claim, ee_rms_mm, markdown_table
 from .readings import CLAIM_CASES, HEADLINE, READINGS, Reading, applies, fastest_speed, speed_override, tune_law
@@ -159,8 +159,9 @@ class _Progress:
 def _save_run(
     out: Path, case: str, variant: str, res: SimulationResult | None, metrics: dict[str, Any], *, quick: bool
 ) -> None:
-    folder = out / case / variant
-    folder.mkdir(parents=True, exist_ok=True)
+    folder = out
+    for part in (case, *Path(variant).parts):  # each level made here, never through a planted link
+        folder = make_folder(folder / part)
     atomic_write_json(folder / "metrics.json", metrics)
     if not quick and res is not None:
         res.save(folder / "result.npz")

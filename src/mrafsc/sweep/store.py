@@ -7,14 +7,14 @@ on disk; a different spec into the same folder is refused.
 
 from __future__ import annotations
 
-import json
 import warnings
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..io import atomic_save_npz, atomic_write_json
+from ..errors import InputError
+from ..io import atomic_save_npz, atomic_write_json, make_folder, read_json, read_npz
 from .spec import SweepSpec
 
 __all__ = ["chunk_name", "read_manifest", "prepare", "load_chunk", "done_chunks", "write_chunk", "load_results"]
@@ -25,13 +25,17 @@ def chunk_name(k: int, n_chunks: int) -> str:
 
 
 def read_manifest(out: Path) -> dict[str, Any] | None:
+    """The manifest of the sweep folder ``out`` (None without one), read within bounds: a JSON object."""
     p = out / "manifest.json"
-    if not p.is_file():
+    if not p.exists() and not p.is_symlink():
         return None
     try:
-        return json.loads(p.read_text(encoding="utf-8"))
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise ValueError(f"{str(p)!r} is not a readable sweep manifest ({exc}); use a new --out folder.") from None
+        man = read_json(p, what="sweep manifest")
+    except InputError as exc:
+        raise InputError(f"{exc} Use a new --out folder.") from None
+    if not isinstance(man, dict):
+        raise InputError(f"{str(p)!r} is not a sweep manifest (not a JSON object); use a new --out folder.")
+    return man
 
 
 def prepare(spec: SweepSpec, out: Path) -> Path:
@@ -52,15 +56,20 @@ def prepare(spec: SweepSpec, out: Path) -> Path:
             f"{old.get('name')!r}); this spec hashes to {spec.hash[:12]}. A sweep resumes only with the "
             "same spec: use a new --out folder, or restore the original sweep file."
         )
-    chunks.mkdir(exist_ok=True)
+    make_folder(chunks)  # never through a link planted in its place
     for tmp in chunks.glob(".chunk_*.tmp"):  # left by a process killed mid-write
         tmp.unlink(missing_ok=True)
     return chunks
 
 
 def load_chunk(path: Path) -> dict[str, np.ndarray]:
-    with np.load(path, allow_pickle=False) as z:
-        return {k: z[k] for k in z.files}
+    """The columns of one chunk file, read within bounds (:func:`mrafsc.io.read_npz`)."""
+    return read_npz(path, what="sweep chunk", max_members=MAX_CHUNK_MEMBERS, max_bytes=MAX_CHUNK_BYTES)
+
+
+#: A chunk holds a few dozen columns of at most a few thousand runs.
+MAX_CHUNK_MEMBERS = 1024
+MAX_CHUNK_BYTES = 256 * 2**20
 
 
 def done_chunks(spec: SweepSpec, chunks: Path) -> set[int]:

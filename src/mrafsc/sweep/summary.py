@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..io import atomic_write_json, atomic_write_text, to_jsonable
+from ..io import MAX_JSON_BYTES, atomic_write_json, atomic_write_text, read_bounded, to_jsonable
 from .spec import Parameter, SweepSpec, parameter_from_dict
 from .store import load_results, read_manifest
 
@@ -208,13 +208,9 @@ def summarize(
         inv = {"finished": time.strftime("%Y-%m-%dT%H:%M:%S%z"), **report.to_dict()}
         if report.runs_executed:
             inv["extrapolated_10000_runs_s"] = 10_000 / report.runs_per_s
-        old = log.read_text(encoding="utf-8") if log.is_file() else ""
+        old = _read_log(log)
         atomic_write_text(log, old + json.dumps(to_jsonable(inv), allow_nan=False) + "\n")
-    invocations = [
-        json.loads(line)
-        for line in (log.read_text(encoding="utf-8").splitlines() if log.is_file() else [])
-        if line.strip()
-    ]
+    invocations = [json.loads(line) for line in _read_log(log).splitlines() if line.strip()]
     summary["invocations"] = invocations
     ran = [i for i in invocations if i.get("runs_executed")]
     if ran:
@@ -357,3 +353,13 @@ def _markdown(s: dict[str, Any], params: Sequence[Parameter], n: int) -> str:
         "",
     ]
     return "\n".join(L)
+
+
+def _read_log(log: Path) -> str:
+    """``invocations.jsonl`` of a sweep folder ("" without one), read within bounds."""
+    if not log.exists() and not log.is_symlink():
+        return ""
+    try:
+        return read_bounded(log, what="sweep log", max_bytes=MAX_JSON_BYTES).decode("utf-8")
+    except UnicodeDecodeError:
+        raise ValueError(f"The sweep log {str(log)!r} is not UTF-8 text; use a new --out folder.") from None

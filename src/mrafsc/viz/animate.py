@@ -252,8 +252,8 @@ class _GifSink:
     Near-white palette entries are snapped to white: a median-cut box holding the white background
     and its antialiased neighbours averages to a light grey."""
 
-    def __init__(self, path: Path, fps: float) -> None:
-        self.path, self.fps = path, fps
+    def __init__(self, path: Any, fps: float) -> None:
+        self.path, self.fps = path, fps  # a path or a binary file object
         self.frames: list[Any] = []
         self.palette: Any = None
 
@@ -437,20 +437,31 @@ def animate_result(
         canvas.draw()  # everything that does not change, once
         background = canvas.copy_from_bbox(fig.bbox)
         folder = out.parent if str(out.parent) else Path(".")
+        # created exclusively under a random name (mkstemp: O_EXCL, never through a planted link) and
+        # renamed over the output within its folder (a link at the output is replaced, not followed)
         fd, tmp_name = tempfile.mkstemp(prefix=f".{out.name}.", suffix=out.suffix, dir=folder)
-        os.close(fd)
         tmp = Path(tmp_name)
         try:
-            sink = _GifSink(tmp, fps) if out.suffix == ".gif" else _FfmpegSink(tmp, fps, (width, height), ffmpeg)
-            for k in range(len(times)):
-                canvas.restore_region(background)
-                for artist in draw(k):
-                    (artist.axes or fig).draw_artist(artist)
-                sink.add(np.asarray(canvas.buffer_rgba())[..., :3])
-            sink.close()
             umask = os.umask(0)
             os.umask(umask)
-            os.chmod(tmp, 0o666 & ~umask)
+            os.fchmod(fd, 0o666 & ~umask)
+            if out.suffix == ".gif":
+                target: Any = os.fdopen(fd, "wb")
+                sink: Any = _GifSink(target, fps)
+            else:  # ffmpeg writes the file this process created
+                os.close(fd)
+                target = None
+                sink = _FfmpegSink(tmp, fps, (width, height), ffmpeg)
+            try:
+                for k in range(len(times)):
+                    canvas.restore_region(background)
+                    for artist in draw(k):
+                        (artist.axes or fig).draw_artist(artist)
+                    sink.add(np.asarray(canvas.buffer_rgba())[..., :3])
+                sink.close()
+            finally:
+                if target is not None:
+                    target.close()
             os.replace(tmp, out)
         except BaseException:
             tmp.unlink(missing_ok=True)
