@@ -1,4 +1,4 @@
-"""A seeded mutation fuzzer over the shipped scenario and sweep files.
+"""A seeded mutation fuzzer over the shipped scenario and sweep files and the files they point at.
 
     python -m mrafsc._fuzz --mutants 1000 --seed 1          # the long mode: a table of outcomes
     MRAFSC_FUZZ_LONG=1 pytest tests/fuzz                     # the same through the test suite
@@ -13,6 +13,18 @@ fewer than 500 characters naming a table, key or file (the command's exit code 2
 another exception, never longer than the time limit; mutations that always make a file
 invalid (wrong types, NaN, huge numbers, unknown keys, nesting, broken syntax, bad paths) must
 be refused.
+
+Half the mutants (``--files-fraction``) are of the files a scenario points at
+(:data:`FILE_CLASSES`): the URDF and MJCF model files of the shipped scenarios (a number of an
+element the dynamics read made NaN, a word, negative or huge; an element deleted; a name
+duplicated; a second parent; a zero axis; broken, truncated or entity-declaring XML; a 4 MiB
+comment; a 10,000-link chain), a theta0 file (empty, truncated, a bare .npy, complex, strings,
+NaN, the wrong shape, an empty history, thousands of members, a forged size, objects, random
+bytes), a result's .npz and .json (a list, no meta, a bad period, broken JSON, another file's
+digest, truncated, complex, wrong shapes, unknown arrays, a forged size, decreasing time) and a
+sweep folder (a manifest that is a list, cut or a link to /dev/zero; a chunk cut, of objects, of a
+forged size or of thousands of members). Mutants are checked in a child process, so that a crash
+of the interpreter is counted, not fatal.
 """
 
 from __future__ import annotations
@@ -34,7 +46,20 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-__all__ = ["CLASSES", "Mutant", "Outcome", "seeds", "mutants", "check", "fuzz", "table", "main"]
+__all__ = [
+    "CLASSES",
+    "FILE_CLASSES",
+    "FILE_KINDS",
+    "Mutant",
+    "Outcome",
+    "seeds",
+    "mutants",
+    "file_mutants",
+    "check",
+    "fuzz",
+    "table",
+    "main",
+]
 
 #: Mutation classes. Those in :data:`MUST_REFUSE` always make the file invalid.
 CLASSES = (
@@ -61,11 +86,12 @@ class Mutant:
     """One mutated file: its text, where it came from and what was changed."""
 
     source: str
-    kind: str  # "scenario" or "sweep"
+    kind: str  # "scenario" or "sweep", or a file a scenario points at: see FILE_KINDS
     cls: str
-    where: str  # dotted key path of the mutation
-    text: str
+    where: str  # dotted key path of the mutation, or the element of a file
+    text: str  # the TOML file (for "result" and "sweep_folder": empty)
     must_refuse: bool
+    files: tuple[tuple[str, bytes], ...] = ()  # further files written beside it: (name, content)
 
 
 @dataclass(frozen=True)
@@ -308,6 +334,454 @@ def mutants(n: int, seed: int) -> list[Mutant]:
     return out
 
 
+# ------------------------------------------------------------------------------- the files scenarios point at
+#: Kinds of file mutants and their classes. Those in :data:`FILE_MUST_REFUSE` always make the file invalid.
+FILE_CLASSES: dict[str, tuple[str, ...]] = {
+    "urdf": (
+        "xml_nan_inf",
+        "xml_word",
+        "xml_negative",
+        "xml_huge",
+        "xml_delete",
+        "xml_duplicate_name",
+        "xml_second_parent",
+        "xml_zero_axis",
+        "xml_broken",
+        "xml_entity",
+        "xml_size_bomb",
+        "xml_deep_tree",
+        "xml_truncated",
+    ),
+    "mjcf": (
+        "xml_nan_inf",
+        "xml_word",
+        "xml_negative",
+        "xml_huge",
+        "xml_delete",
+        "xml_duplicate_name",
+        "xml_zero_axis",
+        "xml_broken",
+        "xml_entity",
+        "xml_size_bomb",
+        "xml_truncated",
+    ),
+    "theta0": (
+        "npz_empty",
+        "npz_truncated",
+        "npz_bare_npy",
+        "npz_complex",
+        "npz_strings",
+        "npz_nan",
+        "npz_shape",
+        "npz_empty_history",
+        "npz_members",
+        "npz_forged_size",
+        "npz_object",
+        "npz_random_bytes",
+    ),
+    "result": (
+        "json_list",
+        "json_no_meta",
+        "json_bad_dt",
+        "json_broken",
+        "json_other_npz",
+        "npz_truncated",
+        "npz_complex",
+        "npz_shape",
+        "npz_unknown_member",
+        "npz_forged_size",
+        "npz_decreasing_t",
+        "npz_no_json",
+    ),
+    "sweep_folder": (
+        "manifest_list",
+        "manifest_broken",
+        "manifest_link_dev_zero",
+        "chunk_truncated",
+        "chunk_object",
+        "chunk_forged_size",
+        "chunk_members",
+    ),
+}
+FILE_KINDS = tuple(FILE_CLASSES)
+FILE_MUST_REFUSE = {
+    "xml_nan_inf",
+    "xml_word",
+    "xml_duplicate_name",
+    "xml_second_parent",
+    "xml_zero_axis",
+    "xml_broken",
+    "xml_entity",
+    "xml_size_bomb",
+    "xml_deep_tree",
+    "xml_truncated",
+    *FILE_CLASSES["theta0"],
+    *(c for c in FILE_CLASSES["result"] if c != "npz_no_json"),
+    *FILE_CLASSES["sweep_folder"],
+} - {"npz_no_json"}
+
+# Elements whose numbers the dynamics read (a visual or collision shape's are free-form here).
+_URDF_NUMERIC = {
+    "origin": ("xyz", "rpy"),
+    "mass": ("value",),
+    "inertia": ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"),
+    "axis": ("xyz",),
+    "limit": ("lower", "upper", "effort", "velocity"),
+    "dynamics": ("damping", "friction"),
+}
+_MJCF_NUMERIC = {
+    "body": ("pos", "quat"),
+    "inertial": ("pos", "mass", "diaginertia"),
+    "joint": ("axis", "pos", "range", "damping", "armature", "frictionloss"),
+    "option": ("timestep", "gravity"),
+}
+
+
+def _file_seeds() -> list[tuple[str, str, str, bytes]]:
+    """``(name, kind, scenario TOML, model file)`` of the model files the shipped scenarios point at."""
+    from importlib import resources
+
+    from .plants.mujoco import PUMA560_MJCF
+    from .plants.puma560 import PUMA560_URDF
+    from .plants.robots import example_robot_data_path
+
+    cases = Path(str(resources.files("mrafsc.experiments"))) / "cases"
+    case1 = (cases / "case1.toml").read_text(encoding="utf-8")
+    head, tail = case1.split("[plant]")
+    tail = "[sensor]" + tail.split("[sensor]")[1]
+    puma_urdf = (
+        head
+        + (
+            '[plant]\nmodel = "urdf"\npath = "model.urdf"\njoints = ["joint1", "joint2", "joint3"]\n'
+            "locked_pose = { joint4 = 0.0, joint5 = 0.0, joint6 = 0.0 }\n\n"
+        )
+        + tail
+    )
+    puma_mjcf = head + '[plant]\nmodel = "mjcf"\npath = "model.xml"\njoints = ["joint1", "joint2", "joint3"]\n\n' + tail
+    ur5_text = (cases / "ur5_3dof.toml").read_text(encoding="utf-8")
+    ur5 = ur5_text.replace('path = "example-robot-data:ur_description/urdf/ur5_robot.urdf"', 'path = "model.urdf"')
+    return [
+        ("plants/data/puma560.urdf", "urdf", puma_urdf, PUMA560_URDF.read_bytes()),
+        (
+            "example-robot-data:ur5_robot.urdf",
+            "urdf",
+            ur5,
+            example_robot_data_path("ur_description/urdf/ur5_robot.urdf").read_bytes(),
+        ),
+        ("plants/data/puma560.xml", "mjcf", puma_mjcf, PUMA560_MJCF.read_bytes()),
+    ]
+
+
+def _npz(arrays: dict[str, Any]) -> bytes:
+    import numpy as np
+
+    buf = io.BytesIO()
+    np.savez(buf, **arrays)
+    return buf.getvalue()
+
+
+def _forge_size(blob: bytes, size: int) -> bytes:
+    """The zip ``blob`` with its first member's uncompressed size in the central directory set to ``size``."""
+    b = bytearray(blob)
+    at = b.find(b"PK\x01\x02")
+    b[at + 24 : at + 28] = min(size, 2**32 - 1).to_bytes(4, "little")
+    return bytes(b)
+
+
+def _many_members(n: int) -> bytes:
+    import zipfile
+
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w") as z:
+        for i in range(n):
+            z.writestr(zipfile.ZipInfo(f"m{i}.npy", date_time=(1980, 1, 1, 0, 0, 0)), b"")
+    return buf.getvalue()
+
+
+def _xml_mutant(text: str, kind: str, cls: str, rng: random.Random) -> tuple[str, str] | None:
+    """``(mutated text, where)`` of one mutation of a URDF or MJCF file, or None if none applies."""
+    import xml.etree.ElementTree as ET
+
+    if cls == "xml_broken":
+        lines = text.splitlines()
+        outside, inside = [], False  # lines between elements, not within a comment
+        for k, ln in enumerate(lines):
+            if k > 0 and not inside:
+                outside.append(k)
+            inside = (inside or "<!--" in ln) and "-->" not in ln.split("<!--")[-1]
+        i = outside[rng.randrange(len(outside))]
+        lines.insert(i, rng.choice(["<link", "</robot>", "<joint name=", "&", "<<", "\x00", "<a></b>"]))
+        return "\n".join(lines), f"line {i + 1}"
+    if cls == "xml_truncated":
+        cut = rng.randrange(len(text) // 4, len(text) - 10)
+        return text[:cut], f"byte {cut}"
+    if cls == "xml_entity":
+        return (
+            '<?xml version="1.0"?>\n<!DOCTYPE r [<!ENTITY a "aaaaaaaaaa"><!ENTITY b "&a;&a;&a;&a;">]>\n'
+            + text.split("?>", 1)[-1],
+            "DOCTYPE",
+        )
+    if cls == "xml_size_bomb":
+        close = "</robot>" if kind == "urdf" else "</mujoco>"
+        pad = "<!-- " + "x" * (4 * 2**20 + rng.randrange(1000)) + " -->"
+        return text.replace(close, pad + close), "a 4 MiB comment"
+    root = ET.fromstring(text)
+    if cls == "xml_deep_tree":
+        last = root.findall("link")[-1].get("name")
+        for i in range(rng.choice([600, 2000, 10_000])):
+            ET.SubElement(root, "link", {"name": f"fz{i}"})
+            j = ET.SubElement(root, "joint", {"name": f"fzj{i}", "type": "fixed"})
+            ET.SubElement(j, "parent", {"link": last if i == 0 else f"fz{i - 1}"})
+            ET.SubElement(j, "child", {"link": f"fz{i}"})
+        return ET.tostring(root, encoding="unicode"), "a fixed chain after the last link"
+    numeric = _URDF_NUMERIC if kind == "urdf" else _MJCF_NUMERIC
+    skip = ("visual", "collision", "geom", "site", "light", "camera", "material", "texture", "mesh")
+    parent_of = {c: p for p in root.iter() for c in p}
+
+    def relevant(el: Any) -> bool:
+        p = parent_of.get(el)
+        while p is not None:
+            if p.tag in skip:
+                return False
+            p = parent_of.get(p)
+        return el.tag not in skip
+
+    if cls in ("xml_nan_inf", "xml_word", "xml_negative", "xml_huge"):
+        cands = [
+            (el, a) for el in root.iter() if el.tag in numeric and relevant(el) for a in numeric[el.tag] if el.get(a)
+        ]
+        if not cands:
+            return None
+        el, attr = cands[rng.randrange(len(cands))]
+        parts = el.get(attr).split()
+        k = rng.randrange(len(parts))
+        if cls == "xml_nan_inf":
+            parts[k] = rng.choice(["nan", "inf", "-inf", "NaN"])
+        elif cls == "xml_word":
+            parts[k] = rng.choice(["heavy", "1,5", "", "0x10", "1e"])
+        elif cls == "xml_negative":
+            parts[k] = repr(-abs(float(parts[k])) - rng.choice([1.0, 0.5, 1000.0]))
+        else:
+            parts[k] = rng.choice(["1e300", "1e30", "-1e300", "1e13"])
+        el.set(attr, " ".join(parts) if parts != [""] else "")
+        name = el.get("name") or (parent_of[el].get("name") if el in parent_of else "")
+        return ET.tostring(root, encoding="unicode"), f"<{el.tag} {attr}> of {name or el.tag}"
+    if cls == "xml_delete":
+        cands = [
+            (p, c) for p in root.iter() for c in p if relevant(c) and c.tag in (*numeric, "inertial", "link", "joint")
+        ]
+        if not cands:
+            return None
+        p, c = cands[rng.randrange(len(cands))]
+        p.remove(c)
+        return ET.tostring(root, encoding="unicode"), f"<{c.tag}> {c.get('name') or ''}".strip()
+    if cls == "xml_duplicate_name":
+        tag = "joint" if kind == "mjcf" or rng.random() < 0.5 else "link"
+        els = [el for el in root.iter(tag) if el.get("name") and (kind == "mjcf" or el in list(root))]
+        if len(els) < 2:
+            return None
+        a, b = rng.sample(els, 2)
+        old = b.get("name")
+        b.set("name", a.get("name"))
+        if tag == "link":  # the joints that named it now name the duplicate
+            for ref in root.iter():
+                if ref.tag in ("parent", "child") and ref.get("link") == old:
+                    ref.set("link", a.get("name"))
+        return ET.tostring(root, encoding="unicode"), f"{tag} {old!r} renamed {a.get('name')!r}"
+    if cls == "xml_second_parent":
+        links = [el.get("name") for el in root.findall("link")]
+        child = rng.choice(links[1:])
+        parent = rng.choice([ln for ln in links if ln != child])
+        j = ET.SubElement(root, "joint", {"name": "fz_second", "type": "fixed"})
+        ET.SubElement(j, "parent", {"link": parent})
+        ET.SubElement(j, "child", {"link": child})
+        return ET.tostring(root, encoding="unicode"), f"link {child!r} given a second parent"
+    if cls == "xml_zero_axis":
+        tag = "axis" if kind == "urdf" else "joint"
+        els = [el for el in root.iter(tag) if relevant(el) and (kind == "urdf" or el.get("axis"))]
+        if kind == "urdf":
+            els = [el for el in els if parent_of[el].get("type") in ("revolute", "continuous", "prismatic")]
+        if not els:
+            return None
+        el = rng.choice(els)
+        el.set("xyz" if kind == "urdf" else "axis", "0 0 0")
+        return ET.tostring(
+            root, encoding="unicode"
+        ), f"axis of {(parent_of.get(el) if kind == 'urdf' else el).get('name')}"
+    raise ValueError(cls)  # pragma: no cover
+
+
+def _theta0_mutant(cls: str, rng: random.Random) -> tuple[bytes, str]:
+    """A mutated theta0 file for case 1 (27 rules x 3 joints) and where."""
+    import numpy as np
+
+    good = np.random.default_rng(rng.randrange(2**32)).uniform(-2, 2, (27, 3))
+    if cls == "npz_empty":
+        return b"", "empty file"
+    if cls == "npz_truncated":
+        blob = _npz({"theta_final": good})
+        return blob[: rng.randrange(10, len(blob) - 5)], "truncated"
+    if cls == "npz_bare_npy":
+        buf = io.BytesIO()
+        np.save(buf, good)
+        return buf.getvalue(), "a bare .npy"
+    if cls == "npz_complex":
+        return _npz({"theta_final": good + 1j}), "theta_final complex"
+    if cls == "npz_strings":
+        return _npz({"theta_final": good.astype(str)}), "theta_final strings"
+    if cls == "npz_nan":
+        bad = good.copy()
+        bad[rng.randrange(27), rng.randrange(3)] = rng.choice([np.nan, np.inf, -np.inf])
+        return _npz({"theta": bad}), "theta with a NaN or inf"
+    if cls == "npz_shape":
+        shape = rng.choice([(27,), (9, 3), (27, 2), (27, 3, 1, 1), (3, 27)])
+        return _npz({"theta_final": np.zeros(shape)}), f"theta_final of shape {shape}"
+    if cls == "npz_empty_history":
+        return _npz({"theta": np.zeros((0, 27, 3))}), "an empty history"
+    if cls == "npz_members":
+        return _many_members(rng.choice([2000, 20_000])), "thousands of members"
+    if cls == "npz_forged_size":
+        return _forge_size(_npz({"theta_final": good}), rng.choice([2**30, 2**32 - 1, 3 * 2**28])), "forged size"
+    if cls == "npz_object":
+        return _npz({"theta_final": np.array([{"a": 1}] * 3, dtype=object)}).replace(b"", b""), "object array"
+    return bytes(rng.randrange(256) for _ in range(rng.choice([10, 1000, 5000]))), "random bytes"
+
+
+def _result_seed() -> tuple[bytes, dict[str, Any]]:
+    """A small valid result (arrays and sidecar) built directly: N = 40 samples of 3 joints, 27 rules."""
+    import numpy as np
+
+    from .io import npz_bytes
+
+    rng = np.random.default_rng(0)
+    N, n = 40, 3
+    arrays: dict[str, Any] = {"t": np.arange(N) * 0.005}
+    for k in ("q", "qd", "q_meas", "q_des", "q_m", "e", "s", "volts", "torque"):
+        arrays[k] = rng.normal(size=(N, n))
+    arrays.update(theta_norm=rng.random(N), theta_max_abs=rng.random(N))
+    arrays.update(ee=rng.normal(size=(N, 3)), ee_d=rng.normal(size=(N, 3)), theta_final=rng.normal(size=(27, n)))
+    arrays.update(voltage_limit=np.full(n, 10.0), q_lower=np.full(n, -3.0), q_upper=np.full(n, 3.0))
+    blob = npz_bytes(arrays)
+    import hashlib
+
+    side = {
+        "meta": {"transient": 0.05, "dt": 0.005, "scenario": "fuzz"},
+        "metrics": {},
+        "npz_sha256": hashlib.sha256(blob).hexdigest(),
+    }
+    return blob, side
+
+
+def _result_mutant(cls: str, rng: random.Random) -> tuple[tuple[tuple[str, bytes], ...], str]:
+    import hashlib
+
+    import numpy as np
+
+    blob, side = _result_seed()
+    arrays = dict(np.load(io.BytesIO(blob)))
+
+    def pair(b: bytes, s: Any, digest: bool = True) -> tuple[tuple[str, bytes], ...]:
+        if digest and isinstance(s, dict):
+            s = {**s, "npz_sha256": hashlib.sha256(b).hexdigest()}
+        return (("result.npz", b), ("result.json", json.dumps(s).encode()))
+
+    if cls == "json_list":
+        return pair(blob, [1, 2, 3], digest=False), "result.json a list"
+    if cls == "json_no_meta":
+        return pair(blob, {"metrics": {}}), "result.json without meta"
+    if cls == "json_bad_dt":
+        v = rng.choice([-0.005, 0, "fast", None, 1e400])
+        return pair(blob, {**side, "meta": {**side["meta"], "dt": v}}), f"meta.dt = {v!r}"
+    if cls == "json_broken":
+        return (("result.npz", blob), ("result.json", json.dumps(side).encode()[: rng.randrange(2, 40)])), "broken JSON"
+    if cls == "json_other_npz":
+        return (("result.npz", blob), ("result.json", json.dumps({**side, "npz_sha256": "0" * 64}).encode())), "digest"
+    if cls == "npz_truncated":
+        return pair(blob[: rng.randrange(10, len(blob) - 5)], side, digest=rng.random() < 0.5), "truncated"
+    if cls == "npz_no_json":  # a valid result without its sidecar: accepted (the arrays are enough to animate)
+        return (("result.npz", blob),), "no result.json"
+    k = rng.choice(["q", "t", "ee", "theta_final", "q_lower"])
+    if cls == "npz_complex":
+        arrays[k] = arrays[k] + 1j
+    elif cls == "npz_shape":
+        arrays[k] = arrays[k][:-1]
+    elif cls == "npz_unknown_member":
+        k = rng.choice(["volts2", "__class__", "transient"])
+        arrays[k] = np.zeros(3)
+    elif cls == "npz_forged_size":
+        return pair(_forge_size(blob, 2**32 - 1), side), "forged size"
+    elif cls == "npz_decreasing_t":
+        k = "t"
+        arrays["t"] = arrays["t"][::-1].copy()
+    return pair(_npz(arrays), side), f"{cls} {k}"
+
+
+def _sweep_folder_mutant(cls: str, rng: random.Random) -> tuple[tuple[tuple[str, bytes], ...], str]:
+    """A mutated sweep output folder (manifest and one chunk of the shipped quick sweep)."""
+    import numpy as np
+
+    from .io import npz_bytes
+    from .sweep import load_sweep, sweep_path
+
+    spec = load_sweep(sweep_path("quick"))
+    manifest = json.dumps(spec.manifest()).encode()
+    cols = {"index": np.asarray(spec.chunk_indices(0)), "spec_hash": np.asarray(spec.hash), "chunk": np.asarray(0)}
+    cols["rms_error_deg"] = np.ones((cols["index"].size, 3))
+    chunk = npz_bytes(cols)
+    name = "chunks/chunk_00000.npz"
+    if cls == "manifest_list":
+        return (("manifest.json", b"[1, 2]"), (name, chunk)), "manifest a list"
+    if cls == "manifest_broken":
+        return (("manifest.json", manifest[: rng.randrange(1, len(manifest) - 1)]), (name, chunk)), "manifest cut"
+    if cls == "manifest_link_dev_zero":
+        return (("manifest.json", b"->/dev/zero"), (name, chunk)), "manifest a link to /dev/zero"
+    if cls == "chunk_truncated":
+        return (("manifest.json", manifest), (name, chunk[: rng.randrange(10, len(chunk) - 5)])), "chunk cut"
+    if cls == "chunk_object":
+        return (
+            ("manifest.json", manifest),
+            (name, _npz({**cols, "message": np.array([{"a": 1}], dtype=object)})),
+        ), "object"
+    if cls == "chunk_forged_size":
+        return (("manifest.json", manifest), (name, _forge_size(chunk, 2**32 - 1))), "forged size"
+    return (("manifest.json", manifest), (name, _many_members(rng.choice([2000, 5000])))), "members"
+
+
+def file_mutants(n: int, seed: int) -> list[Mutant]:
+    """``n`` mutants of the files scenarios point at (URDF, MJCF, theta0, result files, sweep folders),
+    the kinds and their classes taken in turn, the file and the place drawn from ``seed``."""
+    rng = random.Random(seed)
+    models = _file_seeds()
+    cases = Path(__file__).with_name("experiments") / "cases"
+    case1 = (cases / "case1.toml").read_text(encoding="utf-8")
+    theta0_scenario = case1.replace("[controller]\n", '[controller]\ntheta0 = "theta0.npz"\n', 1)
+    order = [(kind, cls) for kind in FILE_KINDS for cls in FILE_CLASSES[kind]]
+    out: list[Mutant] = []
+    i = 0
+    while len(out) < n:
+        kind, cls = order[i % len(order)]
+        i += 1
+        must = cls in FILE_MUST_REFUSE
+        if kind in ("urdf", "mjcf"):
+            choices = [m for m in models if m[1] == kind]
+            name, _, scenario, data = choices[rng.randrange(len(choices))]
+            got = _xml_mutant(data.decode("utf-8"), kind, cls, rng)
+            if got is None:
+                continue
+            fname = "model.urdf" if kind == "urdf" else "model.xml"
+            out.append(Mutant(name, kind, cls, got[1], scenario, must, ((fname, got[0].encode("utf-8")),)))
+        elif kind == "theta0":
+            data, where = _theta0_mutant(cls, rng)
+            out.append(Mutant("theta0 of case1", kind, cls, where, theta0_scenario, must, (("theta0.npz", data),)))
+        elif kind == "result":
+            files, where = _result_mutant(cls, rng)
+            out.append(Mutant("result of a run", kind, cls, where, "", must, files))
+        else:
+            files, where = _sweep_folder_mutant(cls, rng)
+            out.append(Mutant("sweep folder of quick", kind, cls, where, "", must, files))
+    return out
+
+
 # ------------------------------------------------------------------------------- the oracle
 class _Timeout(Exception):
     pass
@@ -331,30 +805,63 @@ def _names_something(msg: str) -> bool:
     return ("[" in msg and "]" in msg) or "'" in msg or "file" in msg.lower()
 
 
+def _write(folder: Path, files: tuple[tuple[str, bytes], ...]) -> None:
+    for name, data in files:
+        p = folder / name
+        p.parent.mkdir(parents=True, exist_ok=True)
+        if data.startswith(b"->"):  # a planted link
+            p.symlink_to(data[2:].decode())
+        else:
+            p.write_bytes(data)
+
+
 def check(m: Mutant, *, run: bool = False, time_limit: float = 30.0) -> Outcome:
-    """Load (and with ``run``, run with ``--quick`` through the command line) one mutant."""
+    """Load (and with ``run``, run with ``--quick`` through the command line) one mutant.
+
+    Scenario, sweep, URDF, MJCF and theta0 mutants are loaded as a scenario (or sweep) file with the
+    mutated file beside it; a result is read as ``mrafsc animate`` reads it
+    (:func:`mrafsc.viz.load_motion_record`, and :meth:`SimulationResult.load` with its .json); a sweep
+    folder as its results are read (:func:`mrafsc.sweep.load_results`).
+    """
     from .cli import main
     from .config import load_scenario
     from .sweep import load_sweep
 
     with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / "mutant.toml"
-        path.write_text(m.text, encoding="utf-8")
+        folder = Path(tmp)
+        path = folder / "mutant.toml"
+        if m.text:
+            path.write_text(m.text, encoding="utf-8")
+        data_dir = folder / ("r" if m.kind == "result" else "out" if m.kind == "sweep_folder" else "")
+        _write(data_dir, m.files)
         t0 = time.perf_counter()
         msg = ""
         try:
             with _time_limit(time_limit):
-                if run and m.kind == "scenario":
+                if m.kind == "result":
+                    from .simulation import SimulationResult
+                    from .viz import load_motion_record
+
+                    load_motion_record(data_dir / "result.npz")
+                    if (data_dir / "result.json").exists():
+                        SimulationResult.load(data_dir / "result.npz")
+                    result = "accepted"
+                elif m.kind == "sweep_folder":
+                    from .sweep import load_results
+
+                    load_results(data_dir)
+                    result = "accepted"
+                elif run and m.kind != "sweep":
                     err = io.StringIO()
                     with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
-                        code = main(["run", "--config", str(path), "--out", str(Path(tmp) / "out"), "--quick"])
+                        code = main(["run", "--config", str(path), "--out", str(folder / "out"), "--quick"])
                     msg = err.getvalue().strip()
                     result = {0: "accepted", 2: "refused"}.get(code, f"exit {code}")
                     if result == "refused" and "Traceback" in msg:
                         result = "crash"
                     msg = msg.removeprefix("mrafsc run: error: ")
                 else:
-                    (load_scenario if m.kind == "scenario" else load_sweep)(path)
+                    (load_sweep if m.kind == "sweep" else load_scenario)(path)
                     result = "accepted"
         except _Timeout:
             result, msg = "hang", f"more than {time_limit:g} s"
@@ -370,12 +877,87 @@ def check(m: Mutant, *, run: bool = False, time_limit: float = 30.0) -> Outcome:
     return Outcome(m, result, msg, seconds)
 
 
-def fuzz(n: int, seed: int, *, run_fraction: float = 0.1, time_limit: float = 30.0) -> list[Outcome]:
-    """Check ``n`` mutants; every ``1 / run_fraction``-th scenario mutant is also run."""
+def _serve(conn: Any) -> None:  # pragma: no cover - runs in the child process
+    """The isolated checker: one mutant per message, until the parent closes the pipe."""
+    while True:
+        try:
+            job = conn.recv()
+        except EOFError:
+            return
+        m, run, limit = job
+        conn.send(check(m, run=run, time_limit=limit))
+
+
+class _Isolated:
+    """Mutants checked in a child process, so that a crash of the interpreter (a segmentation fault
+    in a parser) or a hang past the time limit is an outcome, not the end of the fuzzer; a child
+    that dies is replaced for the next mutant."""
+
+    def __init__(self) -> None:
+        import multiprocessing as mp
+
+        self._ctx = mp.get_context("spawn")
+        self._start()
+
+    def _start(self) -> None:
+        self.conn, child = self._ctx.Pipe()
+        self.proc = self._ctx.Process(target=_serve, args=(child,), daemon=True)
+        self.proc.start()
+        child.close()
+
+    def check(self, m: Mutant, *, run: bool, time_limit: float) -> Outcome:
+        t0 = time.perf_counter()
+        self.conn.send((m, run, time_limit))
+        got = self.conn.poll(time_limit + 60.0)  # the child's own alarm fires first; this is the backstop
+        if got:
+            try:
+                return self.conn.recv()
+            except EOFError:
+                pass
+        self.proc.join(timeout=1.0)
+        code = self.proc.exitcode
+        if code is None:
+            self.proc.kill()
+            self.proc.join()
+        self._start()
+        what = "hang" if code is None else "crash"
+        return Outcome(m, what, f"the checker process ended with exit code {code}", time.perf_counter() - t0)
+
+    def close(self) -> None:
+        self.conn.close()
+        self.proc.join(timeout=10.0)
+        if self.proc.exitcode is None:
+            self.proc.kill()
+
+
+def fuzz(
+    n: int,
+    seed: int,
+    *,
+    run_fraction: float = 0.1,
+    time_limit: float = 30.0,
+    files_fraction: float = 0.5,
+    isolate: bool = True,
+) -> list[Outcome]:
+    """Check ``n`` mutants: ``files_fraction`` of them of the files scenarios point at
+    (:func:`file_mutants`), the others of the scenario and sweep files (:func:`mutants`); every
+    ``1 / run_fraction``-th scenario, URDF, MJCF or theta0 mutant is also run. ``isolate`` checks
+    them in a child process (:class:`_Isolated`), so that an interpreter crash is counted."""
+    n_files = int(round(n * files_fraction))
     every = max(int(round(1 / run_fraction)), 1) if run_fraction > 0 else 0
+    todo = [*mutants(n - n_files, seed), *file_mutants(n_files, seed)]
+    worker = _Isolated() if isolate else None
     out = []
-    for i, m in enumerate(mutants(n, seed)):
-        out.append(check(m, run=bool(every) and i % every == 0, time_limit=time_limit))
+    try:
+        for i, m in enumerate(todo):
+            run = bool(every) and i % every == 0 and m.kind not in ("sweep", "result", "sweep_folder")
+            if worker is not None:
+                out.append(worker.check(m, run=run, time_limit=time_limit))
+            else:
+                out.append(check(m, run=run, time_limit=time_limit))
+    finally:
+        if worker is not None:
+            worker.close()
     return out
 
 
@@ -383,17 +965,28 @@ GOOD = ("accepted", "refused")
 
 
 def table(outcomes: list[Outcome]) -> str:
-    """Mutants per class and their outcomes, as a Markdown table."""
+    """Mutants per kind and class and their outcomes, as a Markdown table."""
     results = ["refused", "accepted", "accepted_invalid", "bad_message", "crash", "hang"]
     extra = sorted({o.result for o in outcomes} - set(results))
     results += extra
-    count = Counter((o.mutant.cls, o.result) for o in outcomes)
-    per = Counter(o.mutant.cls for o in outcomes)
-    lines = ["| class | mutants | " + " | ".join(results) + " |", "|---|---|" + "---|" * len(results)]
-    for cls in CLASSES:
-        lines.append(f"| {cls} | {per[cls]} | " + " | ".join(str(count[(cls, r)]) for r in results) + " |")
+
+    def group(o: Outcome) -> str:
+        return "scenario/sweep" if o.mutant.kind in ("scenario", "sweep") else o.mutant.kind
+
+    count = Counter((group(o), o.mutant.cls, o.result) for o in outcomes)
+    per = Counter((group(o), o.mutant.cls) for o in outcomes)
+    lines = [
+        "| file | class | mutants | " + " | ".join(results) + " |",
+        "|---|---|---|" + "---|" * len(results),
+    ]
+    rows = [("scenario/sweep", c) for c in CLASSES] + [(k, c) for k in FILE_KINDS for c in FILE_CLASSES[k]]
+    for g, cls in rows:
+        if per[(g, cls)]:
+            lines.append(
+                f"| {g} | {cls} | {per[(g, cls)]} | " + " | ".join(str(count[(g, cls, r)]) for r in results) + " |"
+            )
     tot = Counter(o.result for o in outcomes)
-    lines.append(f"| **all** | {len(outcomes)} | " + " | ".join(str(tot[r]) for r in results) + " |")
+    lines.append(f"| **all** | | {len(outcomes)} | " + " | ".join(str(tot[r]) for r in results) + " |")
     return "\n".join(lines)
 
 
@@ -404,9 +997,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--run-fraction", type=float, default=0.1, help="scenario mutants also run with --quick")
     ap.add_argument("--time-limit", type=float, default=30.0, help="seconds per mutant")
+    ap.add_argument("--files-fraction", type=float, default=0.5, help="mutants of the files scenarios point at")
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
-    outcomes = fuzz(args.mutants, args.seed, run_fraction=args.run_fraction, time_limit=args.time_limit)
+    outcomes = fuzz(
+        args.mutants,
+        args.seed,
+        run_fraction=args.run_fraction,
+        time_limit=args.time_limit,
+        files_fraction=args.files_fraction,
+    )
     print(table(outcomes))
     bad = [o for o in outcomes if o.result not in GOOD]
     for o in bad[:50]:

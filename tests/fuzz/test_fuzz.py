@@ -1,8 +1,9 @@
-"""The project's own fuzzer over every shipped scenario and sweep file.
+"""The project's own fuzzer over every shipped scenario and sweep file and the files they point at.
 
-CI mode: 150 seeded mutants, every 15th scenario mutant also run with ``mrafsc run --quick``
-(about a minute). Long mode: ``MRAFSC_FUZZ_LONG=1`` runs 1,000 mutants and prints the table of
-mutants per class and outcomes (or ``python -m mrafsc._fuzz --mutants 1000``).
+CI mode: 150 seeded mutants (half of them URDF, MJCF, theta0, result and sweep-folder files), every
+15th scenario, model or theta0 mutant also run with ``mrafsc run --quick`` (about a minute). Long
+mode: ``MRAFSC_FUZZ_LONG=1`` runs 1,000 mutants and prints the table of mutants per file, class and
+outcome (or ``python -m mrafsc._fuzz --mutants 1000``).
 """
 
 from __future__ import annotations
@@ -36,6 +37,40 @@ def test_mutants_are_seeded_and_cover_every_class():
     a, b = _fuzz.mutants(60, seed=5), _fuzz.mutants(60, seed=5)
     assert [m.text for m in a] == [m.text for m in b]
     assert {m.cls for m in a} == set(_fuzz.CLASSES)
+    n = sum(len(c) for c in _fuzz.FILE_CLASSES.values())
+    fa, fb = _fuzz.file_mutants(n, seed=5), _fuzz.file_mutants(n, seed=5)
+    assert [(m.text, m.files) for m in fa] == [(m.text, m.files) for m in fb]
+    assert {(m.kind, m.cls) for m in fa} == {(k, c) for k, cls in _fuzz.FILE_CLASSES.items() for c in cls}
+
+
+def test_the_unmutated_files_are_accepted():
+    """Each file seed as shipped loads (so a refusal of a mutant is the mutation's doing)."""
+    seeds = {m.kind: m for m in _fuzz.file_mutants(200, seed=1)}
+    for name, kind, scenario, data in _fuzz._file_seeds():
+        fname = "model.urdf" if kind == "urdf" else "model.xml"
+        m = _fuzz.Mutant(name, kind, "none", "", scenario, False, ((fname, data),))
+        assert _fuzz.check(m).result == "accepted", name
+    blob, side = _fuzz._result_seed()
+    files = (("result.npz", blob), ("result.json", __import__("json").dumps(side).encode()))
+    assert _fuzz.check(_fuzz.Mutant("r", "result", "none", "", "", False, files)).result == "accepted"
+    assert seeds.keys() == set(_fuzz.FILE_KINDS)
+
+
+def test_a_crash_of_the_checker_process_is_an_outcome_not_the_end():
+    """A segmentation fault in a parser killed the fuzzer with it; the isolated checker counts it."""
+    import signal
+    import threading
+
+    worker = _fuzz._Isolated()
+    try:
+        m = next(m for m in _fuzz.mutants(20, seed=3) if m.kind == "scenario")
+        threading.Timer(0.5, lambda: os.kill(worker.proc.pid, signal.SIGKILL)).start()
+        out = worker.check(m, run=True, time_limit=30.0)
+        assert out.result == "crash" and "-9" in out.message
+        again = worker.check(m, run=False, time_limit=30.0)  # a new checker takes the next mutant
+        assert again.result in _fuzz.GOOD
+    finally:
+        worker.close()
 
 
 def test_the_oracle_catches_what_it_should():
@@ -44,6 +79,9 @@ def test_the_oracle_catches_what_it_should():
     assert _fuzz.check(good).result == "refused"
     accepted = _fuzz.Mutant(good.source, good.kind, "unknown_key", "x", _fuzz.seeds()[0][2], must_refuse=True)
     assert _fuzz.check(accepted).result == "accepted_invalid"
+    name, kind, scenario, data = _fuzz._file_seeds()[0]  # a model file accepted where it must be refused
+    model = _fuzz.Mutant(name, kind, "xml_nan_inf", "x", scenario, True, (("model.urdf", data),))
+    assert _fuzz.check(model).result == "accepted_invalid"
 
 
 @pytest.mark.parametrize("n", [1000 if LONG else 150])

@@ -500,10 +500,16 @@ def test_a_scenario_records_the_adjusted_step(tmp_path):
 def test_bad_mjcf_numbers_are_named_by_file_and_element(tmp_path, drives):
     text = PUMA560_MJCF.read_text()
     cases = {
-        "nan axis": (text.replace('axis="0 0 1"', 'axis="nan 0 0"', 1), r"joint 'joint1': jnt_axis must be finite"),
+        "nan axis": (text.replace('axis="0 0 1"', 'axis="nan 0 0"', 1), r"<joint name='joint1'> axis must be finite"),
         "nan damping": (
             text.replace('<joint name="joint2"', '<joint damping="nan" name="joint2"'),
-            r"joint 'joint2': dof_damping must be finite",
+            r"<joint name='joint2'> damping must be finite",
+        ),
+        "word range": (
+            text.replace(
+                '<joint name="joint2" axis="0 0 1" range="', '<joint name="joint2" axis="0 0 1" range="heavy '
+            ),
+            r"<joint name='joint2'> range must be a number. Got 'heavy'",
         ),
         "timestep": (text.replace('timestep="0.001"', 'timestep="-1"'), r"<option timestep> must be > 0"),
         "mass": (text.replace('mass="17.4"', 'mass="-17.4"'), r"does not load in MuJoCo .*link2"),

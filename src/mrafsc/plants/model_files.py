@@ -54,11 +54,14 @@ __all__ = [
     "URDFInfo",
     "read_model_xml",
     "check_urdf",
+    "check_mjcf_numbers",
+    "MJCF_NUMERIC",
     "read_urdf",
     "check_moving_mass",
     "moved_links",
     "file_digest",
     "capture_mujoco_warnings",
+    "compile_quietly",
     "mujoco_warnings",
 ]
 
@@ -234,23 +237,25 @@ def check_urdf(path: Path, text: str, root: ET.Element) -> URDFInfo:
     f = f"The URDF file {_where(path)}"
     if root.tag != "robot":
         raise InputError(f"{f} must have <robot> as its root element. Got <{root.tag}>.")
+    link_els = root.findall("link")
+    if len(link_els) > MAX_TREE_LINKS:
+        raise InputError(f"{f} has {len(link_els)} links; at most {MAX_TREE_LINKS} are read.")
     links: list[str] = []
+    known: set[str] = set()
     issues: dict[str, tuple[str, str]] = {}
-    for el in root.findall("link"):
+    for el in link_els:
         name = el.get("name")
         if not name:
             raise InputError(f"{f} has a <link> without a name.")
-        if name in links:
+        if name in known:
             raise InputError(f"{f} names two links {name!r}; link names must be unique.")
         links.append(name)
+        known.add(name)
         issue = _check_inertial(el, f"{f}, link {name!r}:")
         if issue is not None:
             issues[name] = issue
     if not links:
         raise InputError(f"{f} has no <link>.")
-    if len(links) > MAX_TREE_LINKS:
-        raise InputError(f"{f} has {len(links)} links; at most {MAX_TREE_LINKS} are read.")
-    known = set(links)
     joints: dict[str, URDFJoint] = {}
     parent_of: dict[str, str] = {}
     for el in root.findall("joint"):
@@ -344,6 +349,38 @@ def moved_links(info: URDFInfo, joints: Sequence[str]) -> set[str]:
     return out
 
 
+#: Numeric attributes of the MJCF elements that make a model's dynamics and kinematics (each token a
+#: finite number); others are left to MuJoCo.
+MJCF_NUMERIC: dict[str, tuple[str, ...]] = {
+    "body": ("pos", "quat", "axisangle", "euler", "xyaxes", "zaxis"),
+    "inertial": ("pos", "quat", "mass", "diaginertia", "fullinertia", "axisangle", "euler"),
+    "joint": ("axis", "pos", "range", "damping", "armature", "frictionloss", "stiffness", "springref", "ref"),
+    "option": ("timestep", "gravity"),
+    "geom": ("size", "pos", "quat", "fromto", "mass", "density"),
+    "site": ("pos", "quat", "size"),
+    "frame": ("pos", "quat", "axisangle", "euler"),
+}
+
+
+def check_mjcf_numbers(path: Path, root: ET.Element, *, what: str = "MJCF file") -> None:
+    """Refuse a number of :data:`MJCF_NUMERIC` that is not a finite number (MuJoCo reads "nan" and
+    "inf", and some words, without a word), naming the file, the element and the attribute."""
+    if root.tag != "mujoco":
+        return
+    for el in root.iter():
+        for attr in MJCF_NUMERIC.get(el.tag, ()):
+            text = el.get(attr)
+            if text is None:
+                continue
+            name = el.get("name")
+            where = f"The {what} {_where(path)}, <{el.tag}{f' name={name!r}' if name else ''}> {attr}"
+            tokens = text.split()
+            if not tokens:
+                raise InputError(f"{where} must be numbers. Got {text!r}.")
+            for tok in tokens:
+                _num(tok, where)
+
+
 def read_urdf(path: str | Path) -> URDFInfo:
     """:func:`read_model_xml` and :func:`check_urdf` of a URDF file."""
     p = Path(path)
@@ -406,3 +443,16 @@ def mujoco_warnings(*, clear: bool = False) -> list[str]:
     if clear:
         _MUJOCO_WARNINGS.clear()
     return out
+
+
+def compile_quietly(spec: Any) -> Any:
+    """``spec.compile()`` with the warnings MuJoCo's bindings raise as Python warnings (an inertia
+    matrix close to singular, ...) kept in :func:`mujoco_warnings` instead of printed."""
+    import warnings
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        model = spec.compile()
+    for w in caught:
+        _collect_mujoco_warning(str(w.message))
+    return model

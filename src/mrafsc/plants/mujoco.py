@@ -30,7 +30,7 @@ from .._validation import FloatArray, as_vector, check_choice, check_scalar, fmt
 from ..errors import InputError
 from .actuators import Drives, drive_torque_into
 from .arm import DRIVE_FIELDS, scale_friction
-from .model_files import capture_mujoco_warnings, read_model_xml
+from .model_files import capture_mujoco_warnings, check_mjcf_numbers, compile_quietly, read_model_xml
 from .sensors import Encoder
 
 __all__ = ["MJCFArm", "load_mjcf_arm", "mjcf_torque_limits", "MJCF_INTEGRATORS", "PUMA560_MJCF"]
@@ -88,11 +88,12 @@ def _parse(path: Path, owner: str) -> Any:
     one line naming the file."""
     mj = _mujoco()
     what = "URDF file" if path.suffix.lower() == ".urdf" else "MJCF file"
-    read_model_xml(path, what=what)
+    _, root = read_model_xml(path, what=what)
+    check_mjcf_numbers(path, root, what=what)
     capture_mujoco_warnings()
     try:
         spec = mj.MjSpec.from_file(str(path))
-        model = spec.compile()
+        model = compile_quietly(spec)
     except Exception as exc:  # mujoco raises ValueError for parse and compile errors
         why = " ".join(str(exc).split())[:300]
         raise InputError(f"The {what} {str(path)!r} does not load in MuJoCo ({owner}): {why}") from None
@@ -436,7 +437,7 @@ class MJCFArm:
         if g is not None:
             spec.option.gravity = g
         try:
-            model = spec.compile()
+            model = compile_quietly(spec)
         except Exception as exc:
             raise ValueError(
                 f"The model of {o} does not compile with the uncontrolled joints welded and the actuators "
