@@ -460,3 +460,11 @@ def test_animate_replaces_a_planted_link_at_its_output(tmp_path, capsys):
     animate_result(rec, Puma560(), out / "a.gif", fps=2, size=(96, 64), dpi=20)
     _untouched(out, victims)
     assert (out / "a.gif").read_bytes()[:3] == b"GIF"
+
+
+def test_reproduce_makes_nested_case_folders(tmp_path):
+    """A case of several levels ("readings/saturated") is made level by level too."""
+    from mrafsc.experiments.reproduce import _save_run
+
+    _save_run(tmp_path, "readings/saturated", "case1", None, {"a": 1}, quick=True)
+    assert json.loads((tmp_path / "readings" / "saturated" / "case1" / "metrics.json").read_text()) == {"a": 1}

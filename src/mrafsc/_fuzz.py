@@ -703,8 +703,8 @@ def _result_mutant(cls: str, rng: random.Random) -> tuple[tuple[tuple[str, bytes
     k = rng.choice(["q", "t", "ee", "theta_final", "q_lower"])
     if cls == "npz_complex":
         arrays[k] = arrays[k] + 1j
-    elif cls == "npz_shape":
-        arrays[k] = arrays[k][:-1]
+    elif cls == "npz_shape":  # a sample, or for theta_final a joint, fewer than the others have
+        arrays[k] = arrays[k][:, :-1] if k == "theta_final" else arrays[k][:-1]
     elif cls == "npz_unknown_member":
         k = rng.choice(["volts2", "__class__", "transient"])
         arrays[k] = np.zeros(3)

@@ -160,7 +160,7 @@ def _save_run(
     out: Path, case: str, variant: str, res: SimulationResult | None, metrics: dict[str, Any], *, quick: bool
 ) -> None:
     folder = out
-    for part in (case, *Path(variant).parts):  # each level made here, never through a planted link
+    for part in (*Path(case).parts, *Path(variant).parts):  # each level made here, never through a planted link
         folder = make_folder(folder / part)
     atomic_write_json(folder / "metrics.json", metrics)
     if not quick and res is not None:
