@@ -241,3 +241,38 @@ def test_mujoco_warnings_are_captured_not_printed(tmp_path, capfd, monkeypatch):
     assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
     assert any("Nan, Inf or huge value" in w for w in mf.mujoco_warnings())
     assert Path.cwd() == tmp_path
+
+
+def test_the_puma560_urdf_states_its_two_unphysical_links():
+    """RTB's links 1 (0 + 0 < 0.35) and 3 (0.066 + 0.0125 < 0.086 kg m^2, docs/deviations.md item 14) are
+    taken as given and said so, in the run's record too."""
+    from mrafsc.plants import Puma560
+
+    notes = Puma560().rigid_body.inertia_notes
+    assert len(notes) == 2 and all("triangle inequality" in n for n in notes)
+    assert (
+        "'link1'" in notes[0]
+        and "0 + 0 < 0.35" in notes[0]
+        and "'link3'" in notes[1]
+        and "0.0125 + 0.066 < 0.086" in notes[1]
+    )
+    from mrafsc.config import scenario_from_dict
+
+    sc = scenario_from_dict(
+        {
+            "simulation": {"duration": 0.2, "transient": 0.05},
+            "plant": {"model": "puma560"},
+            "controller": {"kind": "pd", "kp": [100.0] * 3, "kd": [10.0] * 3},
+            "trajectory": {"kind": "sine", "amplitude": [0.1] * 3, "omega": [1.0] * 3, "offset": [0, 0.5, -0.5]},
+        }
+    )
+    assert sc.run().meta["model_notes"] == list(notes)
+
+
+def test_an_mjcf_path_at_proc_self_mem_is_one_line():
+    """MuJoCo printed several lines of its own for it."""
+    from mrafsc.plants.mujoco import load_mjcf_arm
+
+    with pytest.raises(InputError, match=r"MJCF file '/proc/self/mem' cannot be read \(Input/output error\)") as err:
+        load_mjcf_arm("/proc/self/mem", ["joint1"], torque_limit=[1.0])
+    assert "\n" not in str(err.value)

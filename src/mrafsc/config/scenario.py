@@ -232,6 +232,9 @@ def plant_record(plant: Any, period: float, base_dir: Path | None) -> dict[str, 
     if path is not None:
         out["plant_file"] = str(Path(path).resolve())
         out["plant_file_sha256"] = file_digest(path)
+    notes = getattr(getattr(plant, "rigid_body", None), "inertia_notes", ())
+    if notes:
+        out["model_notes"] = list(notes)
     note_of = getattr(plant, "timestep_note", None)
     if note_of is not None:
         k, h = plant.steps_per_period(period)

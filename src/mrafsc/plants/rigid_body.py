@@ -447,6 +447,9 @@ class URDFRigidBody:
         Point masses added to this model.
     ee_frame : str
     path : pathlib.Path
+    inertia_notes : tuple of str
+        The moving links whose principal moments break the triangle inequality, taken as given
+        (:mod:`mrafsc.plants.model_files`), one line each; empty for physical data.
 
     Notes
     -----
@@ -502,6 +505,11 @@ class URDFRigidBody:
         self.q_upper = q_upper
         self.effort_limit = effort
         self.locked_q = locked_q
+        info = _urdf_info(p)
+        moving = moved_links(info, names)
+        self.inertia_notes: tuple[str, ...] = tuple(
+            text for link, (kind, text) in info.inertia_issues.items() if kind == "triangle" and link in moving
+        )
         self.payloads: tuple[PointMass, ...] = ()
         self.model = model
         self._data = model.createData()
