@@ -235,7 +235,7 @@ def evaluate_reading(
     needed = {c for cid in ids for c in CLAIM_CASES[cid]}
     results: dict[str, dict[str, SimulationResult]] = {}
     metrics: dict[str, dict[str, dict[str, Any]]] = {}
-    folder = out if headline else out / "readings" / r.name
+    folder = out if headline else make_folder(make_folder(out / "readings") / r.name)
 
     def under(case: Case) -> dict[str, Any]:
         k = laws[r.law]["multiplier"]
