@@ -40,3 +40,13 @@ def test_matrix_and_choice():
         as_matrix([[1.0, np.inf], [0.0, 1.0]], "P", (2, 2))
     with pytest.raises(ValueError, match="must be one of 'a', 'b'. Got 'c' instead."):
         check_choice("c", "kind", ("a", "b"))
+
+
+def test_a_message_about_an_array_is_one_line():
+    """Six per-joint values printed by NumPy wrapped at 75 characters: a two-line message."""
+    from mrafsc._validation import as_vector
+
+    bad = [4e-2, 4e-2, -1.00004e3, 1e-2, 1e-2, 1e-2, 1e-2, 1e-2]
+    with pytest.raises(ValueError) as err:
+        as_vector(bad, "coulomb_pos", 8, owner="Drives", low=0.0)
+    assert "\n" not in str(err.value) and "-1.00004e+03" in str(err.value)

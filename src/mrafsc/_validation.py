@@ -37,7 +37,7 @@ def fmt_value(value: Any) -> str:
     """Short, readable representation of a value for an error message."""
     if isinstance(value, np.ndarray):
         if value.size <= 8:
-            return np.array2string(value, precision=6, separator=", ")
+            return np.array2string(value, precision=6, separator=", ", max_line_width=10**6)
         return f"array of shape {value.shape}"
     if isinstance(value, float):
         return repr(value)
