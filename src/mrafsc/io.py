@@ -344,7 +344,8 @@ def read_npz(
     if count is None or not zipfile.is_zipfile(io.BytesIO(blob)):
         raise InputError(f"The {what} {str(p)!r} is not an .npz file (no zip directory).")
     if count > max_members:
-        raise InputError(f"The {what} {str(p)!r} has {count} members; at most {max_members} are read.")
+        many = f"{count}" if count < 0xFFFF else "65535 or more"  # 0xFFFF: the count is in a zip64 record
+        raise InputError(f"The {what} {str(p)!r} has {many} members; at most {max_members} are read.")
     try:
         zf = zipfile.ZipFile(io.BytesIO(blob))
     except (zipfile.BadZipFile, OSError, ValueError, EOFError, NotImplementedError) as exc:

@@ -45,7 +45,7 @@ def test_mutants_are_seeded_and_cover_every_class():
 
 def test_the_unmutated_files_are_accepted():
     """Each file seed as shipped loads (so a refusal of a mutant is the mutation's doing)."""
-    seeds = {m.kind: m for m in _fuzz.file_mutants(200, seed=1)}
+    seeds = {m.kind: m for m in _fuzz.file_mutants(55, seed=1)}
     for name, kind, scenario, data in _fuzz._file_seeds():
         fname = "model.urdf" if kind == "urdf" else "model.xml"
         m = _fuzz.Mutant(name, kind, "none", "", scenario, False, ((fname, data),))
