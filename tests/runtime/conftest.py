@@ -7,6 +7,7 @@ or CAP_SYS_NICE) it runs under SCHED_RR, so that its clock keeps real time on a 
 
 from __future__ import annotations
 
+import os
 import signal
 import subprocess
 import sys
@@ -20,6 +21,20 @@ from mrafsc.runtime.loopback import free_loopback
 from mrafsc.runtime.timing import request_realtime
 
 ROOT = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture(autouse=True)
+def _scheduling_unchanged() -> Iterator[None]:
+    """No test leaves the test process under another scheduling policy: a libfranka client puts the thread
+    that connects under SCHED_FIFO 99, and every process forked afterwards would inherit it."""
+    before = (os.sched_getscheduler(0), os.sched_getparam(0))
+    yield
+    after = (os.sched_getscheduler(0), os.sched_getparam(0))
+    if after != before:
+        os.sched_setscheduler(0, before[0], before[1])
+        pytest.fail(f"the test left the process's scheduling at {after} (was {before})")
+
+
 _MRAFSC = [sys.executable, "-c", "import sys; from mrafsc.cli import main; sys.exit(main())"]
 
 

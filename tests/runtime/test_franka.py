@@ -9,6 +9,7 @@ tests are about the runtime; the MRAFSC's figures on the FR3 are measured in ben
 from __future__ import annotations
 
 import json
+import os
 import time
 from pathlib import Path
 
@@ -16,6 +17,7 @@ import numpy as np
 import pytest
 
 from mrafsc.cli import main
+from mrafsc.runtime.franka import FrankaHardware
 from mrafsc.runtime.manager import ControllerManager
 
 pytest.importorskip("franky")
@@ -75,10 +77,15 @@ def deploy(path: Path, out: Path, capsys) -> tuple[int, list[str], list[str], di
 
 
 def test_a_tracking_run_on_the_fr3(tmp_path, shared_franky_sim, capsys):
+    policy = (os.sched_getscheduler(0), os.sched_getparam(0))
     code, out, err, m = deploy(write(tmp_path, shared_franky_sim.host), tmp_path / "dep", capsys)
+    # franky.Robot() puts its calling thread under SCHED_FIFO 99; the runtime gives it back its policy
+    assert (os.sched_getscheduler(0), os.sched_getparam(0)) == policy
     assert code == 0, err
     assert out[0].startswith("fr3 on the FR3 at ") and "TorqueStopMotion: damped to rest" in out[0]
     assert m["stop"] is None and m["cycles"]["clock"] == "robot" and m["cycles"]["cycles"] >= 450
+    if os.geteuid() == 0:  # root may raise a thread's priority: the loop held ros2_control's default
+        assert m["loop_thread_priority"] == 50
     assert max(m["rms_error_deg"]) < 1.5  # a 20 rad/s PD with the robot's gravity compensation
     assert m["safety_events"] == [] or all(not e["stop"] for e in m["safety_events"])
 
@@ -121,8 +128,6 @@ class Stalling:
 
 
 def test_when_the_controller_stalls_the_robots_watchdog_stops_it(tmp_path, shared_franky_sim, monkeypatch):
-    import franky
-
     from mrafsc.runtime import deploy as dep
 
     orig = ControllerManager.activate
@@ -136,11 +141,13 @@ def test_when_the_controller_stalls_the_robots_watchdog_stops_it(tmp_path, share
     assert stop.kind == "hardware" and "watchdog stopped the motion" in stop.message
     assert "did not receive a new torque signal" in stop.message
     assert d.record.stop_action.startswith("the robot had already stopped the motion itself")
-    robot = franky.Robot(shared_franky_sim.host, realtime_config=franky.RealtimeConfig.Ignore)
-    q0 = np.array(robot.current_joint_state.position)
+    hw = FrankaHardware(shared_franky_sim.host)  # a fresh connection (its scheduling given back)
+    hw.configure()
+    q0 = hw.read().q
     time.sleep(0.2)
-    js = robot.current_joint_state  # stopped: at rest, and holding its pose
-    assert np.max(np.abs(js.velocity)) < 0.01 and np.max(np.abs(np.array(js.position) - q0)) < 1e-3
+    st = hw.read()  # stopped: at rest, and holding its pose
+    hw.cleanup()
+    assert np.max(np.abs(st.dq)) < 0.01 and np.max(np.abs(st.q - q0)) < 1e-3
 
 
 def test_a_server_that_dies_mid_run_is_named_in_one_line(tmp_path, franky_sim, capsys, monkeypatch):

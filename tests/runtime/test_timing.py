@@ -6,6 +6,7 @@ A fake clock makes every instant known, so each count below is worked out by han
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
 import pytest
@@ -139,3 +140,21 @@ def test_the_robot_clock_skips_releases_and_goes_on_when_the_robot_is_silent():
     # it saw the last fresh state (12 ms) 3.7 ms after it began to wait, then waited one more period of
     # the host's clock for another (in sleeps of at most the 2.7 ms left to the release) and went on
     assert 0.0037 + 0.005 < c.now - start <= 0.0037 + 0.005 + 0.0027
+
+
+def test_the_loop_threads_priority_is_given_back():
+    """RealtimeThread holds SCHED_FIFO where granted and restores the thread's own policy on release."""
+    from mrafsc.runtime.timing import RealtimeThread
+
+    own = (os.sched_getscheduler(0), os.sched_getparam(0))
+    rt = RealtimeThread(20)
+    granted = rt.acquire()
+    assert granted == rt.granted
+    if granted:  # root or CAP_SYS_NICE
+        assert os.sched_getscheduler(0) == os.SCHED_FIFO and os.sched_getparam(0).sched_priority == 20
+    rt.release()
+    assert (os.sched_getscheduler(0), os.sched_getparam(0)) == own and not rt.granted
+    off = RealtimeThread(0)
+    assert off.acquire() is False and (os.sched_getscheduler(0), os.sched_getparam(0)) == own
+    with pytest.raises(ValueError, match="priority"):
+        RealtimeThread(99)

@@ -72,6 +72,10 @@ class HardwareSettings:
     signal_timeout : float
         Time (s, > 0, default 0.05) without a command after which the FR3 stops by itself (franky's
         SimpleTorqueMotion watchdog).
+    thread_priority : int
+        SCHED_FIFO priority (0 to 98, default 50, ros2_control's controller manager's) of the
+        runtime's loop thread while the robot is in command mode, where the system grants it (root,
+        CAP_SYS_NICE or an rtprio limit); otherwise, and with 0, the thread keeps its scheduling.
     """
 
     kind: str
@@ -86,6 +90,7 @@ class HardwareSettings:
     velocity_limit: Any = None
     command_rate_limit: Any = None
     signal_timeout: float = 0.05
+    thread_priority: int = 50
 
     def __post_init__(self) -> None:
         o = _OWNER
@@ -124,6 +129,11 @@ class HardwareSettings:
             self,
             "signal_timeout",
             check_scalar(self.signal_timeout, "signal_timeout", owner=o, low=0.0, low_inclusive=False),
+        )
+        object.__setattr__(
+            self,
+            "thread_priority",
+            int(check_scalar(self.thread_priority, "thread_priority", owner=o, low=0, high=98, integer=True)),
         )
 
     def per_joint(self, name: str, n: int, default: Any) -> Any:

@@ -264,7 +264,9 @@ def deploy_scenario(
             f"{list(model_joints)!r}."
         )
     hw = make_hardware(settings) if hardware is None else hardware
-    manager = ControllerManager(hw, rate=rate, joints=joints, faults=sc.faults, seed=sim.seed)
+    manager = ControllerManager(
+        hw, rate=rate, joints=joints, faults=sc.faults, seed=sim.seed, thread_priority=settings.thread_priority
+    )
     with _stop_on_signals(manager), manager:  # a signal from here on asks for the safe stop
         start = manager.configure()
         kind = plant_command_kind(sc.plant)
@@ -305,6 +307,7 @@ def deploy_scenario(
         window = f"the whole run: it stopped before the transient of {sim.transient:g} s"
     result = _result(record, model, controller, reference, cfg, sc, source, hw, limits, hold)
     result.meta["deployed"]["metrics_window"] = window
+    result.meta["deployed"]["loop_thread_priority"] = manager.loop_priority
     metrics = _metrics(result, record, hw)
     out = Path(out)
     if record.n_cycles >= 2:
@@ -400,6 +403,7 @@ def _metrics(result: Any, rec: RunRecord, hw: Any) -> dict[str, Any]:
         stop=dep["stop"],
         stop_action=dep["stop_action"],
         metrics_window=dep["metrics_window"],
+        loop_thread_priority=dep["loop_thread_priority"],
     )
     if "derived_gains" in result.meta:
         m["derived_gains"] = result.meta["derived_gains"]

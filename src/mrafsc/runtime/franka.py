@@ -19,11 +19,22 @@ franky raises its exceptions in the thread that reads or writes after the robot'
 ended: a :class:`franky.TorqueSignalTimeoutException` (the watchdog), a
 :class:`franky.ControlException` (a reflex: a collision, a limit) or a network error; each is
 turned into a :class:`~mrafsc.runtime.hardware.HardwareFault` naming the robot.
+
+Scheduling: ``franky.Robot(...)`` puts the thread that constructs it under SCHED_FIFO at priority 99
+wherever the system allows it (root, CAP_SYS_NICE), even with ``RealtimeConfig.Ignore``. The
+controller's thread is Python: at that priority it starves everything else on the machine (a
+simulator on the same host, and every process it forks, which inherits the policy). :meth:`configure`
+therefore gives the calling thread back the policy it had. The thread franky starts for the robot's
+1 kHz cycle (at :meth:`activate`) is the one that needs the priority, as libfranka intends: it is
+started from the calling thread while that holds SCHED_FIFO 99 (where allowed), and so inherits it;
+the calling thread gets its own policy back at once. That thread sleeps on the network between
+cycles.
 """
 
 from __future__ import annotations
 
 import math
+import os
 import time
 from typing import Any
 
@@ -59,6 +70,34 @@ def _franky() -> Any:
     except ImportError as exc:  # pragma: no cover - franky-control is a dependency
         raise ImportError("The franka hardware needs franky-control: pip install franky-control") from exc
     return franky
+
+
+def _scheduling() -> tuple[int, Any] | None:
+    """The calling thread's scheduling policy and parameters (None where the system has no such call)."""
+    try:
+        return os.sched_getscheduler(0), os.sched_getparam(0)
+    except (AttributeError, OSError):  # pragma: no cover - not Linux
+        return None
+
+
+def _restore_scheduling(saved: tuple[int, Any] | None) -> None:
+    """Give the calling thread back the policy :func:`_scheduling` read (see the module docstring)."""
+    if saved is None:  # pragma: no cover - not Linux
+        return
+    try:
+        if (os.sched_getscheduler(0), os.sched_getparam(0)) != saved:
+            os.sched_setscheduler(0, saved[0], saved[1])
+    except OSError:  # pragma: no cover - lowering a policy needs no privilege; nothing else to do
+        pass
+
+
+def _raise_scheduling() -> bool:
+    """Put the calling thread under SCHED_FIFO 99 where the system allows it; whether it did."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(os.sched_get_priority_max(os.SCHED_FIFO)))
+    except (AttributeError, OSError):
+        return False
+    return True
 
 
 def _fault(exc: BaseException, name: str) -> HardwareFault:
@@ -111,12 +150,15 @@ class FrankaHardware:
 
     def configure(self) -> None:
         franky = _franky()
+        policy = _scheduling()
         try:
             self.robot = franky.Robot(self.host, realtime_config=franky.RealtimeConfig.Ignore)
         except Exception as exc:  # noqa: BLE001 - libfranka's connection errors, named
             raise HardwareFault(
                 f"cannot connect to {self.name}: {type(exc).__name__}: {' '.join(str(exc).split())}", "lost"
             ) from None
+        finally:
+            _restore_scheduling(policy)
         try:
             self.velocity_limit = np.array(self.robot.joint_velocity_limit.get(), dtype=float)
         except Exception:  # noqa: BLE001 - an older franky: no limits to read, none enforced
@@ -129,7 +171,12 @@ class FrankaHardware:
         self.motion = franky.SimpleTorqueMotion(signal_timeout=self.signal_timeout)
         try:
             before = self.robot.state.time.to_sec()
-            self.robot.move(self.motion, asynchronous=True)
+            policy = _scheduling()
+            _raise_scheduling()  # the control thread franky starts inherits it (see the module docstring)
+            try:
+                self.robot.move(self.motion, asynchronous=True)
+            finally:
+                _restore_scheduling(policy)
             deadline = time.monotonic() + 1.0
             while self.robot.state.time.to_sec() <= before:
                 if time.monotonic() > deadline:

@@ -44,7 +44,7 @@ from ..errors import InputError
 from .checks import check_hardware
 from .hardware import HardwareFault, HardwareState
 from .safety import SafetyEvent, SafetyLayer, SafetyLimits
-from .timing import CycleStats, RateTimer, RobotClockTimer, reduce_timer_slack
+from .timing import CycleStats, RateTimer, RealtimeThread, RobotClockTimer, reduce_timer_slack
 
 __all__ = ["ControllerManager", "RunRecord", "LIFECYCLE_STATES", "LifecycleError"]
 
@@ -179,6 +179,10 @@ class ControllerManager:
         Seed of the run's ``numpy.random.Generator`` (random faults).
     clock : callable, optional
         The monotonic clock (s), default ``time.perf_counter``.
+    thread_priority : int
+        SCHED_FIFO priority (0 to 98) the calling thread holds from :meth:`activate` to
+        :meth:`deactivate` where the system grants it (:class:`~mrafsc.runtime.timing.RealtimeThread`);
+        0 (default) leaves its scheduling alone.
     """
 
     def __init__(
@@ -190,8 +194,12 @@ class ControllerManager:
         faults: Sequence[Any] = (),
         seed: int = 0,
         clock: Callable[[], float] | None = None,
+        thread_priority: int = 0,
     ) -> None:
         self.hardware = hardware
+        self.realtime = RealtimeThread(thread_priority)
+        #: SCHED_FIFO priority the loop thread was granted at the last :meth:`activate` (0: none).
+        self.loop_priority = 0
         self.rate = check_scalar(rate, "rate", owner="ControllerManager", low=0.0, low_inclusive=False)
         self._joints = None if joints is None else tuple(joints)
         self.faults = tuple(faults)
@@ -320,7 +328,13 @@ class ControllerManager:
         self.hold, self.hold_reference = hold, hold_reference
         self.safety = SafetyLayer(safety)
         self._stop_request.clear()
-        self.hardware.activate()
+        # held until deactivate: from the motion's start to the safe stop
+        self.loop_priority = self.realtime.priority if self.realtime.acquire() else 0
+        try:
+            self.hardware.activate()
+        except BaseException:
+            self.realtime.release()
+            raise
         self.state = "active"
 
     def request_stop(self, reason: str = "interrupt") -> None:
@@ -335,6 +349,7 @@ class ControllerManager:
         try:
             return self.hardware.stop()
         finally:
+            self.realtime.release()
             self.state = "inactive"
 
     def cleanup(self) -> None:

@@ -26,6 +26,7 @@ from __future__ import annotations
 import ctypes
 import ctypes.util
 import math
+import os
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
@@ -35,7 +36,15 @@ import numpy as np
 
 from .._validation import check_scalar
 
-__all__ = ["LATENESS_EDGES", "CycleStats", "RateTimer", "RobotClockTimer", "reduce_timer_slack", "request_realtime"]
+__all__ = [
+    "LATENESS_EDGES",
+    "CycleStats",
+    "RateTimer",
+    "RobotClockTimer",
+    "reduce_timer_slack",
+    "request_realtime",
+    "RealtimeThread",
+]
 
 #: Edges of the lateness histogram, in periods (the last bin is "later than half a period").
 LATENESS_EDGES = (0.0, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5)
@@ -55,6 +64,54 @@ def reduce_timer_slack() -> bool:
         return int(libc.prctl(29, 1000, 0, 0, 0)) == 0  # PR_SET_TIMERSLACK, in ns
     except (OSError, AttributeError):  # pragma: no cover - not Linux
         return False
+
+
+class RealtimeThread:
+    """SCHED_FIFO at ``priority`` for the calling thread between :meth:`acquire` and :meth:`release`.
+
+    The loop thread of a deployment holds it while the robot is in command mode, as ros2_control's
+    controller manager does (its default priority is 50): on a loaded machine a loop of normal
+    priority misses periods, and a robot's watchdog (the FR3's 50 ms) stops the motion. Where the
+    system does not grant it (no root, CAP_SYS_NICE or rtprio limit) the thread keeps its policy.
+    :meth:`release` gives the thread back the policy it had, so nothing it starts afterwards (a forked
+    process inherits the policy) runs at that priority. ``priority`` 0 leaves the scheduling alone.
+
+    Parameters
+    ----------
+    priority : int
+        0 to 98.
+
+    Attributes
+    ----------
+    granted : bool
+        Whether the thread runs under the priority now.
+    """
+
+    def __init__(self, priority: int) -> None:
+        self.priority = int(check_scalar(priority, "priority", owner="RealtimeThread", low=0, high=98, integer=True))
+        self.granted = False
+        self._saved: tuple[int, Any] | None = None
+
+    def acquire(self) -> bool:
+        """Ask for the priority (once); whether it was granted."""
+        if self.priority == 0 or self.granted:
+            return self.granted
+        try:
+            self._saved = (os.sched_getscheduler(0), os.sched_getparam(0))
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(self.priority))
+        except (AttributeError, OSError):  # no privilege, or not Linux: the thread keeps its policy
+            return False
+        self.granted = True
+        return True
+
+    def release(self) -> None:
+        """Give the thread back its own policy (a no-op unless the priority was granted)."""
+        if self.granted and self._saved is not None:
+            try:
+                os.sched_setscheduler(0, self._saved[0], self._saved[1])
+            except OSError:  # pragma: no cover - lowering one's own policy needs no privilege
+                pass
+        self.granted = False
 
 
 def request_realtime(priority: int = 10) -> bool:
