@@ -222,3 +222,95 @@ class OracleMRAFSC:
         self.e_, self.s_, self.w_ = e, s, W
         self._advance(ref.q)
         return self.u_.copy()
+
+
+# ----------------------------------------------------------------------------- the baselines
+class OracleVelocity:
+    """Backward difference of sampled angles, optional first-order filter (the baselines' estimator).
+
+    qd_k = (q_k - q_{k-1}) / T, then, with ``tau_f > 0``, the exact discretization of
+    tau_f dv/dt + v = qd (pole exp(-T / tau_f)).
+    """
+
+    def __init__(self, n: int, dt: float, tau_f: float = 0.0) -> None:
+        self.dt = dt
+        self.alpha = 0.0 if tau_f == 0.0 else float(np.exp(-dt / tau_f))
+        self.q_prev = np.zeros(n)
+        self.v = np.zeros(n)
+        self.primed = False
+
+    def update(self, q: FloatArray) -> FloatArray:
+        if not self.primed:
+            self.q_prev = np.array(q, dtype=float)
+            self.primed = True
+        raw = (q - self.q_prev) / self.dt
+        self.q_prev = np.array(q, dtype=float)
+        self.v = self.alpha * self.v + (1.0 - self.alpha) * raw
+        return self.v
+
+
+class OracleBaseline:
+    """PD (optionally gravity-compensated), computed torque (friction feed-forward, integral) and
+    boundary-layer SMC in NumPy, with the sensor-fault rule of every mrafsc controller.
+
+    ``kind`` is "pd", "ct" or "smc"; ``params`` the controller's parameter object; ``model`` an
+    object with ``mass_matrix(q)``, ``bias(q, qd)`` and ``gravity(q)`` (or None); ``friction`` an
+    object with ``friction(qd)`` (or None).
+    """
+
+    def __init__(self, kind: str, params, dt: float, model=None, friction=None) -> None:
+        self.kind, self.p, self.dt, self.model, self.friction = kind, params, dt, model, friction
+        n = params.n_joints
+        self.vel = OracleVelocity(n, dt, params.velocity_filter)
+        self.gap = 1
+        self.u = np.zeros(n)
+        self.integral = np.zeros(n)
+        self.n_faults = 0
+
+    def _law(self, q, qd_hat, q_d, qd_d, qdd_d):
+        p = self.p
+        e = q_d - q
+        if self.kind == "pd":
+            u = p.kp * e + p.kd * (qd_d - qd_hat)
+            if self.model is not None:
+                u = u + self.model.gravity(q) / p.torque_constant
+            return u
+        if self.kind == "ct":
+            a = qdd_d + p.kd * (qd_d - qd_hat) + p.kp * e + p.ki * self.integral
+            tau = self.model.mass_matrix(q) @ a + self.model.bias(q, qd_hat)
+            if self.friction is not None:
+                tau = tau + self.friction.friction(qd_d)
+            elif p.friction_compensation:
+                tau = tau + p.viscous_friction * qd_d + p.coulomb_friction * np.clip(qd_d / p.friction_smoothing, -1, 1)
+            if np.all(np.isfinite(tau)):
+                v = tau / p.torque_constant
+                free = (np.abs(v) < p.voltage_limit) | (np.sign(v) != np.sign(e))
+                self.integral = self.integral + np.where(free, e, 0.0) * self.dt
+            return tau / p.torque_constant
+        de = qd_d - qd_hat
+        s = de + p.lam * e
+        u = p.k_s * np.clip(s / p.phi, -1.0, 1.0) + p.kd * s
+        if self.model is not None:
+            M = self.model.mass_matrix(q)
+            u = u + (M @ (qdd_d + p.lam * de) + self.model.bias(q, qd_hat)) / p.torque_constant
+        return u
+
+    def step(self, q, ref) -> FloatArray:
+        q_d, qd_d, qdd_d = ref
+        if not (np.all(np.isfinite(ref)) and np.all(np.isfinite(q))):
+            self.n_faults += 1
+            self.gap += 1
+            return self.u.copy()
+        est = self.vel
+        if self.gap > 1 and est.primed:
+            est.q_prev = est.q_prev + (q - est.q_prev) * (1.0 - 1.0 / self.gap)
+        self.gap = 1
+        qd_hat = np.array(est.update(q))
+        with np.errstate(all="ignore"):
+            u = self._law(q, qd_hat, q_d, qd_d, qdd_d)
+        if not np.all(np.isfinite(u)):
+            self.n_faults += 1
+            self.gap += 1
+            return self.u.copy()
+        self.u = np.clip(u, -self.p.voltage_limit, self.p.voltage_limit)
+        return self.u.copy()

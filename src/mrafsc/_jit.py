@@ -74,7 +74,9 @@ def _cache_dir_for(fn: Callable[..., Any]) -> str | None:
     return _DIRS[root]
 
 
-def kernel(fn: Callable[..., Any] | None = None, *, inline: bool = False, nrt: bool = False) -> Any:
+def kernel(
+    fn: Callable[..., Any] | None = None, *, inline: bool = False, nrt: bool = False, signature: Any = None
+) -> Any:
     """Compile ``fn`` with numba (``nopython``, ``nogil``, NumPy error model, no fast-math), cached.
 
     Parameters
@@ -85,6 +87,12 @@ def kernel(fn: Callable[..., Any] | None = None, *, inline: bool = False, nrt: b
         Keep numba's reference counting. Kernels that allocate nothing are compiled without it:
         with it every call between compiled functions pays atomic increments and decrements on
         each array argument.
+    signature : numba signature, optional
+        Compile for this signature only, now (or load it from the cache). A kernel that takes
+        another kernel as an argument needs one whose argument is a ``numba.types.FunctionType``:
+        then the loop is compiled once per signature and cached, whichever function it is given
+        (a plain dispatcher argument would make numba compile, and cache, the loop anew for every
+        function object, in every process).
     """
 
     def wrap(f: Callable[..., Any]) -> Any:
@@ -93,13 +101,14 @@ def kernel(fn: Callable[..., Any] | None = None, *, inline: bool = False, nrt: b
             opts["inline"] = "always"
         if not nrt:
             opts["_nrt"] = False
+        sig = () if signature is None else (signature,)
         where = _cache_dir_for(f)
         if where is None:
-            return numba.njit(cache=False, **opts)(f)
+            return numba.njit(*sig, cache=False, **opts)(f)
         old = numba.config.CACHE_DIR
         numba.config.CACHE_DIR = where  # read once, when the dispatcher sets up its cache
         try:
-            return numba.njit(cache=True, **opts)(f)
+            return numba.njit(*sig, cache=True, **opts)(f)
         finally:
             numba.config.CACHE_DIR = old
 

@@ -9,7 +9,7 @@ mrafsc and is reported as such (``--debug`` shows the traceback).
 
 from __future__ import annotations
 
-__all__ = ["InputError", "InputTypeError", "SafetyStop"]
+__all__ = ["InputError", "InputTypeError", "SafetyStop", "NoCompiledForm", "SimulationInterrupted"]
 
 
 class InputError(ValueError):
@@ -33,3 +33,18 @@ class SafetyStop(RuntimeError):
     def __init__(self, message: str, event: object = None) -> None:
         super().__init__(message)
         self.event = event
+
+
+class NoCompiledForm(Exception):
+    """Raised by ``compiled_form()`` of a component that has none in its present set-up; the message
+    says why (the simulator records it as the reason it ran the Python loop)."""
+
+
+class SimulationInterrupted(KeyboardInterrupt):
+    """A run interrupted (Ctrl-C) between two stretches of its loop; ``result`` holds what was
+    simulated until then (a :class:`~mrafsc.simulation.SimulationResult` with
+    ``meta["interrupted"] = True``), which the command line saves before it exits."""
+
+    def __init__(self, result: object) -> None:
+        super().__init__("the run was interrupted")
+        self.result = result

@@ -655,3 +655,48 @@ def test_arm_without_compiled_form_falls_back_to_pinocchio(tmp_path):
         np.testing.assert_allclose(
             arm.derivatives(0.0, x, v), arm.checked_derivatives(0.0, x, v), **ARM_TOL, err_msg=f"sample {k}"
         )
+
+
+# ------------------------------------------------------------------------ inverse dynamics (RNEA)
+@pytest.mark.parametrize("n", range(1, 8))
+def test_rnea_against_pinocchio(n, random_chain):
+    """M(q) qdd + b(q, qd) (armature included) against pin.rnea, and g(q) against
+    pin.computeGeneralizedGravity, on random chains (and the 7-joint chain of every axis kind)."""
+    if n == 7:
+        model = random_chain
+    else:
+        rng = np.random.default_rng(90 + n)
+        choices = [pin.JointModelRX, pin.JointModelRY, pin.JointModelRZ, None]
+        joints = [
+            choices[k]() if choices[k] is not None else _unaligned(rng.normal(size=3)) for k in rng.integers(4, size=n)
+        ]
+        model = _random_model(joints, 95 + n, gravity=[0.4, 0.2, -9.7])
+    data = model.createData()
+    chain = D.extract_chain(model)
+    work = np.full(D.work_shape(n), np.nan)
+    out = np.empty(n)
+    zero = np.zeros(n)
+    for k, (q, qd, qdd, _) in enumerate(_samples(n, 100 + n)):
+        D.rnea(chain, q, qd, qdd, out, work)
+        np.testing.assert_allclose(out, pin.rnea(model, data, q, qd, qdd), **TOL, err_msg=f"sample {k}")
+        M = pin.crba(model, data, q)
+        M = np.triu(M) + np.triu(M, 1).T
+        np.testing.assert_allclose(out, M @ qdd + pin.nle(model, data, q, qd), **TOL, err_msg=f"sample {k}")
+        D.rnea(chain, q, zero, zero, out, work)
+        np.testing.assert_allclose(out, pin.computeGeneralizedGravity(model, data, q), **TOL)
+
+
+def test_rnea_inverts_the_forward_dynamics(three_joint_models):
+    """rnea(q, qd, fd(q, qd, tau)) = tau on the PUMA 560 (with and without payload) and the other
+    three-joint chains: the two algorithms answer the same dynamics."""
+    for name, model in three_joint_models.items():
+        chain = D.extract_chain(model)
+        work = np.empty(D.work_shape(3))
+        qdd = np.empty(3)
+        tau2 = np.empty(3)
+        for q, qd, _, tau in _samples(3, 7):
+            D.forward_dynamics(chain, q, qd, tau, qdd, work)
+            D.rnea(chain, q, qd, qdd, tau2, work)
+            np.testing.assert_allclose(
+                tau2, tau, rtol=0, atol=1e-9 * max(1.0, float(np.max(np.abs(tau)))), err_msg=name
+            )

@@ -127,7 +127,17 @@ def test_auto_falls_back_naming_the_component_and_compiled_refuses() -> None:
     assert "faults" in faulty.run().meta["engine_reason"]
     sc = _scenario("case1", 0.5)
     pd = PD(PDParams(n_joints=3, kp=10.0, kd=1.0), dt=sc.simulation.dt)
-    assert "PD" in compiled_support(sc.plant, pd, sc.trajectory, sc.encoder, ())
+    assert compiled_support(sc.plant, pd, sc.trajectory, sc.encoder, ()) == ""  # the PD has a compiled form
+
+    class Gravity:
+        """A user's gravity model, written in Python: the compiled PD cannot call it."""
+
+        def gravity(self, q):
+            return np.zeros(3)
+
+    pd = PD(PDParams(n_joints=3, kp=10.0, kd=1.0, torque_constant=1.0), dt=sc.simulation.dt, gravity_model=Gravity())
+    why = compiled_support(sc.plant, pd, sc.trajectory, sc.encoder, ())
+    assert "PD" in why and "Gravity" in why
 
     class Ramp:
         """A user's trajectory, written in Python."""
@@ -181,3 +191,25 @@ def test_a_plant_that_steps_itself_runs_on_the_python_engine() -> None:
     res = simulate(Stepper(sc.plant, 5), sc.controller, sc.trajectory, sc.simulation)
     assert res.meta["engine"] == "python" and "Stepper" in res.meta["engine_reason"]
     assert float(np.max(np.abs(res.q - ref.q))) <= 1e-9
+
+
+@pytest.mark.parametrize(
+    "controller",
+    [
+        {"kind": "pd", "gravity_compensation": True},
+        {"kind": "computed_torque", "friction_feedforward": True, "ki": 200.0, "velocity_filter": 0.005},
+        {"kind": "smc"},
+    ],
+    ids=["pd_gravity", "computed_torque", "smc"],
+)
+def test_engines_agree_on_the_baselines(controller: dict) -> None:
+    """Bit for bit: both engines run the baseline's one compiled step (quantizing encoder on)."""
+    sc = _scenario("case1", 3.0, plant={"payload_mass": 2.0, "payload_attach_time": 1.0})
+    src = {k: v for k, v in sc.source.items() if k != "variants"}
+    sc = scenario_from_dict({**src, "controller": controller})
+    a, b = _both(sc)
+    assert a.meta["engine"] == "compiled"
+    _agree(a, b, tol=0.0)
+    for name, x in a.arrays().items():
+        np.testing.assert_array_equal(getattr(b, name), x, err_msg=name)
+    assert a.theta is None and b.theta is None and a.theta_final is None

@@ -6,7 +6,7 @@ Every controller follows :class:`~mrafsc.controllers.base.Controller` and passes
 
 from __future__ import annotations
 
-from .base import Controller, ReferenceSample, VelocityEstimator
+from .base import CompiledController, CompiledForm, Controller, ReferenceSample
 from .checks import check_controller
 from .computed_torque import ComputedTorque, ComputedTorqueParams, drive_torque_constant
 from .mrafsc import MRAFSC, MRAFSCParams
@@ -16,7 +16,8 @@ from .smc import SlidingModeController, SlidingModeParams
 __all__ = [
     "Controller",
     "ReferenceSample",
-    "VelocityEstimator",
+    "CompiledController",
+    "CompiledForm",
     "check_controller",
     "MRAFSC",
     "MRAFSCParams",

@@ -8,13 +8,18 @@ quantized joint angles and the desired trajectory. Velocities it needs it estima
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol, runtime_checkable
-
-import numpy as np
+from typing import Any, NamedTuple, Protocol, runtime_checkable
 
 from .._validation import FloatArray
+from ..errors import NoCompiledForm
 
-__all__ = ["ReferenceSample", "Controller", "VelocityEstimator"]
+__all__ = [
+    "ReferenceSample",
+    "Controller",
+    "CompiledForm",
+    "CompiledController",
+    "NoCompiledForm",
+]
 
 
 @dataclass(frozen=True, slots=True)
@@ -64,41 +69,32 @@ class Controller(Protocol):
         ...
 
 
-class VelocityEstimator:
-    """Joint velocity from sampled angles: backward difference, optional first-order filter.
+class CompiledForm(NamedTuple):
+    """What a controller hands the compiled closed loop: its step kernel, its constants, its state.
 
-    qd_k = (q_k - q_{k-1}) / T, then, if ``tau_f > 0``, the exact discretization of
-    tau_f dv/dt + v = qd (pole at exp(-T / tau_f)). The paper's PC differentiated encoder
-    counts; this is the same estimator.
-
-    Parameters
-    ----------
-    n : int
-        Number of joints.
-    dt : float
-        Sample period T (s).
-    tau_f : float
-        Filter time constant (s); 0 disables the filter.
+    The loop (:func:`mrafsc.simulation.kernels.closed_loop`) calls ``step(params, state, t, q, ref)``
+    once per control period, with ``t`` the time (s), ``q`` (n,) the measured angles (rad) and
+    ``ref`` (3, n) the desired angles, velocities and accelerations (rad, rad/s, rad/s^2); the step
+    leaves the command in ``state.u``. The step is a compiled function (a :func:`mrafsc._jit.kernel`)
+    that the controller's own ``step`` also calls, so both engines compute the same numbers.
+    ``docs/compiled-form.md`` shows a controller of one's own written this way.
     """
 
-    def __init__(self, n: int, dt: float, tau_f: float = 0.0) -> None:
-        self.n = n
-        self.dt = dt
-        self.alpha = 0.0 if tau_f == 0.0 else float(np.exp(-dt / tau_f))
-        self.q_prev = np.zeros(n)
-        self.v = np.zeros(n)
-        self.primed = False
+    step: Any
+    """Compiled ``step(params, state, t, q, ref) -> None``."""
+    params: Any
+    """A NamedTuple of numbers and float64 arrays: the controller's constants."""
+    state: Any
+    """A NamedTuple of arrays, updated in place (the controller ends in the run's state). The loop
+    reads and records ``u`` (n,) the command, ``q_m`` (n,) the reference-model output (rad),
+    ``s`` (n,) the sliding variables (rad/s, zeros where the law has none) and ``theta`` (n, m)
+    the adaptive consequents, joint-major (m = 0 for a law without)."""
 
-    def reset(self, q0: FloatArray | None = None) -> None:
-        self.q_prev = np.zeros(self.n) if q0 is None else np.array(q0, dtype=float)
-        self.v = np.zeros(self.n)
-        self.primed = q0 is not None
 
-    def update(self, q: FloatArray) -> FloatArray:
-        if not self.primed:
-            self.q_prev = np.array(q, dtype=float)
-            self.primed = True
-        raw = (q - self.q_prev) / self.dt
-        self.q_prev = np.array(q, dtype=float)
-        self.v = self.alpha * self.v + (1.0 - self.alpha) * raw
-        return self.v
+@runtime_checkable
+class CompiledController(Protocol):
+    """A :class:`Controller` with a compiled form, which the compiled engine runs."""
+
+    def compiled_form(self) -> CompiledForm:
+        """The step kernel, constants and live state (raises :class:`NoCompiledForm` with the reason)."""
+        ...

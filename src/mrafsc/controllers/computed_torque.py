@@ -23,15 +23,29 @@ desired velocity.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
+from .._jit import kernel
 from .._validation import FloatArray, check_scalar
-from .pd import _check_n_joints, _JointSpaceBaseline, _params_dict, _per_joint
+from ..plants.actuators import Drives, friction_into
+from ..plants.dynamics import rnea, rnea_inline
+from .pd import (
+    _check_n_joints,
+    _f64,
+    _JointSpaceBaseline,
+    _params_dict,
+    _per_joint,
+    baseline_begin,
+    baseline_end,
+    empty_chain,
+    model_chain,
+)
 
-__all__ = ["ComputedTorqueParams", "ComputedTorque", "drive_torque_constant"]
+__all__ = ["ComputedTorqueParams", "ComputedTorque", "drive_torque_constant", "CTKernelParams", "ct_step"]
 
 
 def drive_torque_constant(plant: Any) -> FloatArray:
@@ -74,9 +88,99 @@ def _check_model(model: Any, n: int, owner: str, name: str = "model") -> None:
 
 
 def _inverse_dynamics(model: Any, q: FloatArray, qd: FloatArray, a: FloatArray) -> FloatArray:
-    """M_hat(q) a + N_hat(q, qd) (N m)."""
+    """M_hat(q) a + N_hat(q, qd) (N m) of a model given as Python methods."""
     M = np.asarray(model.mass_matrix(q), dtype=float)
     return M @ a + np.asarray(model.bias(q, qd), dtype=float)
+
+
+#: Friction feed-forward of :class:`CTKernelParams`: none, the b, f_c model of the parameters,
+#: the drive kernel of a :class:`~mrafsc.plants.actuators.Drives`, a Python ``friction(qd)``.
+FRICTION_NONE, FRICTION_PARAMS, FRICTION_DRIVES, FRICTION_PYTHON = 0, 1, 2, 3
+
+
+class CTKernelParams(NamedTuple):
+    """The constants of a :class:`ComputedTorque` as :func:`ct_step` reads them."""
+
+    dt: float
+    alpha: float
+    """Pole of the velocity filter (0: none)."""
+    voltage_limit: FloatArray
+    kp: FloatArray
+    kd: FloatArray
+    ki: FloatArray
+    torque_constant: FloatArray
+    friction: int
+    """One of FRICTION_NONE, FRICTION_PARAMS, FRICTION_DRIVES, FRICTION_PYTHON."""
+    viscous: FloatArray
+    coulomb: FloatArray
+    smoothing: float
+    drive: FloatArray
+    """(7, n) drive constants of :func:`~mrafsc.plants.actuators.friction_into` (FRICTION_DRIVES)."""
+    model: Any
+    """:class:`~mrafsc.plants.dynamics.ChainData` of the nominal model (zeros for a Python model)."""
+
+
+@kernel(inline=True)
+def _ct_law(P, S, q, ref):  # pragma: no cover - compiled
+    """The commanded acceleration qdd_d + K_d (qd_d - qd_hat) + K_p e + K_i int e, into ``S.acc``."""
+    for i in range(q.shape[0]):
+        e = ref[0, i] - q[i]
+        S.acc[i] = ref[2, i] + P.kd[i] * (ref[1, i] - S.vel[i]) + P.kp[i] * e + P.ki[i] * S.integral[i]
+
+
+@kernel(inline=True)
+def _ct_finish(P, S, q, ref):  # pragma: no cover - compiled
+    """tau = model torque (``S.tau_m``) + friction feed-forward; the integral (frozen while the
+    command saturates in the error's direction); ``S.cmd`` = tau / k."""
+    n = q.shape[0]
+    finite = True
+    for i in range(n):
+        tau = S.tau_m[i]
+        if P.friction == 1:
+            qdd = ref[1, i] / P.smoothing
+            sat = -1.0 if qdd < -1.0 else (1.0 if qdd > 1.0 else qdd)
+            tau = tau + P.viscous[i] * ref[1, i] + P.coulomb[i] * sat
+        elif P.friction >= 2:
+            tau = tau + S.ff[i]
+        S.cmd[i] = tau
+        if not math.isfinite(tau):
+            finite = False
+    if finite:  # else the step is a fault and tau keeps its last value
+        for i in range(n):
+            tau = S.cmd[i]
+            S.tau[i] = tau
+            e = ref[0, i] - q[i]
+            v = tau / P.torque_constant[i]
+            free = abs(v) < P.voltage_limit[i] or np.sign(v) != np.sign(e)
+            S.integral[i] = S.integral[i] + (e if free else 0.0) * P.dt
+    for i in range(n):
+        S.cmd[i] = S.cmd[i] / P.torque_constant[i]
+
+
+@kernel
+def ct_law(P, S, q, ref):  # pragma: no cover - compiled
+    """:func:`_ct_law` as its own compiled function."""
+    _ct_law(P, S, q, ref)
+
+
+@kernel
+def ct_finish(P, S, q, ref):  # pragma: no cover - compiled
+    """:func:`_ct_finish` as its own compiled function."""
+    _ct_finish(P, S, q, ref)
+
+
+@kernel
+def ct_step(P, S, t, q, ref):  # pragma: no cover - compiled
+    """One computed-torque period in place on ``S`` (:class:`~mrafsc.controllers.base.CompiledForm`):
+    faults and velocity, the commanded acceleration, M(q) a + N(q, qd_hat) by the compiled RNEA of
+    the nominal chain, the friction feed-forward, the integral and the limit."""
+    if baseline_begin(P, S, q, ref):
+        _ct_law(P, S, q, ref)
+        rnea_inline(P.model, q, S.vel, S.acc, S.tau_m, S.work)
+        if P.friction == 2:
+            friction_into(ref[1], P.drive, S.ff)
+        _ct_finish(P, S, q, ref)
+        baseline_end(P, S, q, ref)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -187,7 +291,6 @@ class ComputedTorque(_JointSpaceBaseline):
 
     Attributes
     ----------
-    velocity_ : VelocityEstimator
     e_ : ndarray, shape (n,)
         q_d - q at the last step (rad).
     qd_hat_ : ndarray, shape (n,)
@@ -235,32 +338,60 @@ class ComputedTorque(_JointSpaceBaseline):
                 )
         self._vlim = p.voltage_limit
         self._tau_f = p.velocity_filter
+        chain = model_chain(self.model)
+        fm = self.friction_model
+        if fm is None:
+            kind = FRICTION_PARAMS if p.friction_compensation else FRICTION_NONE
+        elif isinstance(fm, Drives) and fm.n_joints == p.n_joints:
+            kind = FRICTION_DRIVES
+        else:
+            kind = FRICTION_PYTHON
+        self._python_model = chain is None or kind == FRICTION_PYTHON
+        self._kernel = ct_step
+        self._law, self._finish = ct_law, ct_finish
+        n = p.n_joints
+        self._P = CTKernelParams(
+            dt=float(self.dt),
+            alpha=self._alpha,
+            voltage_limit=_f64(p.voltage_limit),
+            kp=_f64(p.kp),
+            kd=_f64(p.kd),
+            ki=_f64(p.ki),
+            torque_constant=_f64(p.torque_constant),
+            friction=kind,
+            viscous=_f64(p.viscous_friction),
+            coulomb=_f64(p.coulomb_friction),
+            smoothing=float(p.friction_smoothing),
+            drive=_f64(fm._kernel_params) if kind == FRICTION_DRIVES else np.zeros((7, n)),
+            model=chain if chain is not None else empty_chain(n),
+        )
+        self._chain = chain
         self.reset()
 
-    def _reset_law(self) -> None:
-        self.tau_ = np.zeros(self.n_joints)
-        self.integral_ = np.zeros(self.n_joints)
+    def _model_names(self) -> str:
+        names = [f"model {type(self.model).__name__}"] if self._chain is None else []
+        if self._P.friction == FRICTION_PYTHON:
+            names.append(f"friction_model {type(self.friction_model).__name__}")
+        return ", ".join(names)
 
-    def _law(
-        self, t: float, q: FloatArray, qd_hat: FloatArray, q_d: FloatArray, qd_d: FloatArray, qdd_d: FloatArray
-    ) -> FloatArray:
-        p = self.params
-        e = q_d - q
-        a = qdd_d + p.kd * (qd_d - qd_hat) + p.kp * e + p.ki * self.integral_
-        tau = _inverse_dynamics(self.model, q, qd_hat, a)
-        if self.friction_model is not None:
-            tau = tau + np.asarray(self.friction_model.friction(qd_d), dtype=float)
-        elif p.friction_compensation:
-            coulomb = p.coulomb_friction * np.clip(qd_d / p.friction_smoothing, -1.0, 1.0)
-            tau = tau + p.viscous_friction * qd_d + coulomb
-        if np.all(np.isfinite(tau)):  # else the step is a fault and tau_ keeps its last value
-            self.tau_ = tau
-            # conditional integration: freeze the integral of a joint whose command saturates
-            # in the direction the error would push it further
-            v = tau / p.torque_constant
-            free = (np.abs(v) < self._vlim) | (np.sign(v) != np.sign(e))
-            self.integral_ = self.integral_ + np.where(free, e, 0.0) * self.dt
-        return tau / p.torque_constant
+    def _model_torque(self, q: FloatArray, ref: FloatArray) -> None:
+        S = self._S
+        if self._chain is None:
+            S.tau_m[:] = _inverse_dynamics(self.model, q, S.vel, S.acc)
+        else:
+            rnea(self._chain, q, S.vel, S.acc, S.tau_m, S.work)
+        if self._P.friction == FRICTION_DRIVES:
+            friction_into(ref[1], self._P.drive, S.ff)
+        elif self._P.friction == FRICTION_PYTHON:
+            S.ff[:] = np.asarray(self.friction_model.friction(ref[1]), dtype=float)
+
+    @property
+    def tau_(self) -> FloatArray:
+        return self._S.tau.copy()
+
+    @property
+    def integral_(self) -> FloatArray:
+        return self._S.integral.copy()
 
     def _extra_diagnostics(self) -> dict[str, FloatArray]:
         return {"tau": self.tau_}

@@ -53,9 +53,9 @@ from ..reference import (
     reference_initial_into,
     reference_output_into,
 )
-from .base import ReferenceSample
+from .base import CompiledForm, ReferenceSample
 
-__all__ = ["MRAFSCParams", "MRAFSC", "FORMS", "KernelParams", "KernelState", "mrafsc_step"]
+__all__ = ["MRAFSCParams", "MRAFSC", "FORMS", "KernelParams", "KernelState", "mrafsc_step", "mrafsc_form_step"]
 
 FORMS = ("mimo", "siso")
 _PER_JOINT = ("beta", "scale", "eta", "mu", "Phi", "theta_max", "output_gain", "voltage_limit")
@@ -358,6 +358,13 @@ def mrafsc_step(P, S, q, rq, rqd):  # pragma: no cover - compiled
     reference_advance(P.feedforward, P.Ad, P.Bd, P.a1, S.z, rq)
 
 
+@kernel
+def mrafsc_form_step(P, S, t, q, ref):  # pragma: no cover - compiled
+    """:func:`mrafsc_step` in the signature of :class:`~mrafsc.controllers.base.CompiledForm`
+    (``ref`` (3, n): desired q, qd, qdd; the MRAFSC reads q and qd)."""
+    mrafsc_step(P, S, q, ref[0], ref[1])
+
+
 @dataclass
 class MRAFSC:
     """Model-reference adaptive fuzzy sliding-mode controller (Chiou & Huang 2004).
@@ -490,6 +497,11 @@ class MRAFSC:
             S.theta[:] = self._check_theta0(theta0, "MRAFSC.reset").T
         elif self.theta0 is not None:
             S.theta[:] = self.theta0.T
+
+    def compiled_form(self) -> CompiledForm:
+        """The compiled step (:func:`mrafsc_form_step`), :attr:`kernel_params` and the live
+        :attr:`kernel_state` (:class:`~mrafsc.controllers.base.CompiledForm`)."""
+        return CompiledForm(step=mrafsc_form_step, params=self.kernel_params, state=self.kernel_state)
 
     def _check_theta0(self, theta0: Any, owner: str) -> FloatArray:
         n, m = self.n_joints, self.grid.n_rules

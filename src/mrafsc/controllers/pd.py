@@ -6,26 +6,38 @@ Every control period, for each joint j independently,
           \; [+ \hat g_j(q) / k_j],
 
 clipped to the drive's range. :math:`\hat{\dot q}` comes from the backward difference of the
-measured (quantized) angles (:class:`~mrafsc.controllers.base.VelocityEstimator`); the
+measured (quantized) angles (:func:`baseline_begin`); the
 bracketed gravity compensation is off unless a gravity model is given (the usual PD of an
 industrial servo loop knows nothing about gravity).
 
-This module also holds :class:`_JointSpaceBaseline`, the sampled-data plumbing the
-model-based baselines (:mod:`.computed_torque`, :mod:`.smc`) share with the PD: measurement
-checks, sensor-fault handling, velocity estimation and the voltage limit.
+This module also holds :class:`_JointSpaceBaseline` and its kernels (:func:`baseline_begin`,
+:func:`baseline_end`, :class:`BaselineState`), the sampled-data plumbing the model-based
+baselines (:mod:`.computed_torque`, :mod:`.smc`) share with the PD: measurement checks,
+sensor-fault handling, velocity estimation and the voltage limit. Each law is written once, as
+compiled kernels: :func:`pd_step` is what both ``PD.step`` and the compiled closed loop run
+(:class:`~mrafsc.controllers.base.CompiledForm`); a gravity model given as Python methods is
+evaluated between the step's phases (``pd_law``, ``pd_finish``).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
+from .._jit import kernel
 from .._validation import FloatArray, as_vector, check_scalar
-from .base import ReferenceSample, VelocityEstimator
+from ..plants.dynamics import rnea_inline, work_shape
+from .base import CompiledForm, NoCompiledForm, ReferenceSample
 
-__all__ = ["PDParams", "PD"]
+__all__ = ["PDParams", "PD", "PDKernelParams", "pd_step", "BaselineState"]
+
+
+def _f64(a: Any) -> FloatArray:
+    """A writable C-contiguous float64 copy (the arrays a kernel's constants hold)."""
+    return np.ascontiguousarray(np.array(a, dtype=np.float64, copy=True))
 
 
 def _params_dict(params: Any) -> dict[str, Any]:
@@ -42,12 +54,151 @@ def _per_joint(value: Any, name: str, n: int, owner: str, *, strict: bool = True
     return as_vector(value, name, n, owner=owner, broadcast=True, low=0.0, low_inclusive=not strict)
 
 
+class BaselineState(NamedTuple):
+    """The state of a baseline controller (PD, computed torque, SMC), updated in place by its step kernel.
+
+    The loop and the Python class read ``u``, ``q_m``, ``s`` and ``theta`` (:class:`CompiledForm`);
+    the rest is the velocity estimator, the law's own state and scratch. Length-1 integer arrays
+    hold the counters so that the kernel can update them.
+    """
+
+    u: FloatArray
+    """(n,) last command (V)."""
+    q_m: FloatArray
+    """(n,) the desired angle of the last step (rad): a baseline has no reference model."""
+    s: FloatArray
+    """(n,) sliding variables (rad/s) of the SMC, zeros for the others."""
+    theta: FloatArray
+    """(n, 0): no adaptive consequents."""
+    e: FloatArray
+    """(n,) q_d - q of the last step (rad)."""
+    qd_hat: FloatArray
+    """(n,) estimated velocity of the last step (rad/s)."""
+    tau: FloatArray
+    """(n,) commanded torque before the voltage limit (N m; computed torque)."""
+    integral: FloatArray
+    """(n,) integral of e (rad s; computed torque with ki > 0)."""
+    q_prev: FloatArray
+    """(n,) the velocity estimator's previous sample (rad)."""
+    v: FloatArray
+    """(n,) the velocity estimator's filtered output (rad/s)."""
+    primed: np.ndarray
+    gap: np.ndarray
+    """Control periods since the last finite measurement (the difference spans them)."""
+    n_faults: np.ndarray
+    vel: FloatArray
+    """(n,) scratch: this step's velocity estimate."""
+    cmd: FloatArray
+    """(n,) scratch: this step's command before the limit."""
+    acc: FloatArray
+    """(n,) scratch: the acceleration handed to the model (rad/s^2)."""
+    tau_m: FloatArray
+    """(n,) scratch: the model's torque M(q) acc + N(q, qd_hat), or g(q) (N m)."""
+    ff: FloatArray
+    """(n,) scratch: the friction feed-forward (N m)."""
+    zero: FloatArray
+    """(n,) zeros (the model's velocity and acceleration for g(q))."""
+    work: FloatArray
+    """``work_shape(n)``: the model's scratch."""
+
+
+def new_baseline_state(n: int) -> BaselineState:
+    """A reset :class:`BaselineState` for n joints."""
+    z = np.zeros
+    return BaselineState(
+        u=z(n),
+        q_m=z(n),
+        s=z(n),
+        theta=z((n, 0)),
+        e=z(n),
+        qd_hat=z(n),
+        tau=z(n),
+        integral=z(n),
+        q_prev=z(n),
+        v=z(n),
+        primed=z(1, np.int64),
+        gap=np.ones(1, np.int64),
+        n_faults=z(1, np.int64),
+        vel=z(n),
+        cmd=z(n),
+        acc=z(n),
+        tau_m=z(n),
+        ff=z(n),
+        zero=z(n),
+        work=z(work_shape(n)),
+    )
+
+
+@kernel(inline=True)
+def _fault(S):  # pragma: no cover - compiled
+    S.n_faults[0] += 1
+    S.gap[0] += 1
+
+
+@kernel(inline=True)
+def baseline_begin(P, S, q, ref):  # pragma: no cover - compiled
+    """Fault checks and the velocity estimate of a baseline step; False: a fault, the command is held.
+
+    A non-finite reference or measurement counts a fault. Otherwise the velocity is the backward
+    difference of the measured angles over one period, filtered by tau_f dv/dt + v = qd (pole
+    ``P.alpha`` = exp(-T / tau_f), 0 without a filter); after a gap of g periods the previous sample
+    is moved onto the straight line between the two finite samples, so that the difference is the
+    mean velocity over the gap. It is left in ``S.vel``.
+    """
+    n = q.shape[0]
+    for i in range(n):
+        if not (math.isfinite(ref[0, i]) and math.isfinite(ref[1, i]) and math.isfinite(ref[2, i])):
+            _fault(S)
+            return False
+    for i in range(n):
+        S.q_m[i] = ref[0, i]
+    for i in range(n):
+        if not math.isfinite(q[i]):
+            _fault(S)
+            return False
+    g = S.gap[0]
+    if g > 1 and S.primed[0] != 0:
+        for i in range(n):
+            S.q_prev[i] = S.q_prev[i] + (q[i] - S.q_prev[i]) * (1.0 - 1.0 / g)
+    S.gap[0] = 1
+    if S.primed[0] == 0:
+        for i in range(n):
+            S.q_prev[i] = q[i]
+        S.primed[0] = 1
+    for i in range(n):
+        raw = (q[i] - S.q_prev[i]) / P.dt
+        S.q_prev[i] = q[i]
+        S.v[i] = P.alpha * S.v[i] + (1.0 - P.alpha) * raw
+        S.vel[i] = S.v[i]
+    return True
+
+
+@kernel(inline=True)
+def baseline_end(P, S, q, ref):  # pragma: no cover - compiled
+    """The command of a baseline step: ``S.cmd`` limited to +-``P.voltage_limit``; a non-finite
+    command (a model evaluated at absurd angles) is a fault and the last one is held."""
+    n = q.shape[0]
+    for i in range(n):
+        if not math.isfinite(S.cmd[i]):
+            _fault(S)
+            return
+    for i in range(n):
+        v = S.cmd[i]
+        vl = P.voltage_limit[i]
+        S.u[i] = -vl if v < -vl else (vl if v > vl else v)
+        S.e[i] = ref[0, i] - q[i]
+        S.qd_hat[i] = S.vel[i]
+
+
 class _JointSpaceBaseline:
     """Sampled-data plumbing shared by the baselines (not part of the public API).
 
-    A subclass sets ``n_joints``, ``dt``, ``_owner``, ``_vlim`` (V, shape (n,)) and
-    ``_tau_f`` (velocity filter time constant, s), calls :meth:`reset`, and implements
-    :meth:`_law`, the unclipped command in volts.
+    A subclass sets ``n_joints``, ``dt``, ``_owner``, ``_vlim`` (V, shape (n,)), ``_tau_f``
+    (velocity filter time constant, s), ``_kernel`` (its compiled step), ``_P`` (its constants,
+    built by ``_kernel_params``) and ``_python_model`` (a model given as Python methods, which the
+    compiled step cannot call: then :meth:`step` runs the step's phases around it), calls
+    :meth:`reset`, and implements ``_law``/``_finish`` (the law's compiled phases) and
+    ``_model_torque`` (the Python model's torque into ``S.tau_m``).
 
     Sensor faults: a measurement with any non-finite entry never reaches the law or the
     velocity estimator; the last command is held and ``n_faults_`` counts the step. When
@@ -62,11 +213,18 @@ class _JointSpaceBaseline:
     _owner: str
     _vlim: FloatArray
     _tau_f: float
+    _kernel: Any
+    _P: Any
+    _python_model: bool = False
 
     @property
     def voltage_limit(self) -> FloatArray:
         """Largest command |V| per joint (V), shape (n,)."""
         return self._vlim
+
+    @property
+    def _alpha(self) -> float:
+        return 0.0 if self._tau_f == 0.0 else float(np.exp(-self.dt / self._tau_f))
 
     def reset(self, *, seed: int | None = None, q0: FloatArray | None = None) -> None:
         """Forget the velocity estimate and the last command.
@@ -82,55 +240,54 @@ class _JointSpaceBaseline:
         """
         n = self.n_joints
         q0v = None if q0 is None else as_vector(q0, "q0", n, owner=f"{self._owner}.reset")
-        self.velocity_ = VelocityEstimator(n, self.dt, self._tau_f)
-        self.velocity_.reset(q0v)
-        self._gap = 1
-        self.q_m_ = np.zeros(n) if q0v is None else np.array(q0v)
-        self.e_ = np.zeros(n)
-        self.qd_hat_ = np.zeros(n)
-        self.u_ = np.zeros(n)
-        self.n_faults_ = 0
-        self._reset_law()
+        if getattr(self, "_S", None) is None:
+            self._S = new_baseline_state(n)
+        S = self._S
+        for a in S:
+            a[...] = 0
+        S.gap[0] = 1
+        if q0v is not None:
+            S.q_prev[:] = q0v
+            S.q_m[:] = q0v
+            S.primed[0] = 1
 
-    def _reset_law(self) -> None:
-        """Hook for subclasses with extra state."""
+    def compiled_form(self) -> CompiledForm:
+        """The compiled step, its constants and the live state (:class:`CompiledForm`).
 
-    def _check_inputs(self, q_measured: Any, reference: ReferenceSample) -> tuple[FloatArray, ...]:
+        Raises
+        ------
+        NoCompiledForm
+            If the model (or the friction model) is given as Python methods.
+        """
+        if self._python_model:
+            raise NoCompiledForm(
+                f"the {self._owner}'s model ({self._model_names()}) is given as Python methods, with no compiled chain"
+            )
+        return CompiledForm(step=self._kernel, params=self._P, state=self._S)
+
+    def _model_names(self) -> str:
+        return ""
+
+    def _check_inputs(self, q_measured: Any, reference: ReferenceSample) -> tuple[FloatArray, FloatArray]:
         n = self.n_joints
         q = np.asarray(q_measured, dtype=np.float64)
         if q.shape != (n,):
             raise ValueError(
                 f"The 'q_measured' parameter of {self._owner}.step must have shape ({n},). Got shape {q.shape} instead."
             )
-        out = [q]
-        for name in ("q", "qd", "qdd"):
+        ref = np.empty((3, n))
+        for row, name in enumerate(("q", "qd", "qdd")):
             r = np.asarray(getattr(reference, name), dtype=np.float64)
             if r.shape != (n,):
                 raise ValueError(
                     f"The 'reference' parameter of {self._owner}.step must have {name} of shape ({n},). "
                     f"Got shape {r.shape} instead."
                 )
-            out.append(r)
-        return tuple(out)
+            ref[row] = r
+        return np.ascontiguousarray(q), ref
 
-    def _velocity(self, q: FloatArray) -> FloatArray:
-        est = self.velocity_
-        if self._gap > 1 and est.primed:
-            # Pretend the previous sample was one period ago on the straight line between
-            # the two finite samples: the difference then is the mean velocity over the gap.
-            est.q_prev = est.q_prev + (q - est.q_prev) * (1.0 - 1.0 / self._gap)
-        self._gap = 1
-        return np.array(est.update(q))
-
-    def _law(
-        self, t: float, q: FloatArray, qd_hat: FloatArray, q_d: FloatArray, qd_d: FloatArray, qdd_d: FloatArray
-    ) -> FloatArray:
+    def _model_torque(self, q: FloatArray, ref: FloatArray) -> None:
         raise NotImplementedError
-
-    def _fault(self) -> FloatArray:
-        self.n_faults_ += 1
-        self._gap += 1
-        return self.u_.copy()
 
     def step(self, t: float, q_measured: FloatArray, reference: ReferenceSample) -> FloatArray:
         """One control period: measured angles (rad) and reference in, drive voltages (V) out.
@@ -155,23 +312,43 @@ class _JointSpaceBaseline:
         ------
         ValueError
             If ``q_measured`` or the reference has the wrong shape.
+
+        Notes
+        -----
+        One call of the compiled step (the one the compiled engine runs); a model given as Python
+        methods is evaluated between the step's compiled phases.
         """
-        q, q_d, qd_d, qdd_d = self._check_inputs(q_measured, reference)
-        if not (np.all(np.isfinite(q_d)) and np.all(np.isfinite(qd_d)) and np.all(np.isfinite(qdd_d))):
-            return self._fault()  # a non-finite reference: the same rule as the MRAFSC's
-        self.q_m_ = q_d.copy()
-        if not np.all(np.isfinite(q)):
-            return self._fault()
-        qd_hat = self._velocity(q)
-        with np.errstate(all="ignore"):
-            u = np.asarray(self._law(t, q, qd_hat, q_d, qd_d, qdd_d), dtype=np.float64)
-        if not np.all(np.isfinite(u)):
-            return self._fault()
-        u = np.clip(u, -self._vlim, self._vlim)
-        self.e_ = q_d - q
-        self.qd_hat_ = qd_hat
-        self.u_ = u
-        return u.copy()
+        q, ref = self._check_inputs(q_measured, reference)
+        P, S = self._P, self._S
+        if not self._python_model:
+            self._kernel(P, S, float(t), q, ref)
+        elif baseline_phase_begin(P, S, q, ref):
+            self._law(P, S, q, ref)
+            with np.errstate(all="ignore"):
+                self._model_torque(q, ref)
+            self._finish(P, S, q, ref)
+            baseline_phase_end(P, S, q, ref)
+        return S.u.copy()
+
+    @property
+    def q_m_(self) -> FloatArray:
+        return self._S.q_m.copy()
+
+    @property
+    def e_(self) -> FloatArray:
+        return self._S.e.copy()
+
+    @property
+    def qd_hat_(self) -> FloatArray:
+        return self._S.qd_hat.copy()
+
+    @property
+    def u_(self) -> FloatArray:
+        return self._S.u.copy()
+
+    @property
+    def n_faults_(self) -> int:
+        return int(self._S.n_faults[0])
 
     def _extra_diagnostics(self) -> dict[str, FloatArray]:
         return {}
@@ -179,9 +356,57 @@ class _JointSpaceBaseline:
     def diagnostics(self) -> dict[str, FloatArray]:
         """Signals of the last step: ``q_m`` (= q_d, rad), ``e`` = q_d - q (rad),
         ``qd_hat`` (estimated velocity, rad/s), ``u`` (V), and the law's own signals."""
-        out = {"q_m": self.q_m_.copy(), "e": self.e_.copy(), "qd_hat": self.qd_hat_.copy(), "u": self.u_.copy()}
+        out = {"q_m": self.q_m_, "e": self.e_, "qd_hat": self.qd_hat_, "u": self.u_}
         out.update({k: np.array(v) for k, v in self._extra_diagnostics().items()})
         return out
+
+
+@kernel
+def baseline_phase_begin(P, S, q, ref):  # pragma: no cover - compiled
+    """:func:`baseline_begin` as its own compiled function (the phases around a Python model)."""
+    return baseline_begin(P, S, q, ref)
+
+
+@kernel
+def baseline_phase_end(P, S, q, ref):  # pragma: no cover - compiled
+    """:func:`baseline_end` as its own compiled function."""
+    baseline_end(P, S, q, ref)
+
+
+def model_chain(model: Any) -> Any:
+    """The compiled chain of a nominal model (:class:`~mrafsc.plants.dynamics.ChainData`), None if it
+    has none: an arm with a compiled form gives its chain with the payload (what its
+    ``mass_matrix(q)``, ``bias`` and ``gravity`` answer without a time), a
+    :class:`~mrafsc.plants.rigid_body.URDFRigidBody` its serial revolute chain."""
+    from ..plants.dynamics import extract_chain
+    from ..plants.rigid_body import URDFRigidBody
+
+    chain = getattr(model, "compiled_chain", None)
+    if callable(chain):
+        return chain()
+    if isinstance(model, URDFRigidBody):
+        try:
+            return extract_chain(model.model)
+        except ValueError:
+            return None
+    return None
+
+
+def empty_chain(n: int) -> Any:
+    """A placeholder chain of n joints (zeros) for a law compiled without a model."""
+    from ..plants.dynamics import ChainData
+
+    z = np.zeros
+    return ChainData(
+        R=z((n, 3, 3)),
+        p=z((n, 3)),
+        axis=z((n, 3)),
+        mass=z(n),
+        com=z((n, 3)),
+        inertia=z((n, 3, 3)),
+        armature=z(n),
+        gravity=z(3),
+    )
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -304,6 +529,62 @@ class PDParams:
         return _params_dict(self)
 
 
+class PDKernelParams(NamedTuple):
+    """The constants of a :class:`PD` as :func:`pd_step` reads them."""
+
+    dt: float
+    alpha: float
+    """Pole of the velocity filter, exp(-T / tau_f) (0: none)."""
+    voltage_limit: FloatArray
+    kp: FloatArray
+    kd: FloatArray
+    gravity: bool
+    """Feed g(q) / k forward."""
+    torque_constant: FloatArray
+    """(n,) k (N m/V); ones without gravity compensation."""
+    model: Any
+    """:class:`~mrafsc.plants.dynamics.ChainData` of the gravity model (zeros without one)."""
+
+
+@kernel(inline=True)
+def _pd_law(P, S, q, ref):  # pragma: no cover - compiled
+    """V = K_p (q_d - q) + K_d (qd_d - qd_hat), into ``S.cmd``."""
+    for i in range(q.shape[0]):
+        S.cmd[i] = P.kp[i] * (ref[0, i] - q[i]) + P.kd[i] * (ref[1, i] - S.vel[i])
+
+
+@kernel(inline=True)
+def _pd_finish(P, S, q, ref):  # pragma: no cover - compiled
+    """+ g(q) / k (the model's torque in ``S.tau_m``), with gravity compensation."""
+    if P.gravity:
+        for i in range(q.shape[0]):
+            S.cmd[i] = S.cmd[i] + S.tau_m[i] / P.torque_constant[i]
+
+
+@kernel
+def pd_law(P, S, q, ref):  # pragma: no cover - compiled
+    """:func:`_pd_law` as its own compiled function."""
+    _pd_law(P, S, q, ref)
+
+
+@kernel
+def pd_finish(P, S, q, ref):  # pragma: no cover - compiled
+    """:func:`_pd_finish` as its own compiled function."""
+    _pd_finish(P, S, q, ref)
+
+
+@kernel
+def pd_step(P, S, t, q, ref):  # pragma: no cover - compiled
+    """One PD period in place on ``S`` (:class:`CompiledForm`): faults and velocity, the law,
+    g(q) by the compiled RNEA of the model's chain, the limit."""
+    if baseline_begin(P, S, q, ref):
+        _pd_law(P, S, q, ref)
+        if P.gravity:
+            rnea_inline(P.model, q, S.zero, S.zero, S.tau_m, S.work)
+        _pd_finish(P, S, q, ref)
+        baseline_end(P, S, q, ref)
+
+
 @dataclass
 class PD(_JointSpaceBaseline):
     r"""Independent-joint PD controller on measured angles, optionally gravity-compensated.
@@ -322,8 +603,6 @@ class PD(_JointSpaceBaseline):
 
     Attributes
     ----------
-    velocity_ : VelocityEstimator
-        The velocity estimator (backward difference, optional filter).
     e_ : ndarray, shape (n,)
         q_d - q at the last step (rad).
     qd_hat_ : ndarray, shape (n,)
@@ -358,6 +637,7 @@ class PD(_JointSpaceBaseline):
         self.n_joints = p.n_joints
         self._vlim = p.voltage_limit
         self._tau_f = p.velocity_filter
+        chain = None
         if self.gravity_model is not None:
             if not callable(getattr(self.gravity_model, "gravity", None)):
                 raise TypeError(
@@ -375,13 +655,25 @@ class PD(_JointSpaceBaseline):
                     "The 'gravity_model' parameter of PD must return gravity torques of shape "
                     f"({p.n_joints},). Got shape {g0.shape} instead."
                 )
+            chain = model_chain(self.gravity_model)
+            self._python_model = chain is None
+        f64 = _f64
+        self._kernel = pd_step
+        self._law, self._finish = pd_law, pd_finish
+        self._P = PDKernelParams(
+            dt=float(self.dt),
+            alpha=self._alpha,
+            voltage_limit=f64(p.voltage_limit),
+            kp=f64(p.kp),
+            kd=f64(p.kd),
+            gravity=self.gravity_model is not None,
+            torque_constant=f64(p.torque_constant) if p.torque_constant is not None else np.ones(p.n_joints),
+            model=chain if chain is not None else empty_chain(p.n_joints),
+        )
         self.reset()
 
-    def _law(
-        self, t: float, q: FloatArray, qd_hat: FloatArray, q_d: FloatArray, qd_d: FloatArray, qdd_d: FloatArray
-    ) -> FloatArray:
-        p = self.params
-        u = p.kp * (q_d - q) + p.kd * (qd_d - qd_hat)
-        if self.gravity_model is not None:
-            u = u + np.asarray(self.gravity_model.gravity(q), dtype=float) / p.torque_constant
-        return u
+    def _model_names(self) -> str:
+        return f"gravity_model {type(self.gravity_model).__name__}"
+
+    def _model_torque(self, q: FloatArray, ref: FloatArray) -> None:
+        self._S.tau_m[:] = np.asarray(self.gravity_model.gravity(q), dtype=float)

@@ -20,16 +20,102 @@ acceleration), which makes :math:`K_s` large; ``kd`` adds a PD-like term :math:`
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
+from .._jit import kernel
 from .._validation import FloatArray, check_scalar
+from ..plants.dynamics import rnea, rnea_inline
 from .computed_torque import _check_model, _inverse_dynamics
-from .pd import _check_n_joints, _JointSpaceBaseline, _params_dict, _per_joint
+from .pd import (
+    _check_n_joints,
+    _f64,
+    _JointSpaceBaseline,
+    _params_dict,
+    _per_joint,
+    baseline_begin,
+    baseline_end,
+    empty_chain,
+    model_chain,
+)
 
-__all__ = ["SlidingModeParams", "SlidingModeController"]
+__all__ = ["SlidingModeParams", "SlidingModeController", "SMCKernelParams", "smc_step"]
+
+
+class SMCKernelParams(NamedTuple):
+    """The constants of a :class:`SlidingModeController` as :func:`smc_step` reads them."""
+
+    dt: float
+    alpha: float
+    """Pole of the velocity filter (0: none)."""
+    voltage_limit: FloatArray
+    lam: FloatArray
+    k_s: FloatArray
+    phi: FloatArray
+    kd: FloatArray
+    use_model: bool
+    torque_constant: FloatArray
+    """(n,) k (N m/V); ones without a model."""
+    model: Any
+    """:class:`~mrafsc.plants.dynamics.ChainData` of the nominal model (zeros without one)."""
+
+
+@kernel(inline=True)
+def _smc_law(P, S, q, ref):  # pragma: no cover - compiled
+    """s = de + lambda e, V = K_s sat(s / phi) + k_d s into ``S.cmd``; the equivalent control's
+    acceleration qdd_d + lambda de into ``S.acc``; s into ``S.tau`` (scratch until it is kept)."""
+    for i in range(q.shape[0]):
+        e = ref[0, i] - q[i]
+        de = ref[1, i] - S.vel[i]
+        s = de + P.lam[i] * e
+        r = s / P.phi[i]
+        sat = -1.0 if r < -1.0 else (1.0 if r > 1.0 else r)
+        S.cmd[i] = P.k_s[i] * sat + P.kd[i] * s
+        S.acc[i] = ref[2, i] + P.lam[i] * de
+        S.tau[i] = s
+
+
+@kernel(inline=True)
+def _smc_finish(P, S, q, ref):  # pragma: no cover - compiled
+    """+ tau_eq / k with a model (``S.tau_m``); s is kept when the command is finite."""
+    n = q.shape[0]
+    finite = True
+    for i in range(n):
+        if P.use_model:
+            S.cmd[i] = S.cmd[i] + S.tau_m[i] / P.torque_constant[i]
+        if not math.isfinite(S.cmd[i]):
+            finite = False
+    if finite:  # else the step is a fault and s keeps its last value
+        for i in range(n):
+            S.s[i] = S.tau[i]
+
+
+@kernel
+def smc_law(P, S, q, ref):  # pragma: no cover - compiled
+    """:func:`_smc_law` as its own compiled function."""
+    _smc_law(P, S, q, ref)
+
+
+@kernel
+def smc_finish(P, S, q, ref):  # pragma: no cover - compiled
+    """:func:`_smc_finish` as its own compiled function."""
+    _smc_finish(P, S, q, ref)
+
+
+@kernel
+def smc_step(P, S, t, q, ref):  # pragma: no cover - compiled
+    """One SMC period in place on ``S`` (:class:`~mrafsc.controllers.base.CompiledForm`): faults and
+    velocity, the switching law, the equivalent control by the compiled RNEA of the nominal chain,
+    the limit."""
+    if baseline_begin(P, S, q, ref):
+        _smc_law(P, S, q, ref)
+        if P.use_model:
+            rnea_inline(P.model, q, S.vel, S.acc, S.tau_m, S.work)
+        _smc_finish(P, S, q, ref)
+        baseline_end(P, S, q, ref)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -114,7 +200,6 @@ class SlidingModeController(_JointSpaceBaseline):
 
     Attributes
     ----------
-    velocity_ : VelocityEstimator
     s_ : ndarray, shape (n,)
         Sliding variables of the last step (rad/s).
     e_ : ndarray, shape (n,)
@@ -149,6 +234,24 @@ class SlidingModeController(_JointSpaceBaseline):
                 )
         self._vlim = p.voltage_limit
         self._tau_f = p.velocity_filter
+        n = p.n_joints
+        chain = model_chain(self.model) if self.model is not None else None
+        self._chain = chain
+        self._python_model = self.model is not None and chain is None
+        self._kernel = smc_step
+        self._law, self._finish = smc_law, smc_finish
+        self._P = SMCKernelParams(
+            dt=float(self.dt),
+            alpha=self._alpha,
+            voltage_limit=_f64(p.voltage_limit),
+            lam=_f64(p.lam),
+            k_s=_f64(p.k_s),
+            phi=_f64(p.phi),
+            kd=_f64(p.kd),
+            use_model=self.model is not None,
+            torque_constant=_f64(p.torque_constant) if p.torque_constant is not None else np.ones(n),
+            model=chain if chain is not None else empty_chain(n),
+        )
         self.reset()
 
     @property
@@ -157,22 +260,19 @@ class SlidingModeController(_JointSpaceBaseline):
         bound on |e| once s stays inside the boundary layer (continuous time)."""
         return self.params.phi / self.params.lam
 
-    def _reset_law(self) -> None:
-        self.s_ = np.zeros(self.n_joints)
+    def _model_names(self) -> str:
+        return f"model {type(self.model).__name__}"
 
-    def _law(
-        self, t: float, q: FloatArray, qd_hat: FloatArray, q_d: FloatArray, qd_d: FloatArray, qdd_d: FloatArray
-    ) -> FloatArray:
-        p = self.params
-        e = q_d - q
-        de = qd_d - qd_hat
-        s = de + p.lam * e
-        u = p.k_s * np.clip(s / p.phi, -1.0, 1.0) + p.kd * s
-        if self.model is not None:
-            u = u + _inverse_dynamics(self.model, q, qd_hat, qdd_d + p.lam * de) / p.torque_constant
-        if np.all(np.isfinite(u)):  # else the step is a fault and s_ keeps its last value
-            self.s_ = s
-        return u
+    def _model_torque(self, q: FloatArray, ref: FloatArray) -> None:
+        S = self._S
+        if self._chain is None:
+            S.tau_m[:] = _inverse_dynamics(self.model, q, S.vel, S.acc)
+        else:
+            rnea(self._chain, q, S.vel, S.acc, S.tau_m, S.work)
+
+    @property
+    def s_(self) -> FloatArray:
+        return self._S.s.copy()
 
     def _extra_diagnostics(self) -> dict[str, FloatArray]:
         return {"s": self.s_}

@@ -35,6 +35,8 @@ __all__ = [
     "BACKLASH_CLOSING_TIME",
     "RK4_REAL_STABILITY_LIMIT",
     "friction_step_ratio",
+    "drive_torque_into",
+    "friction_into",
 ]
 
 #: Default Coulomb smoothing width (joint side, rad/s). See :class:`Drives` for the derivation
@@ -76,9 +78,23 @@ def drive_torque_into(volts, x, P, out):  # pragma: no cover - compiled
         if w2 > 0.0:
             t2 = tau * tau
             tau = tau * t2 / (t2 + w2)
-        qd = x[n + i]
-        s = math.tanh(qd * P[5, i])
-        out[i] = tau - (P[2, i] * qd + s * (P[3, i] + P[4, i] * s))
+        out[i] = tau - _friction_at(P, i, x[n + i])
+
+
+@kernel(inline=True)
+def _friction_at(P, i, qd):  # pragma: no cover - compiled
+    """Gear friction of joint i at the joint velocity qd (N m, resisting): B G^2 qd + s (c1 + c2 s),
+    s = tanh(qd / v) (see :class:`Drives`; zero when friction is disabled)."""
+    s = math.tanh(qd * P[5, i])
+    return P[2, i] * qd + s * (P[3, i] + P[4, i] * s)
+
+
+@kernel(inline=True)
+def friction_into(qd, P, out):  # pragma: no cover - compiled
+    """The drives' friction F(qd) (N m, resisting, ``F qd >= 0``) into ``out``; ``P`` as for
+    :func:`drive_torque_into` (:meth:`Drives.friction` in compiled form)."""
+    for i in range(qd.shape[0]):
+        out[i] = _friction_at(P, i, qd[i])
 
 
 @kernel(nrt=True)

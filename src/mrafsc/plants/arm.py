@@ -23,6 +23,7 @@ import numpy as np
 
 from .._jit import kernel
 from .._validation import FloatArray, as_vector, check_scalar, fmt_value
+from ..errors import NoCompiledForm
 from .actuators import Drives, _net_drive_torque, drive_torque_into
 from .dynamics import (
     ChainData,
@@ -270,6 +271,28 @@ class Arm:
             self.kernel_reason = f"the arm's rigid body has no compiled form ({exc})"
         self._bare_aba = self.rigid_body._aba
         self._loaded_aba = self.loaded_body._aba
+
+    def compiled_form(self) -> ArmKernel:
+        """The arm as the compiled loop integrates it (:attr:`kernel`, stepped by :func:`arm_rk4`).
+
+        Raises
+        ------
+        NoCompiledForm
+            If the rigid body is not a serial revolute chain, or the disturbance is a Python function.
+        """
+        if self.kernel is None:
+            raise NoCompiledForm(self.kernel_reason)
+        if self.disturbance is not None:
+            raise NoCompiledForm("the plant's disturbance torque is a Python function")
+        if type(self).derivatives is not Arm.derivatives:
+            raise NoCompiledForm(f"the plant ({type(self).__name__}) overrides derivatives()")
+        return self.kernel
+
+    def compiled_chain(self) -> ChainData | None:
+        """The chain a controller's compiled model uses: the rigid body with the payload (what
+        :meth:`mass_matrix`, :meth:`bias` and :meth:`gravity` answer without a time); None when the
+        rigid body has no compiled form."""
+        return None if self.kernel is None else self.kernel.loaded
 
     def __repr__(self) -> str:
         return (

@@ -22,6 +22,7 @@ Kernels (``chain`` a :class:`ChainData`, ``work = np.empty(work_shape(n))``)::
     aba_ws(chain, q, qd, tau, out_qdd, work)     out_qdd = M(q)^-1 (tau - b(q, qd))
     forward_dynamics(chain, q, qd, tau, out_qdd, work)   the same; for 3 joints straight-line code
     fk_position(chain, q, frame_joint, frame_R, frame_p, out_p)   world position of a frame
+    rnea(chain, q, qd, qdd, out_tau, work)       out_tau = M(q) qdd + b(q, qd)  (inverse dynamics)
 
 Outputs are written in place and must not alias inputs; inputs are not validated here (the plant
 classes do it).
@@ -48,6 +49,8 @@ __all__ = [
     "aba_ws",
     "aba_inline",
     "fk_position",
+    "rnea",
+    "rnea_inline",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -1073,3 +1076,58 @@ def forward_dynamics(chain, q, qd, tau, out_qdd, work):  # pragma: no cover - co
     """qdd = M(q)^-1 (tau - b(q, qd)) (Eq. 8): the three-joint straight-line kernel for 3 joints,
     the articulated-body algorithm otherwise (``work``: ``work_shape(n)``, unused for 3 joints)."""
     _forward_dynamics(chain, q, qd, tau, out_qdd, work)
+
+
+# --------------------------------------------------------------------------------------------
+# Inverse dynamics (recursive Newton-Euler)
+# --------------------------------------------------------------------------------------------
+@kernel(inline=True)
+def _rnea_core(mass, armature, gravity, qd, qdd, out_tau, work):  # pragma: no cover - compiled
+    """RNEA on the kinematics in work[:, 0:27]; link forces in work[:, 27:33] (world axes, origin)."""
+    n = qd.shape[0]
+    v = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    a = (-gravity[0], -gravity[1], -gravity[2], 0.0, 0.0, 0.0)  # gravity as the base acceleration
+    for i in range(n):
+        S = (work[i, 12], work[i, 13], work[i, 14], work[i, 15], work[i, 16], work[i, 17])
+        J = _scale6(S, qd[i])
+        v = _add6(v, J)
+        a = _add6(_add6(a, _scale6(S, qdd[i])), _crossm(v, J))
+        B = (
+            mass[i],
+            work[i, 18],
+            work[i, 19],
+            work[i, 20],
+            work[i, 21],
+            work[i, 22],
+            work[i, 23],
+            work[i, 24],
+            work[i, 25],
+            work[i, 26],
+        )
+        f = _add6(_imul(B, a), _crossf(v, _imul(B, v)))
+        for k in range(6):
+            work[i, 27 + k] = f[k]
+    acc = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    for i in range(n - 1, -1, -1):
+        acc = _add6(acc, (work[i, 27], work[i, 28], work[i, 29], work[i, 30], work[i, 31], work[i, 32]))
+        S = (work[i, 12], work[i, 13], work[i, 14], work[i, 15], work[i, 16], work[i, 17])
+        out_tau[i] = _dot6(S, acc) + armature[i] * qdd[i]
+
+
+@kernel(inline=True)
+def rnea_inline(chain, q, qd, qdd, out_tau, work):  # pragma: no cover - compiled
+    """tau = M(q) qdd + b(q, qd) (Eq. 8, armature included) by the recursive Newton-Euler algorithm.
+
+    ``chain`` a :class:`ChainData`, ``work`` ``work_shape(n)``; with ``qd = qdd = 0`` it is the
+    gravity torque g(q). Checked against ``pinocchio.rnea`` and
+    ``pinocchio.computeGeneralizedGravity`` (``tests/plants/test_dynamics.py``).
+    """
+    R, p, axis, mass, com, inertia, armature, gravity = chain
+    _kinematics(R, p, axis, mass, com, inertia, q, work)
+    _rnea_core(mass, armature, gravity, qd, qdd, out_tau, work)
+
+
+@kernel
+def rnea(chain, q, qd, qdd, out_tau, work):  # pragma: no cover - compiled
+    """:func:`rnea_inline` called from Python or as its own compiled function."""
+    rnea_inline(chain, q, qd, qdd, out_tau, work)

@@ -6,15 +6,64 @@ behind the gears (Chiou & Huang 2004, Sec. 3), and its PC samples them at 200 Hz
 
 from __future__ import annotations
 
-from collections import deque
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from .._jit import kernel
 from .._validation import FloatArray, as_vector, check_scalar, fmt_value
 
-__all__ = ["Encoder", "quantize_into"]
+__all__ = ["Encoder", "EncoderModel", "encoder_sample", "ideal_encoder", "quantize_into"]
+
+
+class EncoderModel(NamedTuple):
+    """An :class:`Encoder` as :func:`encoder_sample` reads it (:meth:`Encoder.compiled_form`)."""
+
+    on: bool
+    """False: the true angle, unquantized (no encoder)."""
+    resolution: FloatArray
+    """(n,) rad per count."""
+    noise_std: FloatArray
+    """(n,) rad."""
+    delay: int
+    """Delay line length d (samples)."""
+    line: FloatArray
+    """(d + 1, n) the delay line, a ring: sample k is kept in row k mod (d + 1) (state)."""
+
+
+def ideal_encoder(n: int) -> EncoderModel:
+    """The :class:`EncoderModel` of no encoder: the controller sees the true angle."""
+    return EncoderModel(on=False, resolution=np.ones(n), noise_std=np.zeros(n), delay=0, line=np.zeros((1, n)))
+
+
+@kernel(inline=True)
+def encoder_sample(enc, k, q, noise, out):  # pragma: no cover - compiled
+    """Sample k of the encoder: the measurement the controller sees, into ``out`` (n,).
+
+    ``q`` (n,) true angles (rad); ``noise`` (n,) standard normal draws (or an empty array: no
+    noise). The sample ``res * rint((q + noise_std noise) / res)`` enters the delay line; out is
+    the sample of step k - d, the first sample before the line has filled.
+    """
+    n = out.shape[0]
+    d = enc.delay
+    y = enc.line[k % (d + 1)]
+    if enc.on:
+        for i in range(n):
+            y[i] = q[i] + enc.noise_std[i] * noise[i] if noise.shape[0] > 0 else q[i]
+        quantize_into(y, enc.resolution, y)
+    else:
+        for i in range(n):
+            y[i] = q[i]
+    src = enc.line[(k - d) % (d + 1)] if k >= d else enc.line[0]
+    for i in range(n):
+        out[i] = src[i]
+
+
+@kernel
+def encoder_measure(enc, k, q, noise, out):  # pragma: no cover - compiled
+    """:func:`encoder_sample` as its own compiled function (:meth:`Encoder.measure`)."""
+    encoder_sample(enc, k, q, noise, out)
+
 
 _OWNER = "Encoder"
 
@@ -73,7 +122,14 @@ class Encoder:
         res.setflags(write=False)
         self.resolution: FloatArray = res
         self.noisy = bool(np.any(self.noise_std > 0.0))
-        self._line: deque[FloatArray] = deque()
+        self._model = EncoderModel(
+            on=True,
+            resolution=np.array(res, dtype=np.float64),
+            noise_std=np.array(self.noise_std, dtype=np.float64),
+            delay=self.delay_samples,
+            line=np.zeros((self.delay_samples + 1, n)),
+        )
+        self._k = 0
 
     def __repr__(self) -> str:
         return (
@@ -83,7 +139,13 @@ class Encoder:
 
     def reset(self) -> None:
         """Empty the delay line (start of a new run)."""
-        self._line.clear()
+        self._k = 0
+        self._model.line[...] = 0.0
+
+    def compiled_form(self) -> EncoderModel:
+        """The constants and the live delay line that :func:`encoder_sample` reads (the compiled loop
+        samples it as :meth:`measure` does, from the step count it has reached)."""
+        return self._model
 
     def quantize(self, q: Any) -> FloatArray:
         """Round joint angles to the nearest encoder count (rad), shape (n,); no noise, no delay."""
@@ -107,23 +169,22 @@ class Encoder:
         ndarray, shape (n,)
             Measured angles (rad): a multiple of :attr:`resolution` per joint.
         """
-        v = as_vector(q, "q", self.n_joints, owner=_OWNER)
+        v = np.ascontiguousarray(as_vector(q, "q", self.n_joints, owner=_OWNER), dtype=np.float64)
+        noise = _NO_NOISE
         if self.noisy:
             if not isinstance(rng, np.random.Generator):
                 raise TypeError(
                     f"The 'rng' parameter of {_OWNER}.measure must be a numpy.random.Generator when "
                     f"noise_std > 0. Got {fmt_value(rng)} instead."
                 )
-            v = v + self.noise_std * rng.standard_normal(self.n_joints)
+            noise = rng.standard_normal(self.n_joints)
         y = np.empty(self.n_joints)
-        quantize_into(v, self.resolution, y)
-        if self.delay_samples == 0:
-            return y
-        line = self._line
-        if not line:
-            line.extend([y] * self.delay_samples)
-        line.append(y)
-        return line.popleft().copy()
+        encoder_measure(self._model, self._k, v, noise, y)
+        self._k += 1
+        return y
+
+
+_NO_NOISE = np.zeros(0)
 
 
 @kernel(inline=True)

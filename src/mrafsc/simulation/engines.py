@@ -23,13 +23,20 @@ import numpy as np
 
 from .._validation import FloatArray, as_vector, check_choice
 from ..controllers.base import Controller
+from ..errors import NoCompiledForm, SimulationInterrupted
 from ..plants.base import Plant
 from ..plants.checks import check_plant
+from ..plants.sensors import ideal_encoder
 from .config import ENGINES, SimulationConfig
 from .python_engine import command_diverged, run_python, state_diverged
 from .result import SimulationResult, allocate_record, assemble_result, full_rate_info
 
-__all__ = ["simulate", "compiled_support", "Fault"]
+__all__ = ["simulate", "compiled_support", "compiled_forms", "Fault", "CHUNK_STEPS"]
+
+#: Control periods per call of the compiled loop: a long run is run in stretches, so that the
+#: encoder's noise is drawn a stretch at a time (bounded memory) and Ctrl-C is answered between
+#: two stretches (a stretch of the 200 Hz case-1 loop takes about 0.3 s).
+CHUNK_STEPS = 1 << 16
 
 
 class Fault(Protocol):
@@ -44,35 +51,41 @@ class Fault(Protocol):
     """
 
 
-def compiled_support(plant: Any, controller: Any, trajectory: Any, encoder: Any, faults: Sequence[Any]) -> str:
-    """Why the compiled engine cannot run these components ("" when it can).
+def compiled_forms(plant: Any, controller: Any, trajectory: Any, encoder: Any, faults: Sequence[Any]) -> Any:
+    """The compiled forms of the components, or the reason (a str) why the compiled engine cannot run them.
 
-    The reason names the first component without a compiled form: faults (they run on the Python
-    engine), a controller other than :class:`~mrafsc.controllers.MRAFSC`, a plant that is not an
-    :class:`~mrafsc.plants.Arm` on a serial revolute chain without a Python disturbance, a
-    trajectory other than the shipped types, an encoder other than
-    :class:`~mrafsc.plants.Encoder`.
+    Every component is asked for its compiled form: the controller's ``compiled_form()``
+    (:class:`~mrafsc.controllers.base.CompiledForm`), the plant's ``compiled_form()`` (an
+    :class:`~mrafsc.plants.arm.ArmKernel`), the trajectory's ``program``, the encoder's
+    ``compiled_form()``; faults run on the Python engine. The reason names the first component
+    without one, and why.
     """
-    from ..controllers.mrafsc import MRAFSC
-    from ..plants.arm import Arm
-    from ..plants.sensors import Encoder
-
     if faults:
         names = ", ".join(sorted({type(f).__name__ for f in faults}))
         return f"the faults ({names}) run on the Python engine"
-    if type(controller) is not MRAFSC:
-        return f"the controller ({type(controller).__name__}) has no compiled form"
-    if not isinstance(plant, Arm) or type(plant).derivatives is not Arm.derivatives:
-        return f"the plant ({type(plant).__name__}) has no compiled form"
-    if plant.kernel is None:
-        return plant.kernel_reason
-    if plant.disturbance is not None:
-        return "the plant's disturbance torque is a Python function"
-    if getattr(trajectory, "program", None) is None:
+    forms = []
+    for what, obj in (("controller", controller), ("plant", plant), ("encoder", encoder)):
+        if what == "encoder" and obj is None:
+            forms.append(ideal_encoder(plant.n_joints))
+            continue
+        get = getattr(obj, "compiled_form", None)
+        if not callable(get):
+            return f"the {what} ({type(obj).__name__}) has no compiled form"
+        try:
+            forms.append(get())
+        except NoCompiledForm as exc:
+            return str(exc)
+    prog = getattr(trajectory, "program", None)
+    if prog is None:
         return f"the trajectory ({type(trajectory).__name__}) has no compiled form"
-    if encoder is not None and type(encoder) is not Encoder:
-        return f"the encoder ({type(encoder).__name__}) has no compiled form"
-    return ""
+    ctrl, arm, enc = forms
+    return ctrl, arm, prog, enc
+
+
+def compiled_support(plant: Any, controller: Any, trajectory: Any, encoder: Any, faults: Sequence[Any]) -> str:
+    """Why the compiled engine cannot run these components ("" when it can); see :func:`compiled_forms`."""
+    forms = compiled_forms(plant, controller, trajectory, encoder, faults)
+    return forms if isinstance(forms, str) else ""
 
 
 def simulate(
@@ -143,7 +156,8 @@ def simulate(
     check_plant(plant, q_start)  # a plant that cannot answer fails here, naming the attribute
     reason = "engine = 'python' was requested"
     if engine != "python":
-        reason = compiled_support(plant, controller, trajectory, encoder, faults)
+        forms = compiled_forms(plant, controller, trajectory, encoder, faults)
+        reason = forms if isinstance(forms, str) else ""
         if reason and engine == "compiled":
             raise ValueError(f"engine = 'compiled' was requested, but {reason}; use engine = 'auto' or 'python'.")
     for flt in faults:  # faults that change the plant itself (payload drop, impulsive tau_d)
@@ -158,7 +172,8 @@ def simulate(
         if hasattr(f, "reset"):
             f.reset()
     if engine != "python" and not reason:
-        return _run_compiled(plant, controller, trajectory, config, x0=x0, rng=rng, encoder=encoder, meta=meta)
+        forms = compiled_forms(plant, controller, trajectory, encoder, faults)  # after the resets
+        return _run_compiled(plant, controller, trajectory, config, forms, x0=x0, rng=rng, encoder=encoder, meta=meta)
     return run_python(
         plant,
         controller,
@@ -178,6 +193,7 @@ def _run_compiled(
     controller: Any,
     trajectory: Any,
     config: SimulationConfig,
+    forms: Any,
     *,
     x0: FloatArray,
     rng: np.random.Generator,
@@ -185,67 +201,71 @@ def _run_compiled(
     meta: dict[str, Any] | None,
 ) -> SimulationResult:
     from ..plants.dynamics import work_shape
-    from .kernels import EncoderModel, Record, Scratch, closed_loop
+    from .kernels import Record, Scratch, loop_for
 
+    form, K, prog, enc = forms
+    P, S = form.params, form.state
     n = plant.n_joints
     N_all = config.n_steps
     stride = config.record_every
     N = (N_all + stride - 1) // stride
-    m = controller.grid.n_rules
-    if encoder is None:
-        enc = EncoderModel(on=False, resolution=np.ones(n), noise_std=np.zeros(n), noise=np.zeros((0, n)), delay=0)
-    else:
-        # Encoder.measure draws rng.standard_normal(n) once per step; one (N, n) draw is the same
-        # stream (a Generator fills arrays value by value).
-        noise = rng.standard_normal((N_all, n)) if encoder.noisy else np.zeros((0, n))
-        enc = EncoderModel(
-            on=True,
-            resolution=np.array(encoder.resolution, dtype=np.float64),
-            noise_std=np.array(encoder.noise_std, dtype=np.float64),
-            noise=noise,
-            delay=int(encoder.delay_samples),
-        )
+    m = S.theta.shape[1]
+    noisy = encoder is not None and encoder.noisy
     e = np.empty
     signals, t_rec, th_norm, th_max = allocate_record(config, n)
+    record_theta = config.record_theta and m > 0
     rec = Record(
-        t=t_rec, **signals, theta_norm=th_norm, theta_max_abs=th_max, theta=e((N if config.record_theta else 0, m, n))
+        t=t_rec, **signals, theta_norm=th_norm, theta_max_abs=th_max, theta=e((N if record_theta else 0, m, n))
     )
     scr = Scratch(
         ref=e((3, n)),
-        meas=e((max(N_all, 1), n)),
+        qm=e(n),
+        tau=e(n),
         u_prev=np.zeros(n),
         rk4=e((7, 2 * n)),
         work=e(work_shape(n)),
         tv_sum=np.zeros(n),
         tv_span=np.full(2, np.nan),
+        no_noise=np.zeros(0),
     )
     x = np.array(x0, dtype=np.float64)
-    S = controller.kernel_state
-    args = (
-        controller.kernel_params,
-        S,
-        trajectory.program,
-        plant.kernel,
-        enc,
+    T, h, sub, t_window = (
         float(config.dt),
         float(config.integration_step),
         int(config.substeps),
-        int(stride),
         float(config.transient) - 1e-12,
     )
-    # A run of no steps first: it compiles the loop (or loads it from the cache) outside the timing.
-    closed_loop(*args, x.copy(), rec, scr._replace(meas=e((0, n))))
+    no_noise = np.zeros((0, n))
+    # Compiles the loop for these types, or loads it from the disk cache, outside the timing.
+    loop = loop_for(form.step, P, S, prog, K, enc, T, h, sub, int(stride), t_window, 0, 0, no_noise, x, rec, scr)
+    done = 0
+    status, k = 0, 0
+    interrupted = False
     start = time.perf_counter()
-    status, k = closed_loop(*args, x, rec, scr)
+    try:
+        for k0 in range(0, N_all, CHUNK_STEPS):
+            k1 = min(N_all, k0 + CHUNK_STEPS)
+            # Encoder.measure draws rng.standard_normal(n) once per step; (k1 - k0, n) draws a
+            # stretch at a time are the same stream (a Generator fills arrays value by value).
+            noise = rng.standard_normal((k1 - k0, n)) if noisy else no_noise
+            status, k = loop(
+                form.step, P, S, prog, K, enc, T, h, sub, int(stride), t_window, k0, k1, noise, x, rec, scr
+            )
+            if status:
+                break
+            done = k1
+    except KeyboardInterrupt:
+        interrupted = True
     wall = time.perf_counter() - start
     if status == 1:
         raise command_diverged(S.u.copy(), k * config.dt)
     if status == 2:
         raise state_diverged((k + 1) * config.dt)
-    arrays = rec._asdict()
+    rows = (done + stride - 1) // stride
+    arrays = {name: a[:rows] for name, a in rec._asdict().items()}
     t_rec = arrays.pop("t")
     th_norm, th_max, theta = arrays.pop("theta_norm"), arrays.pop("theta_max_abs"), arrays.pop("theta")
-    return assemble_result(
+    result = assemble_result(
         plant,
         controller,
         trajectory,
@@ -255,7 +275,15 @@ def _run_compiled(
         theta_norm=th_norm,
         theta_max_abs=th_max,
         wall=wall,
-        theta=theta if config.record_theta else None,
+        theta=theta if record_theta else None,
         meta=meta,
-        extra_info={**full_rate_info(scr.tv_sum, scr.tv_span), "engine": "compiled", "engine_reason": ""},
+        extra_info={
+            **full_rate_info(scr.tv_sum, scr.tv_span),
+            "engine": "compiled",
+            "engine_reason": "",
+            **({"interrupted": True, "simulated_steps": done} if interrupted else {}),
+        },
     )
+    if interrupted:
+        raise SimulationInterrupted(result)
+    return result

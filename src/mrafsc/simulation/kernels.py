@@ -1,43 +1,40 @@
-"""The compiled engine of :func:`mrafsc.simulation.simulate`: the sampled-data loop as one kernel.
+"""The loop body of :func:`mrafsc.simulation.simulate`, written once, and the compiled engine's loop.
 
-:func:`closed_loop` composes the kernels that the readable classes call, each written once in
-its own module: the trajectory (:func:`mrafsc.trajectories.traj_eval`), the encoder
-(:func:`mrafsc.plants.sensors.quantize_into`), the MRAFSC step
-(:func:`mrafsc.controllers.mrafsc.mrafsc_step`: reference model, sliding variable, fuzzy basis,
-adaptive law, output) and the arm's RK4 step with the command held
-(:func:`mrafsc.plants.arm.arm_rk4`: drives, friction, articulated-body dynamics). The Python engine
-runs the same kernels one call at a time, so the two engines agree by construction.
+One control period is composed of kernels that each live in their own module: the encoder
+(:func:`mrafsc.plants.sensors.encoder_sample`: noise, quantization, delay line), the trajectory
+(:func:`mrafsc.trajectories.traj_eval`), the controller's compiled step (its
+:class:`~mrafsc.controllers.base.CompiledForm`), the arm's RK4 step with the command held
+(:func:`mrafsc.plants.arm.arm_rk4`) and, here, the divergence checks (:func:`all_finite`), the
+command's total variation over the metrics' window (:func:`command_window`) and the record
+(:func:`record_sample`). The Python engine calls the same kernels one at a time, so the two
+engines compute the same numbers; :func:`closed_loop` runs a stretch of periods in one call.
 """
 
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import Any, NamedTuple
+
+import numba
+from numba import types
 
 from .._jit import kernel
 from .._validation import FloatArray
-from ..controllers.mrafsc import mrafsc_step
 from ..plants.actuators import drive_torque_into
 from ..plants.arm import arm_rk4
-from ..plants.sensors import quantize_into
+from ..plants.sensors import encoder_sample
 from ..trajectories import traj_eval
 
-__all__ = ["EncoderModel", "Record", "Scratch", "closed_loop", "theta_stats"]
-
-
-class EncoderModel(NamedTuple):
-    """What the compiled loop needs of an :class:`~mrafsc.plants.Encoder`."""
-
-    on: bool
-    """False: the controller sees the true angle."""
-    resolution: FloatArray
-    """(n,) rad per count."""
-    noise_std: FloatArray
-    """(n,) rad."""
-    noise: FloatArray
-    """(N, n) standard normal draws, one row per control step (empty without noise)."""
-    delay: int
-    """Delay line length (samples)."""
+__all__ = [
+    "Record",
+    "Scratch",
+    "all_finite",
+    "closed_loop",
+    "command_window",
+    "record_sample",
+    "step_signature",
+    "theta_stats",
+]
 
 
 class Record(NamedTuple):
@@ -60,12 +57,14 @@ class Record(NamedTuple):
 
 
 class Scratch(NamedTuple):
-    """Buffers of the loop, allocated once by the caller."""
+    """Buffers of the loop, allocated once by the caller (their size does not grow with the run)."""
 
     ref: FloatArray
     """(3, n) desired q, qd, qdd."""
-    meas: FloatArray
-    """(N, n) measurements (the encoder's delay line)."""
+    qm: FloatArray
+    """(n,) the measurement of this period."""
+    tau: FloatArray
+    """(n,) the drives' torque of a recorded period."""
     u_prev: FloatArray
     rk4: FloatArray
     """(7, 2n)."""
@@ -74,12 +73,14 @@ class Scratch(NamedTuple):
     tv_sum: FloatArray
     """(n,) total variation of the command over the metrics' window."""
     tv_span: FloatArray
-    """(2,) first and last instant of that window."""
+    """(2,) first and last instant of that window (NaN before it starts)."""
+    no_noise: FloatArray
+    """(0,) the noise of a noise-free encoder."""
 
 
 @kernel
 def theta_stats(theta):  # pragma: no cover - compiled
-    """Frobenius norm and largest |theta_kj| of the consequents (any 2-D layout)."""
+    """Frobenius norm and largest |theta_kj| of the consequents (any 2-D layout; 0, 0 when empty)."""
     acc = 0.0
     mx = 0.0
     for r in range(theta.shape[0]):
@@ -91,91 +92,143 @@ def theta_stats(theta):  # pragma: no cover - compiled
     return math.sqrt(acc), mx
 
 
-@kernel
-def closed_loop(P, S, prog, K, enc, T, h, substeps, stride, t_window, x, rec, scr):  # pragma: no cover - compiled
-    """Every control period of a run: sample, control, hold, integrate; x (2n,) in place.
+@kernel(inline=True)
+def all_finite(v):  # pragma: no cover - compiled
+    """Whether every entry of the 1-D ``v`` is finite (the divergence checks of the loop)."""
+    for i in range(v.shape[0]):
+        if not math.isfinite(v[i]):
+            return False
+    return True
+
+
+@kernel(inline=True)
+def command_window(t, t_window, u, tv_sum, tv_span, u_prev):  # pragma: no cover - compiled
+    """Accumulate the command's total variation over the metrics' window, every control period.
+
+    From the first period at ``t >= t_window`` on, ``tv_sum += |u - u_prev|`` (from the second
+    such period) and ``tv_span`` holds the first and the last of them (s): with record_every > 1
+    the record alone would give only a lower bound.
+    """
+    if t >= t_window:
+        if math.isnan(tv_span[0]):
+            tv_span[0] = t
+        else:
+            for i in range(u.shape[0]):
+                tv_sum[i] += abs(u[i] - u_prev[i])
+        for i in range(u.shape[0]):
+            u_prev[i] = u[i]
+        tv_span[1] = t
+
+
+@kernel(inline=True)
+def record_sample(rec, j, t, x, qm, rq, q_m, s, u, tau, theta):  # pragma: no cover - compiled
+    """Row j of the record: time, state ``x = [q, qd]``, measurement, desired angle, reference-model
+    output, e = q_m - q, s, the command, the drives' torque ``tau``, and the statistics (and, when
+    recorded, the history) of the consequents ``theta`` (n, m) (m = 0: none)."""
+    n = u.shape[0]
+    rec.t[j] = t
+    for i in range(n):
+        rec.q[j, i] = x[i]
+        rec.qd[j, i] = x[n + i]
+        rec.q_meas[j, i] = qm[i]
+        rec.q_des[j, i] = rq[i]
+        rec.q_m[j, i] = q_m[i]
+        rec.e[j, i] = q_m[i] - x[i]
+        rec.s[j, i] = s[i]
+        rec.volts[j, i] = u[i]
+        rec.torque[j, i] = tau[i]
+    nrm, mx = theta_stats(theta)
+    rec.theta_norm[j] = nrm
+    rec.theta_max_abs[j] = mx
+    if rec.theta.shape[0] > 0:
+        for r in range(theta.shape[1]):
+            for c in range(n):
+                rec.theta[j, r, c] = theta[c, r]
+
+
+def _closed_loop(
+    step, P, S, prog, K, enc, T, h, substeps, stride, t_window, k0, k1, noise, x, rec, scr
+):  # pragma: no cover - compiled
+    """Control periods k0 <= k < k1 of a run: sample, control, hold, integrate; x (2n,) in place.
 
     Parameters
     ----------
-    P, S : KernelParams, KernelState
-        The MRAFSC's constants and its state (updated: the controller ends in the run's state).
+    step : compiled function
+        The controller's ``step(P, S, t, q, ref)`` (:class:`~mrafsc.controllers.base.CompiledForm`).
+    P, S : NamedTuple
+        The controller's constants and its state (updated: the controller ends in the run's state).
     prog : TrajectoryProgram
     K : ArmKernel
     enc : EncoderModel
     T, h : float
         Control period and RK4 step (s); ``substeps`` RK4 steps per period.
     stride : int
-        Record every ``stride``-th period.
+        Record every ``stride``-th period (row k // stride).
     t_window : float
         Start of the metrics' window (s), for the full-rate total variation of the command.
-    x : (2n,) state [q, qd] (rad, rad/s) at t = 0.
+    k0, k1 : int
+        The stretch of periods to run (a long run is run in stretches of bounded memory).
+    noise : (k1 - k0, n) standard normal draws of the encoder, or (0, n) without noise.
+    x : (2n,) state [q, qd] (rad, rad/s) at t = k0 T.
     rec : Record
     scr : Scratch
 
     Returns
     -------
     (status, k)
-        status 0: done; 1: the controller returned a non-finite command at step k (left in
-        ``S.u``); 2: the plant state became non-finite during step k.
+        status 0: done (k = k1); 1: the controller returned a non-finite command at step k (left
+        in ``S.u``); 2: the plant state became non-finite during step k.
     """
-    n = S.u.shape[0]
-    N_all = scr.meas.shape[0]
     rq = scr.ref[0]
-    rqd = scr.ref[1]
-    rqdd = scr.ref[2]
-    have_prev = False
-    j = 0
-    for k in range(N_all):
+    qm = scr.qm
+    for k in range(k0, k1):
         t = k * T
-        # 1. the encoder samples the true angle (noise, quantization, delay line)
-        y = scr.meas[k]
-        if enc.on:
-            for i in range(n):
-                y[i] = x[i] + enc.noise_std[i] * enc.noise[k, i] if enc.noise.shape[0] > 0 else x[i]
-            quantize_into(y, enc.resolution, y)
-        else:
-            for i in range(n):
-                y[i] = x[i]
-        qm = scr.meas[k - enc.delay] if k >= enc.delay else scr.meas[0]
-        # 2. the controller
-        traj_eval(prog, t, rq, rqd, rqdd)
-        mrafsc_step(P, S, qm, rq, rqd)
-        for i in range(n):
-            if not math.isfinite(S.u[i]):
-                return 1, k
-        if t >= t_window:
-            if have_prev:
-                for i in range(n):
-                    scr.tv_sum[i] += abs(S.u[i] - scr.u_prev[i])
-            else:
-                scr.tv_span[0] = t
-                have_prev = True
-            for i in range(n):
-                scr.u_prev[i] = S.u[i]
-            scr.tv_span[1] = t
+        encoder_sample(enc, k, x, noise[k - k0] if noise.shape[0] > 0 else scr.no_noise, qm)
+        traj_eval(prog, t, scr.ref[0], scr.ref[1], scr.ref[2])
+        step(P, S, t, qm, scr.ref)
+        if not all_finite(S.u):
+            return 1, k
+        command_window(t, t_window, S.u, scr.tv_sum, scr.tv_span, scr.u_prev)
         if k % stride == 0:
-            rec.t[j] = t
-            for i in range(n):
-                rec.q[j, i] = x[i]
-                rec.qd[j, i] = x[n + i]
-                rec.q_meas[j, i] = qm[i]
-                rec.q_des[j, i] = rq[i]
-                rec.q_m[j, i] = S.q_m[i]
-                rec.e[j, i] = S.q_m[i] - x[i]
-                rec.s[j, i] = S.s[i]
-                rec.volts[j, i] = S.u[i]
-            drive_torque_into(S.u, x, K.drive, rec.torque[j])
-            nrm, mx = theta_stats(S.theta)
-            rec.theta_norm[j] = nrm
-            rec.theta_max_abs[j] = mx
-            if rec.theta.shape[0] > 0:
-                for r in range(S.theta.shape[1]):
-                    for c in range(n):
-                        rec.theta[j, r, c] = S.theta[c, r]
-            j += 1
-        # 3. zero-order hold over the RK4 substeps
+            j = k // stride
+            drive_torque_into(S.u, x, K.drive, scr.tau)
+            record_sample(rec, j, t, x, qm, rq, S.q_m, S.s, S.u, scr.tau, S.theta)
         arm_rk4(K, t, h, substeps, x, S.u, scr.rk4, scr.work)
-        for r in range(2 * n):
-            if not math.isfinite(x[r]):
-                return 2, k
-    return 0, N_all
+        if not all_finite(x):
+            return 2, k
+    return 0, k1
+
+
+_LOOPS: dict[Any, Any] = {}
+
+
+def step_signature(P: Any, S: Any) -> Any:
+    """The numba signature of a controller step ``step(P, S, t, q, ref) -> None``."""
+    vec = types.Array(types.float64, 1, "C")
+    mat = types.Array(types.float64, 2, "C")
+    return types.none(numba.typeof(P), numba.typeof(S), types.float64, vec, mat)
+
+
+def closed_loop(step: Any, P: Any, S: Any, *args: Any) -> tuple[int, int]:
+    """Run :func:`_closed_loop` for this controller, compiled once per signature of its arguments.
+
+    The controller's step is passed as a first-class compiled function
+    (``numba.types.FunctionType``): the loop is compiled (or loaded from the disk cache) once for
+    the types of the controller's constants and state, whichever step kernel it is given, and
+    calls the step through its address.
+    """
+    loop = loop_for(step, P, S, *args)
+    return loop(step, P, S, *args)
+
+
+def loop_for(step: Any, P: Any, S: Any, *args: Any) -> Any:
+    """The compiled :func:`_closed_loop` for these argument types (compiling it on first use)."""
+    ssig = step_signature(P, S)
+    key = (ssig, *(numba.typeof(a) for a in args))
+    loop = _LOOPS.get(key)
+    if loop is None:
+        step.compile(ssig.args)
+        full = types.UniTuple(types.int64, 2)(types.FunctionType(ssig), *ssig.args[:2], *key[1:])
+        loop = kernel(signature=full)(_closed_loop)
+        _LOOPS[key] = loop
+    return loop

@@ -1,14 +1,15 @@
 """The Python engine of :func:`mrafsc.simulation.simulate`: the sampled-data loop written in Python.
 
 It runs any plant, controller, trajectory, encoder and fault written in Python. Components that
-have a compiled form still compute through it (the MRAFSC step, the trajectories, the encoder's
-quantization, the arm's RK4 step), so for them this loop and the compiled one compute the same
-numbers; only the loop itself is interpreted.
+have a compiled form still compute through it (the controllers' steps, the trajectories, the
+encoder, the arm's RK4 step), and the loop's own parts (the divergence checks, the command's total
+variation, the record) are the compiled loop's kernels (:mod:`.kernels`) called one at a time, so
+for them this loop and the compiled one compute the same numbers; only the sequencing is
+interpreted.
 """
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Sequence
 from typing import Any
@@ -17,9 +18,10 @@ import numpy as np
 
 from .._validation import FloatArray
 from ..controllers.base import Controller, ReferenceSample
+from ..errors import NoCompiledForm, SimulationInterrupted
 from ..plants.base import Plant
 from .config import SimulationConfig
-from .kernels import theta_stats
+from .kernels import Record, all_finite, command_window, record_sample
 from .result import SimulationResult, allocate_record, assemble_result, full_rate_info
 
 __all__ = ["run_python", "rk4_step", "command_diverged", "state_diverged"]
@@ -47,8 +49,11 @@ def state_diverged(t: float) -> FloatingPointError:
 def _plant_step(plant: Any, config: SimulationConfig) -> Any:
     """x_next = step(t, x, u) over one control period, the command held."""
     T, h, sub = config.dt, config.integration_step, config.substeps
-    K = getattr(plant, "kernel", None)
-    if K is not None and getattr(plant, "disturbance", None) is None:
+    try:
+        K = plant.compiled_form() if callable(getattr(plant, "compiled_form", None)) else None
+    except NoCompiledForm:
+        K = None
+    if K is not None:
         from ..plants.arm import arm_rk4
         from ..plants.dynamics import work_shape
 
@@ -95,75 +100,84 @@ def run_python(
     stride = config.record_every
     N = (N_all + stride - 1) // stride
     T = config.dt
-    rec, t_rec, th_norm, th_max = allocate_record(config, n)
-    theta_hist = None
+    signals, t_rec, th_norm, th_max = allocate_record(config, n)
+    rec = Record(t=t_rec, **signals, theta_norm=th_norm, theta_max_abs=th_max, theta=np.empty((0, 0, n)))
+    no_theta = np.zeros((n, 0))
     step = _plant_step(plant, config)
     x = np.array(x0, dtype=np.float64)
     j = 0
-    # Full-rate total variation of the command over the metrics' window (every control step, not
-    # only the recorded ones): with record_every > 1 the record alone gives a lower bound.
     tv_sum = np.zeros(n)
-    tv_span = [math.nan, math.nan]
-    u_prev = None
+    tv_span = np.full(2, np.nan)
+    u_prev = np.zeros(n)
     t_window = config.transient - 1e-12  # SimulationResult.mask
+    interrupted = False
     start = time.perf_counter()
-    for k in range(N_all):
-        t = k * T
-        q_true = x[:n]
-        q_meas = q_true.copy() if encoder is None else encoder.measure(q_true, rng)
-        for hook in meas_hooks:
-            q_meas = hook(t, q_meas, rng)
-        ref: ReferenceSample = trajectory.sample(t)
-        u = controller.step(t, q_meas, ref)
-        for hook in cmd_hooks:
-            u = hook(t, u)
-        if not np.all(np.isfinite(u)):
-            raise command_diverged(u, t)
-        if t >= t_window:
-            if u_prev is None:
-                tv_span[0] = t
-            else:
-                tv_sum += np.abs(u - u_prev)
-            u_prev = np.array(u, dtype=float)
-            tv_span[1] = t
-        if k % stride == 0:
-            d = controller.diagnostics()
-            theta = d.get("theta")
-            t_rec[j] = t
-            rec["q"][j] = q_true
-            rec["qd"][j] = x[n:]
-            rec["q_meas"][j] = q_meas
-            rec["q_des"][j] = ref.q
-            q_m = d.get("q_m", ref.q)
-            rec["q_m"][j] = q_m
-            rec["e"][j] = q_m - q_true
-            rec["s"][j] = d.get("s", np.zeros(n))
-            rec["volts"][j] = u
-            rec["torque"][j] = plant.joint_torque(t, x, u)
-            if theta is not None:
-                th_norm[j], th_max[j] = theta_stats(np.ascontiguousarray(np.asarray(theta, dtype=np.float64).T))
-                if config.record_theta:
-                    if theta_hist is None:
-                        theta_hist = np.empty((N, *np.shape(theta)))
-                    theta_hist[j] = theta
-            else:
-                th_norm[j] = th_max[j] = 0.0
-            j += 1
-        x = step(t, x, u)
-        if not np.all(np.isfinite(x)):
-            raise state_diverged(t + T)
+    try:
+        for k in range(N_all):
+            t = k * T
+            q_true = x[:n]
+            q_meas = q_true.copy() if encoder is None else encoder.measure(q_true, rng)
+            for hook in meas_hooks:
+                q_meas = hook(t, q_meas, rng)
+            ref: ReferenceSample = trajectory.sample(t)
+            u = controller.step(t, q_meas, ref)
+            for hook in cmd_hooks:
+                u = hook(t, u)
+            u = np.ascontiguousarray(u, dtype=np.float64)
+            if not all_finite(u):
+                raise command_diverged(u, t)
+            command_window(float(t), t_window, u, tv_sum, tv_span, u_prev)
+            if k % stride == 0:
+                d = controller.diagnostics()
+                theta = d.get("theta")
+                if theta is None:
+                    theta_nm = no_theta
+                else:
+                    theta_nm = np.ascontiguousarray(np.asarray(theta, dtype=np.float64).T)
+                    if config.record_theta and rec.theta.shape[0] == 0:
+                        rec = rec._replace(theta=np.empty((N, *np.shape(theta))))
+                record_sample(
+                    rec,
+                    j,
+                    float(t),
+                    x,
+                    np.ascontiguousarray(q_meas, dtype=np.float64),
+                    np.ascontiguousarray(ref.q, dtype=np.float64),
+                    np.ascontiguousarray(d.get("q_m", ref.q), dtype=np.float64),
+                    np.ascontiguousarray(d.get("s", np.zeros(n)), dtype=np.float64),
+                    u,
+                    np.ascontiguousarray(plant.joint_torque(t, x, u), dtype=np.float64),
+                    theta_nm,
+                )
+                j += 1
+            x = np.ascontiguousarray(step(t, x, u), dtype=np.float64)
+            if not all_finite(x):
+                raise state_diverged(t + T)
+    except KeyboardInterrupt:
+        interrupted = True
     wall = time.perf_counter() - start
-    return assemble_result(
+    arrays = {name: a[:j] for name, a in rec._asdict().items()}
+    t_rec = arrays.pop("t")
+    th_norm, th_max, theta_hist = arrays.pop("theta_norm"), arrays.pop("theta_max_abs"), arrays.pop("theta")
+    result = assemble_result(
         plant,
         controller,
         trajectory,
         config,
         t_rec=t_rec,
-        rec=rec,
+        rec=arrays,
         theta_norm=th_norm,
         theta_max_abs=th_max,
         wall=wall,
-        theta=theta_hist,
+        theta=theta_hist if config.record_theta and rec.theta.shape[0] > 0 else None,
         meta=meta,
-        extra_info={**full_rate_info(tv_sum, tv_span), "engine": "python", "engine_reason": reason},
+        extra_info={
+            **full_rate_info(tv_sum, tv_span),
+            "engine": "python",
+            "engine_reason": reason,
+            **({"interrupted": True, "simulated_steps": k} if interrupted else {}),
+        },
     )
+    if interrupted:
+        raise SimulationInterrupted(result)
+    return result
