@@ -1,8 +1,15 @@
-"""One hour of simulated time on the case-1 motion (PUMA 560, MRAFSC), with decimated recording.
+"""One hour (or ten) of simulated time on the case-1 motion (PUMA 560, MRAFSC), with decimated recording.
 
     python benchmarks/long_run.py                      # 3600 s, record every 20th step (10 Hz)
+    python benchmarks/long_run.py --duration 36000 --record-every 240   # 10 h, a record of 8.6 MB
     python benchmarks/long_run.py --duration 600 --json out.json
     python benchmarks/long_run.py --engine python      # the Python engine (several minutes)
+
+The run goes through what ``mrafsc run`` does (:func:`mrafsc.experiments.runner.run_scenario_to_dir`:
+the loop, the metrics, the trajectory's torque demands and joint range over every control period,
+the end-effector paths, the saved result), so ``wall_s / loop_wall_s`` is what a long run costs
+beyond its loop, and ``rss_peak_mib - rss_before_run_mib`` against ``recorded_mib`` what it holds
+beyond its record.
 
 Prints the largest |theta_kj| over the run, the RMS tracking error (q_d - q, deg per joint) of
 the first and the last ``--window`` seconds, the recorded size, and memory: the process's peak
@@ -60,11 +67,35 @@ def main(argv: list[str] | None = None) -> dict:
 
     th = threading.Thread(target=sample, daemon=True)
     th.start()
+    import tempfile
+
+    from mrafsc.experiments.runner import run_scenario_to_dir
+    from mrafsc.simulation import SimulationResult
+
+    with tempfile.TemporaryDirectory(prefix="mrafsc-long-run-") as tmp:
+        # first use: the kernels compiled or loaded from the cache (a stage of its own, not the run's)
+        t0 = time.perf_counter()
+        run_scenario_to_dir(
+            CASES_DIR / "case1.toml",
+            Path(tmp),
+            overrides={"simulation": {"duration": 4.0, "record_every": args.record_every, "transient": 2.0}},
+            engine=args.engine,
+        )
+        first_use = time.perf_counter() - t0
     rss0 = _rss_mib()
-    res = sc.run(engine=args.engine)
-    stop.set()
-    th.join()
-    wall = time.perf_counter() - t_start
+    with tempfile.TemporaryDirectory(prefix="mrafsc-long-run-") as tmp:
+        t_start = time.perf_counter()
+        run_scenario_to_dir(
+            CASES_DIR / "case1.toml",
+            Path(tmp),
+            overrides={"simulation": {"duration": args.duration, "record_every": args.record_every, "transient": 2.0}},
+            engine=args.engine,
+        )
+        wall = time.perf_counter() - t_start
+        stop.set()
+        th.join()
+        rss_peak = max(r for _, r in samples) if samples else float("nan")
+        res = SimulationResult.load(Path(tmp) / "result.npz")
 
     err = np.degrees(res.tracking_error)
     w = args.window
@@ -80,6 +111,8 @@ def main(argv: list[str] | None = None) -> dict:
         "duration_s": args.duration,
         "engine": res.meta["engine"],
         "loop_wall_s": res.wall_time_s,
+        "wall_over_loop": wall / res.wall_time_s,
+        "first_use_s": first_use,
         "record_every": args.record_every,
         "recorded_samples": int(res.t.size),
         "recorded_mib": rec_bytes / 2**20,
@@ -97,6 +130,8 @@ def main(argv: list[str] | None = None) -> dict:
         "max_err_last_window_deg": np.abs(err[last]).max(axis=0).tolist(),
         "rss_before_run_mib": rss0,
         "rss_peak_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+        "rss_peak_sampled_mib": rss_peak,
+        "rss_growth_over_record": (rss_peak - rss0) / (rec_bytes / 2**20),
         "rss_first_sixth_mean_mib": float(rss[:k, 1].mean()) if n else float("nan"),
         "rss_last_sixth_mean_mib": float(rss[-k:, 1].mean()) if n else float("nan"),
     }
@@ -113,6 +148,10 @@ def main(argv: list[str] | None = None) -> dict:
         "RMS error first {:g} s [{}] deg, last {:g} s [{}] deg".format(
             w, ", ".join(f"{v:.4f}" for v in rms_first), w, ", ".join(f"{v:.4f}" for v in rms_last)
         )
+    )
+    print(
+        f"whole run (mrafsc run: loop, metrics, demands, save) {wall:.1f} s = {out['wall_over_loop']:.2f} x the loop; "
+        f"resident memory grew {rss_peak - rss0:.1f} MiB = {out['rss_growth_over_record']:.2f} x the record"
     )
     print(
         f"memory: RSS before run {rss0:.0f} MiB, peak {out['rss_peak_mib']:.0f} MiB, "

@@ -128,3 +128,24 @@ def test_bad_feasibility_inputs() -> None:
         scale_to_envelope(plant, traj, t, [1.0], margin=0.0)
     with pytest.raises(ValueError, match=r"'margin'.*<= 1"):
         scale_to_envelope(plant, traj, t, [1.0], margin=1.5)
+
+
+def test_run_demands_in_one_compiled_pass_equal_the_python_pass():
+    """The compiled pass (RNEA + drive friction on the chain in effect, no per-sample storage) against
+    feasibility() and joint_range_ok() through the plant's Pinocchio inverse dynamics."""
+    from mrafsc.config import load_scenario
+    from mrafsc.experiments.runner import CASES_DIR
+    from mrafsc.feasibility import run_demands
+
+    sc = load_scenario(
+        CASES_DIR / "case1.toml",
+        overrides={"simulation": {"duration": 6.0}, "plant": {"payload_mass": 6.0, "payload_attach_time": 2.0}},
+    )
+    sim = sc.simulation
+    got = run_demands(sc.plant, sc.trajectory, sim.duration, sim.dt)
+    t = np.arange(0.0, sim.duration, sim.dt)
+    rep = feasibility(sc.plant, sc.trajectory, t, sc.plant.torque_limit)
+    np.testing.assert_allclose(got["feasibility_ratio"], rep.ratio, rtol=1e-12, atol=0)
+    assert got["feasible"] == rep.feasible
+    rng = joint_range_ok(sc.trajectory, t, sc.plant.q_lower, sc.plant.q_upper)
+    assert got["trajectory_within_joint_limits"] == rng.all_ok

@@ -13,10 +13,22 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ._jit import kernel
 from ._validation import FloatArray, as_matrix, as_vector, check_scalar, fmt_value
-from .trajectories import InverseDynamicsModel, TimeScaled, Trajectory, _check_traj, _floats
+from .errors import NoCompiledForm
+from .plants.actuators import friction_into
+from .plants.dynamics import rnea_inline, work_shape
+from .trajectories import InverseDynamicsModel, TimeScaled, Trajectory, _check_traj, _floats, traj_eval
 
-__all__ = ["FeasibilityReport", "JointRangeReport", "feasibility", "joint_range_ok", "scale_to_envelope"]
+__all__ = [
+    "FeasibilityReport",
+    "JointRangeReport",
+    "feasibility",
+    "joint_range_ok",
+    "scale_to_envelope",
+    "run_demands",
+    "demand_peaks",
+]
 
 
 # --------------------------------------------------------------------------------------------
@@ -288,3 +300,82 @@ def scale_to_envelope(
         else:
             hi = mid
     return lo
+
+
+# --------------------------------------------------------------------------------------------
+# The demands of a whole run, in bounded memory
+# --------------------------------------------------------------------------------------------
+@kernel
+def demand_peaks(K, prog, T, N, peak, peak_time, q_min, q_max, buf, work):  # pragma: no cover - compiled
+    """Peak required torque and the range of a trajectory over the samples t_k = k T, k < N.
+
+    The torque is the arm's inverse dynamics M(q) qdd + N(q, qd) (:func:`~mrafsc.plants.dynamics.rnea`
+    on the chain in effect at t_k, payload included while it is carried) plus the drives'
+    friction F(qd) (:func:`~mrafsc.plants.actuators.friction_into`), what
+    :meth:`mrafsc.plants.Arm.inverse_dynamics` answers; nothing is stored per sample. ``peak``,
+    ``peak_time`` (first instant of each joint's peak), ``q_min``, ``q_max`` (n,) are written;
+    ``buf`` is (5, n) scratch, ``work`` ``work_shape(n)``.
+    """
+    n = peak.shape[0]
+    q = buf[0]
+    qd = buf[1]
+    qdd = buf[2]
+    tau = buf[3]
+    f = buf[4]
+    for i in range(n):
+        peak[i] = -1.0
+        peak_time[i] = 0.0
+        q_min[i] = np.inf
+        q_max[i] = -np.inf
+    for k in range(N):
+        t = k * T
+        traj_eval(prog, t, q, qd, qdd)
+        ch = K.loaded if K.loaded_from <= t < K.loaded_until else K.bare
+        rnea_inline(ch, q, qd, qdd, tau, work)
+        friction_into(qd, K.drive, f)
+        for i in range(n):
+            a = abs(tau[i] + f[i])
+            if a > peak[i]:
+                peak[i] = a
+                peak_time[i] = t
+            if q[i] < q_min[i]:
+                q_min[i] = q[i]
+            if q[i] > q_max[i]:
+                q_max[i] = q[i]
+
+
+def run_demands(plant: Any, traj: Trajectory, duration: float, dt: float) -> dict[str, Any]:
+    """What a run's trajectory asks of the plant, sampled every control period ``dt`` over ``duration``.
+
+    ``feasibility_ratio`` (peak torque / torque limit per joint, the inverse dynamics with payload
+    and friction), ``feasible`` and ``trajectory_within_joint_limits``. An arm and a trajectory with
+    compiled forms are evaluated by :func:`demand_peaks` in one pass of bounded memory (a 10 h run has
+    7.2 million samples); any other pair through :func:`feasibility` and :func:`joint_range_ok`.
+    """
+    t_count = int(np.ceil(duration / dt))  # the length of np.arange(0.0, duration, dt)
+    out: dict[str, Any] = {}
+    prog = getattr(traj, "program", None)
+    K = None
+    if prog is not None and callable(getattr(plant, "compiled_form", None)):
+        try:
+            K = plant.compiled_form()
+        except NoCompiledForm:
+            K = None
+    lo = np.asarray(plant.q_lower, dtype=float)
+    hi = np.asarray(plant.q_upper, dtype=float)
+    if K is not None:
+        n = int(plant.n_joints)
+        peak, when, qmin, qmax = (np.empty(n) for _ in range(4))
+        demand_peaks(K, prog, float(dt), t_count, peak, when, qmin, qmax, np.empty((5, n)), np.empty(work_shape(n)))
+        ratio = peak / np.asarray(plant.torque_limit, dtype=float)
+        out["feasibility_ratio"] = ratio.tolist()
+        out["feasible"] = bool(np.all(ratio <= 1.0))
+        out["trajectory_within_joint_limits"] = bool(np.all(qmin >= lo) and np.all(qmax <= hi))
+        return out
+    t = np.arange(0.0, duration, dt)
+    if hasattr(plant, "inverse_dynamics") and hasattr(plant, "torque_limit"):
+        rep = feasibility(plant, traj, t, plant.torque_limit)
+        out["feasibility_ratio"] = rep.ratio.tolist()
+        out["feasible"] = bool(rep.feasible)
+    out["trajectory_within_joint_limits"] = bool(joint_range_ok(traj, t, lo, hi).all_ok)
+    return out

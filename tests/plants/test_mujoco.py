@@ -194,11 +194,18 @@ def case1_runs(case1, drives, pin_fixed):
     return {"mjcf": _run(case1, mj), "urdf_fixed": _run(case1, pin_fixed), "urdf": _run(case1, case1.plant)}
 
 
-def test_case1_rms_equals_pinocchio_with_the_same_inertia(case1_runs):
+def test_case1_rms_equals_pinocchio_with_the_same_inertia(case1_runs, case1, drives, pin_fixed):
     mj, pin_ = case1_runs["mjcf"], case1_runs["urdf_fixed"]
     assert mj.meta["engine"] == "python"
     np.testing.assert_allclose(mj.rms_error(), pin_.rms_error(), rtol=0.02)
-    assert np.max(np.abs(mj.q - pin_.q)) < 1e-3  # rad: the same motion, not only the same statistics
+    # the same motion, not only the same statistics: with an ideal sensor (the encoder's counts
+    # turn differences of 1e-13 into count flips that the adaptive loop carries on to ~1e-3 rad)
+    ideal = load_scenario(CASE1, overrides={"sensor": {"enabled": False}})
+    arm = MJCFArm(PUMA560_MJCF, PUMA560_JOINTS, drives, ee_site="wrist_center")
+    a = simulate(arm, ideal.controller, ideal.trajectory, ideal.simulation)
+    b = simulate(pin_fixed, ideal.controller, ideal.trajectory, ideal.simulation)
+    assert a.meta["engine"] == "compiled"
+    assert np.max(np.abs(a.q - b.q)) < 1e-10
 
 
 def test_case1_rms_of_joints_2_3_equal_the_shipped_urdf(case1_runs):
@@ -214,9 +221,13 @@ def test_case1_with_mujocos_integrator_follows_the_same_motion(case1, drives, ca
     np.testing.assert_allclose(r.rms_error()[1:], case1_runs["mjcf"].rms_error()[1:], rtol=0.02)
 
 
-def test_compiled_engine_refuses_and_auto_falls_back(case1, mjcf_puma):
-    with pytest.raises(ValueError, match="MJCFArm"):
-        simulate(mjcf_puma, case1.controller, case1.trajectory, case1.simulation, engine="compiled")
+def test_the_packaged_mjcf_runs_compiled_and_mj_step_falls_back(case1, mjcf_puma, drives):
+    """The PUMA MJCF's tree is mrafsc's compiled arm; integrator = "mujoco" (mj_step) is not."""
+    r = simulate(mjcf_puma, case1.controller, case1.trajectory, case1.simulation, encoder=case1.encoder)
+    assert r.meta["engine"] == "compiled"
+    stepped = MJCFArm(PUMA560_MJCF, PUMA560_JOINTS, drives, ee_site="wrist_center", integrator="mujoco")
+    with pytest.raises(ValueError, match="compiled.*mj_step"):
+        simulate(stepped, case1.controller, case1.trajectory, case1.simulation, engine="compiled")
 
 
 # ---------------------------------------------------------------------------- any MJCF arm
@@ -367,7 +378,7 @@ def test_mjcf_scenario_runs(arm4, tmp_path):
     sc = scenario_from_dict(data, base_dir=arm4.parent)
     assert isinstance(sc.plant, MJCFArm) and sc.plant.drives.enabled_friction
     r = sc.run()
-    assert r.meta["engine"] == "python" and "MJCFArm" in r.meta["engine_reason"]
+    assert r.meta["engine"] == "python" and "collide" in r.meta["engine_reason"]  # arm4's geoms have contacts
     assert np.all(np.isfinite(r.rms_error())) and r.ee.shape == (200, 3)
 
 
@@ -432,3 +443,92 @@ def test_errors_name_the_parameter(arm4, tmp_path):
         arm.advance(0.0, np.zeros(4), np.zeros(2), 5e-3)
     with pytest.raises(TypeError, match="unexpected keyword argument"):
         load_mjcf_arm(arm4, ["yaw"], ee_frame="tool")
+
+
+# ---------------------------------------------------------------------------- the compiled tree
+ARM4_TREE = ARM4.replace(
+    '<compiler angle="degree"/>', '<compiler angle="degree"/>\n  <default><geom contype="0" conaffinity="0"/></default>'
+).replace(
+    '<joint name="elbow" axis="0 1 0"', '<joint name="elbow" axis="0 1 0" stiffness="3" springref="5" damping="0.05"'
+)
+
+
+@pytest.fixture
+def arm4_tree(tmp_path):
+    p = tmp_path / "arm4_tree.xml"
+    p.write_text(ARM4_TREE)
+    return p
+
+
+def test_compiled_tree_accelerations_equal_mj_forward(arm4_tree):
+    """Anchors off the body origin, a reference angle, a rotated body, welded joints (a hinge, a
+    hinge at its ref, a slide) and the joint-less bodies they leave, armature, damping, stiffness
+    with a spring reference, drive friction: the compiled arm's qdd equals mj_forward's within 1e-10
+    over random states, and its end-effector site within 1e-12 m."""
+    from mrafsc.plants.arm import arm_derivatives
+    from mrafsc.plants.dynamics import fk_position
+
+    drives = Drives(
+        gear_ratio=[50.0, -80.0, 30.0],
+        motor_inertia=[1e-5, 2e-5, 1e-5],
+        torque_limit=[60.0, 80.0, 40.0],
+        voltage_limit=10.0,
+        viscous=[1e-3, 2e-3, 1e-3],
+        coulomb_pos=[0.2, 0.1, 0.1],
+        coulomb_neg=[-0.2, -0.15, -0.1],
+    )
+    pose = {"wrist": 0.4, "roll": -0.3, "slide": 0.05}
+    arm = MJCFArm(arm4_tree, ["yaw", "shoulder", "elbow"], drives, locked_pose=pose, ee_site="tool")
+    K = arm.compiled_form()
+    assert K.has_passive
+    rng = np.random.default_rng(4)
+    out = np.empty(6)
+    pos = np.empty(3)
+    worst = worst_p = 0.0
+    for _ in range(200):
+        x = np.concatenate([rng.uniform(-1.2, 1.2, 3), rng.uniform(-4.0, 4.0, 3)])
+        v = rng.uniform(-12.0, 12.0, 3)
+        arm_derivatives(K, 0.0, x, v, np.zeros(3), out)
+        worst = max(worst, float(np.max(np.abs(out - arm.derivatives(0.0, x, v)))))
+        fk_position(K.bare, x[:3], K.frame.joint, K.frame.R, K.frame.p, pos)
+        worst_p = max(worst_p, float(np.max(np.abs(pos - arm.forward_kinematics(x[:3])))))
+    assert worst < 1e-10 and worst_p < 1e-12
+    # the controllers' compiled model: M(q) a + N(q, qd) from the chain against mj_fullM / qfrc_bias
+    from mrafsc.plants.dynamics import rnea, work_shape
+
+    tau = np.empty(3)
+    for _ in range(20):
+        q, qd, a = rng.uniform(-1.2, 1.2, 3), rng.uniform(-3, 3, 3), rng.uniform(-9, 9, 3)
+        rnea(arm.compiled_chain(), q, qd, a, tau, np.empty(work_shape(3)))
+        np.testing.assert_allclose(tau, arm.mass_matrix(q) @ a + arm.bias(q, qd), rtol=0, atol=1e-10)
+
+
+def test_what_the_compiled_tree_does_not_hold_is_refused_with_the_reason(arm4, arm4_tree, tmp_path):
+    from mrafsc.errors import NoCompiledForm
+
+    pose = {"wrist": 0.4, "roll": -0.3, "slide": 0.05}
+    contacts = MJCFArm(arm4, ["yaw", "shoulder", "elbow"], _drives(3), locked_pose=pose)
+    with pytest.raises(NoCompiledForm, match="collide"):
+        contacts.compiled_form()
+    p = tmp_path / "friction_loss.xml"
+    p.write_text(ARM4_TREE.replace('damping="0.2"', 'damping="0.2" frictionloss="0.5"'))
+    with pytest.raises(NoCompiledForm, match="frictionloss"):
+        MJCFArm(p, ["yaw", "shoulder", "elbow"], _drives(3), locked_pose=pose).compiled_form()
+    stepped = MJCFArm(arm4_tree, ["yaw", "shoulder", "elbow"], _drives(3), locked_pose=pose, integrator="mujoco")
+    with pytest.raises(NoCompiledForm, match="mj_step"):
+        stepped.compiled_form()
+
+
+def test_mujoco_and_kernel_trajectories_equal_over_12_s(drives):
+    """Case 1 on the packaged PUMA MJCF, ideal sensor: the compiled loop on MuJoCo's tree and the
+    Python loop stepping mj_forward (RK4, drives at every stage) stay within 1e-9 rad over 12 s."""
+    sc = load_scenario(CASE1, overrides={"sensor": {"enabled": False}})
+    compiled_arm = MJCFArm(PUMA560_MJCF, PUMA560_JOINTS, drives, ee_site="wrist_center")
+    mujoco_arm = MJCFArm(PUMA560_MJCF, PUMA560_JOINTS, drives, ee_site="wrist_center")
+    mujoco_arm.kernel = None  # MuJoCo's own forward dynamics at every RK4 stage
+    mujoco_arm.kernel_reason = "the check runs mj_forward"
+    a = simulate(compiled_arm, sc.controller, sc.trajectory, sc.simulation, engine="compiled")
+    b = simulate(mujoco_arm, sc.controller, sc.trajectory, sc.simulation)
+    assert a.meta["engine"] == "compiled" and b.meta["engine"] == "python"
+    assert float(np.max(np.abs(a.q - b.q))) < 1e-9
+    np.testing.assert_allclose(a.ee, b.ee, rtol=0, atol=1e-9)

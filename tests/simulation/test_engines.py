@@ -213,3 +213,40 @@ def test_engines_agree_on_the_baselines(controller: dict) -> None:
     for name, x in a.arrays().items():
         np.testing.assert_array_equal(getattr(b, name), x, err_msg=name)
     assert a.theta is None and b.theta is None and a.theta_final is None
+
+
+@pytest.mark.parametrize("engine", ["compiled", "python"])
+def test_an_interrupt_keeps_what_was_simulated(engine: str, monkeypatch) -> None:
+    """Ctrl-C (here a SIGALRM handler raising KeyboardInterrupt) during a long run: the run stops
+    between two stretches of its loop and hands back the record so far, equal to the same rows of
+    an uninterrupted run."""
+    import signal
+
+    from mrafsc.errors import SimulationInterrupted
+    from mrafsc.simulation import engines
+
+    monkeypatch.setattr(engines, "CHUNK_STEPS", 200)
+    duration = 600.0 if engine == "compiled" else 60.0
+    sc = _scenario("case1", duration, sensor={"noise_std": 1e-4})
+    full = _scenario("case1", 2.0, sensor={"noise_std": 1e-4}).run(engine=engine)
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
+
+    old = signal.signal(signal.SIGALRM, interrupt)
+    try:
+        signal.setitimer(signal.ITIMER_REAL, 0.3)
+        with pytest.raises(SimulationInterrupted) as caught:
+            sc.run(engine=engine)
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, old)
+    part = caught.value.result
+    assert isinstance(caught.value, KeyboardInterrupt)
+    assert part.meta["interrupted"] is True and part.meta["engine"] == engine
+    rows = part.t.size
+    assert full.t.size < rows < duration * 200
+    k = full.t.size
+    for name in ("q", "q_meas", "volts", "theta_norm"):
+        np.testing.assert_array_equal(getattr(part, name)[:k], getattr(full, name), err_msg=name)
+    assert np.all(np.isfinite(part.q))

@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
+import sys
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from ..config import load_scenario, read_toml, short
+from ..errors import SimulationInterrupted
 from ..io import atomic_write_json
 
 __all__ = ["CASES_DIR", "scenario_path", "list_cases", "run_scenario_to_dir", "feasibility_of"]
@@ -45,19 +45,10 @@ def list_cases() -> list[tuple[str, str]]:
 def feasibility_of(scenario: Any) -> dict[str, Any]:
     """Torque a scenario's trajectory needs against the drive limits (inverse dynamics, payload and
     friction included), and whether it stays inside the joint limits."""
-    from ..feasibility import feasibility, joint_range_ok
+    from ..feasibility import run_demands
 
-    plant = scenario.plant
     sim = scenario.simulation
-    t = np.arange(0.0, sim.duration, sim.dt)
-    out: dict[str, Any] = {}
-    if hasattr(plant, "inverse_dynamics") and hasattr(plant, "torque_limit"):
-        rep = feasibility(plant, scenario.trajectory, t, plant.torque_limit)
-        out["feasibility_ratio"] = rep.ratio.tolist()
-        out["feasible"] = bool(rep.feasible)
-    rng = joint_range_ok(scenario.trajectory, t, plant.q_lower, plant.q_upper)
-    out["trajectory_within_joint_limits"] = bool(rng.all_ok)
-    return out
+    return run_demands(scenario.plant, scenario.trajectory, sim.duration, sim.dt)
 
 
 def run_scenario_to_dir(
@@ -78,7 +69,21 @@ def run_scenario_to_dir(
         ov.setdefault("simulation", {})
         ov["simulation"] = {**ov["simulation"], "duration": 2.0, "transient": 0.5}
     scenario = load_scenario(path, overrides=ov or None)
-    result = scenario.run(engine=engine)
+    try:
+        result = scenario.run(engine=engine)
+    except SimulationInterrupted as stop:  # keep what was simulated, then stop as asked
+        part = stop.result
+        if part.t.size >= 2:
+            metrics = {**part.metrics(), "interrupted": True, "simulated_s": float(part.t[-1] + part.dt)}
+            metrics["scenario"] = scenario.name
+            part.save(out / "result.npz")
+            atomic_write_json(out / "metrics.json", metrics)
+            print(
+                f"interrupted at t = {metrics['simulated_s']:.1f} s: wrote what was simulated to "
+                f"{out / 'result.npz'} and {out / 'metrics.json'}",
+                file=sys.stderr,
+            )
+        raise
     metrics = result.metrics()
     metrics["engine"] = result.meta["engine"]
     metrics["engine_reason"] = result.meta["engine_reason"]

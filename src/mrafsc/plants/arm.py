@@ -45,6 +45,8 @@ __all__ = [
     "arm_derivatives_into",
     "arm_positions",
     "arm_rk4",
+    "rk4_stage",
+    "rk4_finish",
     "load_urdf_arm",
     "default_drives",
     "build_urdf_rigid_body",
@@ -72,6 +74,11 @@ class ArmKernel(NamedTuple):
     """(7, n) drive and friction constants of :func:`mrafsc.plants.actuators.drive_torque_into`."""
     frame: FrameData
     """The end-effector frame."""
+    passive: FloatArray
+    """(3, n) joint damping (N m s/rad), stiffness (N m/rad) and spring reference (rad) of a model
+    that has them (an MJCF file's ``damping``, ``stiffness``, ``springref``); zeros for a URDF arm."""
+    has_passive: bool
+    """Whether ``passive`` acts: tau -= damping qd + stiffness (q - springref)."""
 
 
 @kernel(inline=True)
@@ -88,6 +95,9 @@ def arm_derivatives_into(K, t, x, volts, tau_d, out, tau, work):  # pragma: no c
     drive_torque_into(volts, x, K.drive, tau)
     for i in range(n):
         tau[i] -= tau_d[i]
+    if K.has_passive:
+        for i in range(n):
+            tau[i] -= K.passive[0, i] * x[n + i] + K.passive[1, i] * (x[i] - K.passive[2, i])
     ch = K.loaded if K.loaded_from <= t < K.loaded_until else K.bare
     forward_dynamics(ch, x[:n], x[n:], tau, out[n:], work)
     for i in range(n):
@@ -122,17 +132,27 @@ def arm_rk4(K, t, h, substeps, x, volts, buf, work):  # pragma: no cover - compi
                 ts = ti
                 for r in range(n2):
                     xs[r] = x[r]
-            elif stage == 3:
-                ts = ti + h
-                for r in range(n2):
-                    xs[r] = x[r] + h * buf[2, r]
             else:
-                ts = ti + 0.5 * h
-                for r in range(n2):
-                    xs[r] = x[r] + (0.5 * h) * buf[stage - 1, r]
+                ts = ti + h if stage == 3 else ti + 0.5 * h
+                rk4_stage(x, buf, stage, h, xs)
             arm_derivatives_into(K, ts, xs, volts, zero, buf[stage], tau, work)
-        for r in range(n2):
-            x[r] = x[r] + (h / 6.0) * (buf[0, r] + 2.0 * buf[1, r] + 2.0 * buf[2, r] + buf[3, r])
+        rk4_finish(x, buf, h, x)
+
+
+@kernel(inline=True)
+def rk4_stage(x, K, s, h, out):  # pragma: no cover - compiled
+    """Classical RK4 stage state ``out = x + c_s h K[s - 1]``, c = 1/2, 1/2, 1 for s = 1, 2, 3."""
+    c = h if s == 3 else 0.5 * h
+    for i in range(x.shape[0]):
+        out[i] = x[i] + c * K[s - 1, i]
+
+
+@kernel(inline=True)
+def rk4_finish(x, K, h, out):  # pragma: no cover - compiled
+    """``out = x + h/6 (K0 + 2 K1 + 2 K2 + K3)``, classical RK4 (``out`` may be ``x``)."""
+    c = h / 6.0
+    for i in range(x.shape[0]):
+        out[i] = x[i] + c * (K[0, i] + 2.0 * K[1, i] + 2.0 * K[2, i] + K[3, i])
 
 
 @kernel
@@ -264,6 +284,8 @@ class Arm:
                 loaded_until=float(self.payload_detach_time) if self._has_payload else math.inf,
                 drive=np.array(self._P, dtype=np.float64, order="C"),
                 frame=extract_frame(self.rigid_body.model, self.rigid_body.ee_frame),
+                passive=np.zeros((3, self.n_joints)),
+                has_passive=False,
             )
             self.kernel_reason = ""
         except ValueError as exc:  # not a serial revolute chain: Pinocchio's ABA serves derivatives()

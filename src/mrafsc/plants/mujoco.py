@@ -18,19 +18,22 @@ The file's own actuators are removed: the drives are the arm's only actuation. S
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-import numba
 import numpy as np
 
+from .._jit import kernel
 from .._validation import FloatArray, as_vector, check_choice, check_scalar, fmt_value
+from ..errors import NoCompiledForm
 from .actuators import Drives, drive_torque_into
-from .arm import DRIVE_FIELDS, scale_friction
+from .arm import DRIVE_FIELDS, ArmKernel, arm_rk4, rk4_finish, rk4_stage, scale_friction
+from .dynamics import ChainData, FrameData, work_shape
 from .sensors import Encoder
 
-__all__ = ["MJCFArm", "load_mjcf_arm", "mjcf_torque_limits", "MJCF_INTEGRATORS", "PUMA560_MJCF"]
+__all__ = ["MJCFArm", "load_mjcf_arm", "mjcf_torque_limits", "mjcf_tree", "MJCF_INTEGRATORS", "PUMA560_MJCF"]
 
 #: Path of the packaged PUMA 560 MJCF (all six joints), written by
 #: :mod:`mrafsc.plants._make_puma560_urdf` from the numbers of ``puma560.urdf``.
@@ -445,6 +448,47 @@ class MJCFArm:
         self._qpos, self._qvel, self._qacc, self._qfrc = d.qpos, d.qvel, d.qacc, d.qfrc_applied
         self._forward = mj.mj_forward
         self._step = mj.mj_step
+        tree = mjcf_tree(model, self.ee_kind, self._ee_id)
+        if isinstance(tree, str):
+            self.kernel: ArmKernel | None = None
+            self.kernel_reason = f"the MJCF arm has no compiled form: {tree}"
+        else:
+            chain, frame, passive = tree
+            self.kernel = ArmKernel(
+                bare=chain,
+                loaded=chain,
+                loaded_from=math.inf,
+                loaded_until=math.inf,
+                drive=np.array(self._P, dtype=np.float64, order="C"),
+                frame=frame,
+                passive=passive,
+                has_passive=bool(np.any(passive[:2] != 0.0)),
+            )
+            self.kernel_reason = ""
+        self._rk4_buf = np.empty((7, 2 * n))
+        self._work = np.empty(work_shape(n))
+
+    def compiled_form(self) -> ArmKernel:
+        """MuJoCo's kinematic tree as mrafsc's compiled arm (:func:`mjcf_tree`), integrated by
+        :func:`~mrafsc.plants.arm.arm_rk4` as the URDF arms are.
+
+        Raises
+        ------
+        NoCompiledForm
+            With ``integrator = "mujoco"`` (``mj_step`` integrates), a Python disturbance, or a model
+            the chain cannot hold (the reason of :func:`mjcf_tree`).
+        """
+        if self.integrator != "rk4":
+            raise NoCompiledForm("the MJCF arm's integrator = 'mujoco' steps with mj_step")
+        if self.kernel is None:
+            raise NoCompiledForm(self.kernel_reason)
+        if self.disturbance is not None:
+            raise NoCompiledForm("the plant's disturbance torque is a Python function")
+        return self.kernel
+
+    def compiled_chain(self) -> ChainData | None:
+        """The chain a controller's compiled model uses (None without a compiled tree)."""
+        return None if self.kernel is None else self.kernel.loaded
 
     def __repr__(self) -> str:
         return (
@@ -527,6 +571,11 @@ class MJCFArm:
             )
         n = self.n_joints
         x = np.array(x, dtype=float)
+        if self.integrator == "rk4" and self.kernel is not None and self.disturbance is None:
+            arm_rk4(
+                self.kernel, float(t), h, k, x, np.ascontiguousarray(volts, dtype=np.float64), self._rk4_buf, self._work
+            )
+            return x
         if self.integrator == "rk4":
             K, xs, fwd, m, d = self._K, self._xs, self._forward, self.model, self._data
             qpos, qvel, qacc, qfrc = self._qpos, self._qvel, self._qacc, self._qfrc
@@ -538,7 +587,7 @@ class MJCFArm:
                     if s == 0:
                         xs[:] = x
                     else:
-                        _rk4_stage(x, K, s, h, xs)
+                        rk4_stage(x, K, s, h, xs)
                     qpos[:] = xs[:n]
                     qvel[:] = xs[n:]
                     drive_torque_into(volts, xs, P, tau)
@@ -548,7 +597,7 @@ class MJCFArm:
                         qfrc[:] = tau - dist(ti + (0.0 if s == 0 else h if s == 3 else 0.5 * h), xs)
                     fwd(m, d)
                     _rk4_store(K, s, xs, qacc)
-                _rk4_finish(x, K, h, out)
+                rk4_finish(x, K, h, out)
                 x, out = out, x
             return x
         d = self._data
@@ -674,15 +723,7 @@ class MJCFArm:
         )
 
 
-@numba.njit(cache=True, nogil=True)
-def _rk4_stage(x, K, s, h, out):  # pragma: no cover - compiled
-    """RK4 stage state ``out = x + c_s h K[s - 1]``, c = 1/2, 1/2, 1 for s = 1, 2, 3."""
-    c = h if s == 3 else 0.5 * h
-    for i in range(x.shape[0]):
-        out[i] = x[i] + c * K[s - 1, i]
-
-
-@numba.njit(cache=True, nogil=True)
+@kernel
 def _rk4_store(K, s, xs, qacc):  # pragma: no cover - compiled
     """Stage derivative ``K[s] = [qd_s, qdd_s]``."""
     n = qacc.shape[0]
@@ -691,12 +732,150 @@ def _rk4_store(K, s, xs, qacc):  # pragma: no cover - compiled
         K[s, n + i] = qacc[i]
 
 
-@numba.njit(cache=True, nogil=True)
-def _rk4_finish(x, K, h, out):  # pragma: no cover - compiled
-    """``out = x + h/6 (K0 + 2 K1 + 2 K2 + K3)``, classical RK4 (as :func:`mrafsc.simulation.rk4_step`)."""
-    c = h / 6.0
-    for i in range(x.shape[0]):
-        out[i] = x[i] + c * (K[0, i] + 2.0 * K[1, i] + 2.0 * K[2, i] + K[3, i])
+def _rot(axis: FloatArray, angle: float) -> FloatArray:
+    """Rotation matrix about the unit ``axis`` by ``angle`` (rad) (Rodrigues)."""
+    x, y, z = axis
+    c, s_, t = math.cos(angle), math.sin(angle), 1.0 - math.cos(angle)
+    return np.array(
+        [
+            [c + t * x * x, t * x * y - s_ * z, t * x * z + s_ * y],
+            [t * x * y + s_ * z, c + t * y * y, t * y * z - s_ * x],
+            [t * x * z - s_ * y, t * y * z + s_ * x, c + t * z * z],
+        ]
+    )
+
+
+def _collisions_possible(model: Any) -> bool:
+    """Whether any two geoms of the model may collide (MuJoCo's contype/conaffinity, weld and parent
+    filters, excluded pairs), or an explicit contact pair exists."""
+    mj = _mujoco()
+    if model.npair > 0:
+        return True
+    filt = not (int(model.opt.disableflags) & int(mj.mjtDisableBit.mjDSBL_FILTERPARENT))
+    excluded = {(int(s) >> 16, int(s) & 0xFFFF) for s in model.exclude_signature}
+    weld = model.body_weldid
+    geoms = [g for g in range(model.ngeom) if model.geom_contype[g] or model.geom_conaffinity[g]]
+    for a_i, a in enumerate(geoms):
+        for b in geoms[a_i + 1 :]:
+            ba, bb = int(weld[model.geom_bodyid[a]]), int(weld[model.geom_bodyid[b]])
+            if ba == bb:
+                continue
+            if not (
+                model.geom_contype[a] & model.geom_conaffinity[b] or model.geom_contype[b] & model.geom_conaffinity[a]
+            ):
+                continue
+            pa, pb = int(weld[model.body_parentid[ba]]), int(weld[model.body_parentid[bb]])
+            if filt and ((pa == bb and bb != 0) or (pb == ba and ba != 0)):
+                continue
+            if (min(ba, bb), max(ba, bb)) in excluded or (ba, bb) in excluded or (bb, ba) in excluded:
+                continue
+            return True
+    return False
+
+
+def mjcf_tree(model: Any, ee_kind: str, ee_id: int) -> tuple[ChainData, FrameData, FloatArray] | str:
+    """MuJoCo's compiled kinematic tree as mrafsc's serial chain, or the reason it cannot be one.
+
+    Read at the model's reference pose ``qpos0`` (``mj_kinematics``): joint i's frame is its
+    body's frame moved to the joint's anchor, its placement in the frame of joint i - 1 is taken
+    with the reference angle rotated out (MuJoCo rotates a hinge by ``q - qpos0``), its axis is
+    ``jnt_axis``; the inertias of every body a joint moves (its own and the joint-less bodies welded
+    below it) are summed into that joint's link, in its frame; armature ``dof_armature`` (with the
+    drives' ``G^2 J_m``), gravity ``opt.gravity``. Returns the chain, the end-effector frame and the
+    (3, n) passive terms (``dof_damping``, ``jnt_stiffness``, ``qpos_spring``).
+
+    What the chain does not hold is refused with the reason: a body with several joints, a joint
+    that is not the child of the previous one, MuJoCo's ``frictionloss`` (a constraint its solver
+    resolves), geoms that can collide, equality constraints, tendons, fluid forces and gravity
+    compensation. Joint-range stops are not modelled: inside the range they do not act (the
+    simulator flags a run that leaves it).
+    """
+    mj = _mujoco()
+    off = int(model.opt.disableflags)
+    dis = mj.mjtDisableBit
+    n = model.njnt
+    if n == 0:
+        return "the model has no joint"
+    bodies = [int(b) for b in model.jnt_bodyid]
+    if len(set(bodies)) != n:
+        return "a body of the model has several controlled joints"
+    if np.any(model.dof_frictionloss > 0.0) and not off & int(dis.mjDSBL_FRICTIONLOSS):
+        return "the model's frictionloss is a MuJoCo constraint (its solver resolves it; mj_forward runs it)"
+    if model.neq > 0 and not off & int(dis.mjDSBL_EQUALITY):
+        return "the model has equality constraints"
+    if model.ntendon > 0:
+        return "the model has tendons"
+    if model.opt.density > 0.0 or model.opt.viscosity > 0.0:
+        return "the model has fluid forces (opt.density, opt.viscosity)"
+    if np.any(model.body_gravcomp != 0.0):
+        return "the model has gravity compensation (gravcomp)"
+    if not off & int(dis.mjDSBL_CONTACT) and not off & int(dis.mjDSBL_CONSTRAINT) and _collisions_possible(model):
+        return "geoms of the model can collide (contacts are MuJoCo constraints)"
+    owner = {}  # body -> index of the joint that moves it (-1: the world)
+    for b in range(model.nbody):
+        a = b
+        while a != 0 and a not in bodies:
+            a = int(model.body_parentid[a])
+        owner[b] = -1 if a == 0 else bodies.index(a)
+    for i, b in enumerate(bodies):
+        if owner[int(model.body_parentid[b])] != i - 1:
+            return f"joint {i + 1} of the model is not the child of joint {i} (not a serial chain)"
+    d = mj.MjData(model)
+    d.qpos[:] = model.qpos0
+    mj.mj_kinematics(model, d)
+    Rw = [d.xmat[b].reshape(3, 3).copy() for b in bodies]
+    ow = [d.xanchor[i].copy() for i in range(n)]
+    axes = np.array([a / np.linalg.norm(a) for a in model.jnt_axis], dtype=float)
+    R = np.empty((n, 3, 3))
+    p = np.empty((n, 3))
+    for i in range(n):
+        Rp, op = (np.eye(3), np.zeros(3)) if i == 0 else (Rw[i - 1], ow[i - 1])
+        R[i] = Rp.T @ Rw[i] @ _rot(axes[i], -float(model.qpos0[model.jnt_qposadr[i]]))
+        p[i] = Rp.T @ (ow[i] - op)
+    mass = np.zeros(n)
+    first = np.zeros((n, 3))
+    second = np.zeros((n, 3, 3))  # sum of I_b + m_b c_b c_b^T-type terms about the joint origin
+    for b in range(1, model.nbody):
+        i = owner[b]
+        if i < 0:
+            continue
+        m_b = float(model.body_mass[b])
+        c = Rw[i].T @ (d.xipos[b] - ow[i])
+        Rb = Rw[i].T @ d.ximat[b].reshape(3, 3)
+        Ib = Rb @ np.diag(model.body_inertia[b]) @ Rb.T
+        mass[i] += m_b
+        first[i] += m_b * c
+        second[i] += Ib + m_b * (np.dot(c, c) * np.eye(3) - np.outer(c, c))
+    com = np.zeros((n, 3))
+    inertia = np.zeros((n, 3, 3))
+    for i in range(n):
+        if mass[i] > 0.0:
+            com[i] = first[i] / mass[i]
+        c = com[i]
+        inertia[i] = second[i] - mass[i] * (np.dot(c, c) * np.eye(3) - np.outer(c, c))
+    g = np.zeros(3) if off & int(dis.mjDSBL_GRAVITY) else np.array(model.opt.gravity, dtype=float)
+    f64 = np.ascontiguousarray
+    chain = ChainData(
+        R=f64(R),
+        p=f64(p),
+        axis=f64(axes),
+        mass=f64(mass),
+        com=f64(com),
+        inertia=f64(inertia),
+        armature=f64(np.array(model.dof_armature, dtype=float)),
+        gravity=f64(g),
+    )
+    if ee_kind == "site":
+        b, pos, rot = int(model.site_bodyid[ee_id]), d.site_xpos[ee_id], d.site_xmat[ee_id].reshape(3, 3)
+    else:
+        b, pos, rot = ee_id, d.xpos[ee_id], d.xmat[ee_id].reshape(3, 3)
+    j = owner[b]
+    Rj, oj = (np.eye(3), np.zeros(3)) if j < 0 else (Rw[j], ow[j])
+    frame = FrameData(joint=j, R=f64(Rj.T @ rot), p=f64(Rj.T @ (pos - oj)))
+    damping = np.zeros(n) if off & int(dis.mjDSBL_DAMPER) else np.array(model.dof_damping, dtype=float)
+    stiff = np.zeros(n) if off & int(dis.mjDSBL_SPRING) else np.array(model.jnt_stiffness, dtype=float)
+    passive = f64(np.stack([damping, stiff, np.array(model.qpos_spring, dtype=float)]))
+    return chain, frame, passive
 
 
 def _descends(model: Any, b: int, root: int) -> bool:

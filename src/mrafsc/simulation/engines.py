@@ -51,14 +51,23 @@ class Fault(Protocol):
     """
 
 
-def compiled_forms(plant: Any, controller: Any, trajectory: Any, encoder: Any, faults: Sequence[Any]) -> Any:
+def compiled_forms(
+    plant: Any,
+    controller: Any,
+    trajectory: Any,
+    encoder: Any,
+    faults: Sequence[Any],
+    *,
+    integration_step: float | None = None,
+) -> Any:
     """The compiled forms of the components, or the reason (a str) why the compiled engine cannot run them.
 
     Every component is asked for its compiled form: the controller's ``compiled_form()``
     (:class:`~mrafsc.controllers.base.CompiledForm`), the plant's ``compiled_form()`` (an
     :class:`~mrafsc.plants.arm.ArmKernel`), the trajectory's ``program``, the encoder's
     ``compiled_form()``; faults run on the Python engine. The reason names the first component
-    without one, and why.
+    without one, and why. A plant with its own ``timestep`` (an MJCF arm) runs compiled only when
+    it equals ``integration_step`` (s), the step the compiled loop integrates with.
     """
     if faults:
         names = ", ".join(sorted({type(f).__name__ for f in faults}))
@@ -74,10 +83,15 @@ def compiled_forms(plant: Any, controller: Any, trajectory: Any, encoder: Any, f
         try:
             forms.append(get())
         except NoCompiledForm as exc:
-            return str(exc)
+            return str(exc) or f"the {what} ({type(obj).__name__}) has no compiled form"
     prog = getattr(trajectory, "program", None)
     if prog is None:
         return f"the trajectory ({type(trajectory).__name__}) has no compiled form"
+    own = getattr(plant, "timestep", None)
+    if integration_step is not None and own is not None and abs(own - integration_step) > 1e-12 * integration_step:
+        return (
+            f"the plant's timestep ({own!r} s) differs from the simulation's integration step ({integration_step!r} s)"
+        )
     ctrl, arm, enc = forms
     return ctrl, arm, prog, enc
 
@@ -156,7 +170,7 @@ def simulate(
     check_plant(plant, q_start)  # a plant that cannot answer fails here, naming the attribute
     reason = "engine = 'python' was requested"
     if engine != "python":
-        forms = compiled_forms(plant, controller, trajectory, encoder, faults)
+        forms = compiled_forms(plant, controller, trajectory, encoder, faults, integration_step=config.integration_step)
         reason = forms if isinstance(forms, str) else ""
         if reason and engine == "compiled":
             raise ValueError(f"engine = 'compiled' was requested, but {reason}; use engine = 'auto' or 'python'.")
@@ -172,7 +186,8 @@ def simulate(
         if hasattr(f, "reset"):
             f.reset()
     if engine != "python" and not reason:
-        forms = compiled_forms(plant, controller, trajectory, encoder, faults)  # after the resets
+        # after the resets
+        forms = compiled_forms(plant, controller, trajectory, encoder, faults, integration_step=config.integration_step)
         return _run_compiled(plant, controller, trajectory, config, forms, x0=x0, rng=rng, encoder=encoder, meta=meta)
     return run_python(
         plant,
