@@ -86,3 +86,23 @@ def test_digest_follows_the_sources(tmp_path: Path) -> None:
     _edit(tmp_path)
     assert source_digest(pkg) != d0
     assert cache_dir(pkg).name == f"numba-{source_digest(pkg)}"
+
+
+def test_no_writable_cache_folder_compiles_in_memory_and_says_so(tmp_path: Path) -> None:
+    """A cache folder that cannot be created (its parent is a file): the kernels still run,
+    compiled without a disk cache, and one line on stderr names the folder and the way out."""
+    _package(tmp_path, "from mrafsc._jit import kernel", "kernel")
+    blocker = tmp_path / "not-a-folder"
+    blocker.write_text("")
+    env = {
+        **os.environ,
+        "PYTHONPATH": f"{tmp_path}{os.pathsep}{os.environ.get('PYTHONPATH', '')}",
+        "MRAFSC_CACHE_DIR": str(blocker / "cache"),
+    }
+    out = subprocess.run(
+        [sys.executable, "-c", "from kpkg.a import f; print(f(1.0))"], env=env, capture_output=True, text=True
+    )
+    assert out.returncode == 0, out.stderr
+    assert float(out.stdout.strip()) == 3.0
+    lines = [ln for ln in out.stderr.splitlines() if ln.startswith("mrafsc:")]
+    assert len(lines) == 1 and "MRAFSC_CACHE_DIR" in lines[0] and str(blocker) in lines[0]

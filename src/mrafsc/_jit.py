@@ -11,7 +11,9 @@ source of *every* module that holds kernels (the modules that import this one), 
 the numba version: any edit of any of them, or another numba, selects a fresh folder and everything
 is compiled again; going back to a previous source finds its folder again. The folder is
 ``$MRAFSC_CACHE_DIR``, else ``$XDG_CACHE_HOME/mrafsc``, else ``~/.cache/mrafsc``, then
-``numba-<digest>``; when it cannot be created the kernels are compiled without a disk cache.
+``numba-<digest>``. Where no such folder can be created or written (a read-only home, a
+container), the kernels are compiled in memory in every process, which takes about a minute, and
+one line on stderr says so and how to choose a writable folder.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ from __future__ import annotations
 import hashlib
 import os
 import re
+import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -65,12 +68,21 @@ def _cache_dir_for(fn: Callable[..., Any]) -> str | None:
     while (root.parent / "__init__.py").is_file():  # the top-level package holding the function
         root = root.parent
     if root not in _DIRS:
+        d = cache_dir(root)
+        why = ""
         try:
-            d = cache_dir(root)
             d.mkdir(parents=True, exist_ok=True)
-            _DIRS[root] = str(d) if os.access(d, os.W_OK | os.X_OK) else None
-        except OSError:
-            _DIRS[root] = None
+            if not os.access(d, os.W_OK | os.X_OK):
+                why = "it is not writable"
+        except OSError as exc:
+            why = exc.strerror or type(exc).__name__
+        _DIRS[root] = None if why else str(d)
+        if why:
+            print(
+                f"mrafsc: the kernel cache folder {str(d)!r} cannot be used ({why}); kernels are compiled "
+                "in every process (about a minute). Set MRAFSC_CACHE_DIR to a writable folder to keep them.",
+                file=sys.stderr,
+            )
     return _DIRS[root]
 
 

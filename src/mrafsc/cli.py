@@ -51,7 +51,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         raise ValueError("Give a case name (mrafsc run case1 ...) or --config FILE.toml, not both and not neither.")
     path = Path(args.config) if args.config else scenario_path(args.case)
     out = prepare_out_dir(args.out)
-    metrics = run_scenario_to_dir(path, out, quick=args.quick, engine=args.engine)
+    metrics = run_scenario_to_dir(path, out, quick=args.quick, engine=args.engine, show_first_use=True)
     rms = ", ".join(f"{v:.4f}" for v in metrics["rms_error_deg"])
     ee = ", ".join(f"{v:.3f}" for v in metrics["ee_rms_error_mm"])
     print(

@@ -137,3 +137,27 @@ def test_every_shipped_controller_declares_its_compiled_form():
         n = ctrl.n_joints
         assert S.u.shape == S.q_m.shape == S.s.shape == (n,) and S.theta.shape[0] == n
         assert isinstance(ctrl, (MRAFSC, PD, ComputedTorque, SlidingModeController))
+
+
+def test_the_documented_controller_of_ones_own_runs_compiled_and_equals_the_python_engine():
+    """docs/compiled-form.md's PI controller, as a user writes it: the compiled engine runs it, and
+    both engines compute the same numbers (its step is the one kernel)."""
+    import re
+
+    text = (Path(mrafsc.__file__).parents[2] / "docs" / "compiled-form.md").read_text()
+    blocks = re.findall(r"```python\n(.*?)```", text, flags=re.DOTALL)
+    assert len(blocks) == 2
+    ns: dict = {}
+    exec(blocks[0], ns)  # noqa: S102 - the documented code itself
+    run = blocks[1].replace('"src/mrafsc/experiments/cases/case1.toml"', repr(str(CASE1)))
+    exec(run, ns)  # noqa: S102
+    assert ns["result"].meta["engine"] == "compiled"
+    sc = _scenario({"kind": "pd"}, duration=2.0)
+    from mrafsc.simulation import simulate
+
+    pi = ns["PI"](3, sc.simulation.dt, kp=40.0, ki=20.0)
+    a = simulate(sc.plant, pi, sc.trajectory, sc.simulation, encoder=sc.encoder, engine="compiled")
+    b = simulate(sc.plant, pi, sc.trajectory, sc.simulation, encoder=sc.encoder, engine="python")
+    for name, x in a.arrays().items():
+        np.testing.assert_array_equal(getattr(b, name), x, err_msg=name)
+    assert np.max(np.abs(a.volts)) > 1.0

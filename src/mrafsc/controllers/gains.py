@@ -58,6 +58,7 @@ searches rho and reports the margin it leaves.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, fields
@@ -131,9 +132,15 @@ def rule_energy(form: str, n_joints: int, labels: Any = (-1.0, 0.0, 1.0), sigma:
     """
     check_choice(form, "form", FORMS, owner="rule_energy")
     n = int(check_scalar(n_joints, "n_joints", owner="rule_energy", low=1, integer=True))
-    w = RuleGrid(1, tuple(labels), sigma).basis(np.zeros(1))
-    c1 = float(np.sum(w * w))
+    c1 = _label_energy(tuple(float(x) for x in labels), float(sigma))
     return c1**n if form == "mimo" else c1
+
+
+@functools.lru_cache(maxsize=64)
+def _label_energy(labels: tuple[float, ...], sigma: float) -> float:
+    """c_1 = sum_l mu_l(0)^2 of one normalized input (computed once per process and label set)."""
+    w = RuleGrid(1, labels, sigma).basis(np.zeros(1))
+    return float(np.sum(w * w))
 
 
 def max_inverse_inertia(plant: Any, trajectory: Any, *, horizon: float = 10.0, n_samples: int = 200) -> FloatArray:

@@ -358,6 +358,21 @@ def mrafsc_step(P, S, q, rq, rqd):  # pragma: no cover - compiled
     reference_advance(P.feedforward, P.Ad, P.Bd, P.a1, S.z, rq)
 
 
+_REFERENCE_MODELS: dict[tuple[Any, ...], ReferenceModel] = {}
+
+
+def _reference_model(n: int, dt: float, a1: FloatArray, a2: FloatArray, mode: str) -> ReferenceModel:
+    """The (frozen) :class:`ReferenceModel` of these numbers, discretized once per process: the
+    runs of a sweep that share the reference model share its matrix exponentials."""
+    key = (n, float(dt), np.asarray(a1, float).tobytes(), np.asarray(a2, float).tobytes(), mode)
+    rm = _REFERENCE_MODELS.get(key)
+    if rm is None:
+        if len(_REFERENCE_MODELS) >= 256:
+            _REFERENCE_MODELS.clear()
+        rm = _REFERENCE_MODELS[key] = ReferenceModel(n, dt, a1, a2, mode)
+    return rm
+
+
 @kernel
 def mrafsc_form_step(P, S, t, q, ref):  # pragma: no cover - compiled
     """:func:`mrafsc_step` in the signature of :class:`~mrafsc.controllers.base.CompiledForm`
@@ -434,7 +449,7 @@ class MRAFSC:
         self.dt = check_scalar(self.dt, "dt", owner="MRAFSC", low=0.0, low_inclusive=False)
         p = self.params
         self.n_joints = p.n_joints
-        self.reference_model = ReferenceModel(p.n_joints, self.dt, p.ref_a1, p.ref_a2, p.reference_mode)
+        self.reference_model = _reference_model(p.n_joints, self.dt, p.ref_a1, p.ref_a2, p.reference_mode)
         n_in = p.n_joints if p.form == "mimo" else 1
         self.grid = RuleGrid(n_in, p.labels, p.sigma)
         rm = self.reference_model

@@ -29,6 +29,7 @@ import numpy as np
 from ..config import merge, scenario_from_dict
 from ..io import atomic_write_json, atomic_write_text
 from ..simulation import SimulationResult
+from ..simulation.kernels import first_use_stage
 from .claims import Claim, ee_rms_mm, markdown_table
 from .readings import CLAIM_CASES, HEADLINE, READINGS, Reading, applies, fastest_speed, speed_override, tune_law
 from .runner import feasibility_of
@@ -133,6 +134,18 @@ def tune_to_equal_error(
         "siso_history": hist_s,
         "mimo_history": hist_m,
     }
+
+
+def _warm_up(case1: Any) -> None:
+    """Three control periods of case 1 under the MRAFSC and each baseline kind: every loop the
+    reproduction runs is compiled (or loaded from the cache) before the progress bar starts."""
+    from ..config import merge, scenario_from_dict
+    from .baselines import BASELINES
+
+    short = merge(case1.base, {"simulation": {"duration": 0.015, "transient": 0.0}})
+    scenario_from_dict(short).run()
+    for _, _, ctrl in BASELINES:
+        scenario_from_dict({**short, "controller": ctrl}).run()
 
 
 class _Progress:
@@ -378,6 +391,7 @@ def reproduce(out: Path, *, quick: bool = False, as_printed: bool = False, progr
     n_tune3 = 3 + 1 + 2 if quick else 7 + 1 + 6
     per_reading = 2 + 4 + n_tune3 + 2 + 4 + 1
     total = len(laws_needed) * (3 if quick else 9) + len(READINGS) * per_reading + len(BASELINE_RUNS)
+    first_use_stage(lambda: _warm_up(cases["case1"]), what="mrafsc reproduce", show=progress)
     bar = _Progress(total, progress)
     runs = _Runs(out, quick, bar)
 

@@ -10,6 +10,7 @@ from typing import Any
 from ..config import load_scenario, read_toml, short
 from ..errors import SimulationInterrupted
 from ..io import atomic_write_json
+from ..simulation.kernels import first_use_stage
 
 __all__ = ["CASES_DIR", "scenario_path", "list_cases", "run_scenario_to_dir", "feasibility_of"]
 
@@ -42,6 +43,15 @@ def list_cases() -> list[tuple[str, str]]:
     return out
 
 
+def _short(scenario: Any) -> Any:
+    """The scenario cut to three control periods (the first-use stage's warm-up run)."""
+    from ..config import merge, scenario_from_dict
+
+    rate = float(scenario.simulation.control_rate)
+    src = {k: v for k, v in scenario.source.items() if k != "variants"}
+    return scenario_from_dict(merge(src, {"simulation": {"duration": 3.0 / rate, "transient": 0.0}}))
+
+
 def feasibility_of(scenario: Any) -> dict[str, Any]:
     """Torque a scenario's trajectory needs against the drive limits (inverse dynamics, payload and
     friction included), and whether it stays inside the joint limits."""
@@ -58,8 +68,12 @@ def run_scenario_to_dir(
     quick: bool = False,
     overrides: dict[str, Any] | None = None,
     engine: str | None = None,
+    show_first_use: bool = False,
 ) -> dict[str, Any]:
     """Run one scenario file, write ``out/metrics.json`` and ``out/result.npz`` (+ ``result.json``).
+
+    ``show_first_use`` compiles the kernels as a stage of its own first, saying so on stderr when
+    they are not cached yet (the command line's ``mrafsc run``).
 
     ``engine`` overrides the scenario's ``[simulation] engine``; ``metrics.json`` records the engine
     that ran (``engine``) and, when the compiled one could not, why (``engine_reason``).
@@ -69,6 +83,8 @@ def run_scenario_to_dir(
         ov.setdefault("simulation", {})
         ov["simulation"] = {**ov["simulation"], "duration": 2.0, "transient": 0.5}
     scenario = load_scenario(path, overrides=ov or None)
+    if show_first_use:
+        first_use_stage(lambda: _short(scenario).run(engine=engine), what="mrafsc run")
     try:
         result = scenario.run(engine=engine)
     except SimulationInterrupted as stop:  # keep what was simulated, then stop as asked

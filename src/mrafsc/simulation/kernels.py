@@ -31,6 +31,8 @@ __all__ = [
     "all_finite",
     "closed_loop",
     "command_window",
+    "first_use_stage",
+    "kernels_cached",
     "record_sample",
     "step_signature",
     "theta_stats",
@@ -232,3 +234,41 @@ def loop_for(step: Any, P: Any, S: Any, *args: Any) -> Any:
         loop = kernel(signature=full)(_closed_loop)
         _LOOPS[key] = loop
     return loop
+
+
+def kernels_cached() -> bool:
+    """Whether the disk cache of the present sources holds the closed loop (else the first run compiles
+    the kernels: about 40-90 s on 2 cores)."""
+    from .._jit import cache_dir
+
+    try:
+        return any(cache_dir().rglob(f"kernels.{_closed_loop.__name__}-*.nbi"))
+    except OSError:
+        return False
+
+
+#: What the first use of the kernels costs on 2 cores (compiling them all; later runs load them).
+FIRST_USE = "about 40-90 s on 2 cores"
+
+
+def first_use_stage(warm: Any, *, what: str, show: bool = True) -> float:
+    """Run ``warm()`` (a short run that compiles the kernels it needs, or loads them from the disk
+    cache) as a stage of its own, before any progress bar starts; when the kernels are not cached
+    yet, say so on stderr with the expected time and then how long it took. Returns the seconds."""
+    import sys
+    import time
+
+    cold = not kernels_cached()
+    if show and cold:
+        print(
+            f"{what}: compiling the simulation kernels (first use after an install or an update, {FIRST_USE}; "
+            "later runs load them from the cache) ...",
+            file=sys.stderr,
+            flush=True,
+        )
+    t0 = time.perf_counter()
+    warm()
+    el = time.perf_counter() - t0
+    if show and cold:
+        print(f"{what}: kernels compiled in {el:.0f} s", file=sys.stderr, flush=True)
+    return el

@@ -19,6 +19,7 @@ import numpy as np
 from .._validation import FloatArray
 from ..controllers.base import Controller, ReferenceSample
 from ..errors import NoCompiledForm, SimulationInterrupted
+from ..plants.arm import rk4_finish, rk4_stage
 from ..plants.base import Plant
 from .config import SimulationConfig
 from .kernels import Record, all_finite, command_window, record_sample
@@ -28,12 +29,21 @@ __all__ = ["run_python", "rk4_step", "command_diverged", "state_diverged"]
 
 
 def rk4_step(f: Any, t: float, x: FloatArray, u: FloatArray, h: float) -> FloatArray:
-    """One classical Runge-Kutta step of dx/dt = f(t, x, u) with u held (plants written in Python)."""
-    k1 = f(t, x, u)
-    k2 = f(t + 0.5 * h, x + 0.5 * h * k1, u)
-    k3 = f(t + 0.5 * h, x + 0.5 * h * k2, u)
-    k4 = f(t + h, x + h * k3, u)
-    return x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    """One classical Runge-Kutta step of dx/dt = f(t, x, u) with u held (plants written in Python).
+
+    The stage states and the combination are the compiled arms' own
+    (:func:`~mrafsc.plants.arm.rk4_stage`, :func:`~mrafsc.plants.arm.rk4_finish`): one RK4.
+    """
+    x = np.ascontiguousarray(x, dtype=np.float64)
+    K = np.empty((4, x.shape[0]))
+    xs = np.empty(x.shape[0])
+    K[0] = f(t, x, u)
+    for s, ts in ((1, t + 0.5 * h), (2, t + 0.5 * h), (3, t + h)):
+        rk4_stage(x, K, s, h, xs)
+        K[s] = f(ts, xs.copy(), u)
+    out = np.empty(x.shape[0])
+    rk4_finish(x, K, h, out)
+    return out
 
 
 def command_diverged(u: FloatArray, t: float) -> FloatingPointError:

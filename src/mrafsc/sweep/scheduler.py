@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from ..simulation.kernels import first_use_stage
 from .run import chunk_task, run_chunk, warm_up
 from .spec import SweepSpec
 from .store import done_chunks, prepare, write_chunk
@@ -99,9 +100,9 @@ def _worker_env() -> dict[str, str]:
     return {name: "1" for name in ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
 
 
-def _warm(client: Any, spec: SweepSpec) -> int:
-    """Wait for a worker, warm one (it compiles and fills numba's cache), then the others
-    (they load it); return the number of workers."""
+def _warm(client: Any, spec: SweepSpec, progress: bool = False) -> int:
+    """Wait for a worker, warm one (it compiles and fills numba's cache: the first-use stage, shown
+    when the cache is cold), then the others (they load it); return the number of workers."""
     try:
         client.wait_for_workers(1, timeout=60)
     except TimeoutError:
@@ -110,7 +111,9 @@ def _warm(client: Any, spec: SweepSpec) -> int:
         ) from None
     args = (spec.base_data, spec.base_dir, spec.engine)
     addrs = sorted(client.scheduler_info().get("workers", {}))
-    client.run(warm_up, *args, workers=addrs[:1])
+    first_use_stage(
+        lambda: client.run(warm_up, *args, workers=addrs[:1]), what=f"mrafsc sweep {spec.name}", show=progress
+    )
     return len(client.run(warm_up, *args))
 
 
@@ -245,6 +248,7 @@ def run_sweep(
     if max_chunks is not None:
         todo = todo[: max(0, int(max_chunks))]
     tasks = {k: chunk_task(spec, k) for k in todo}
+    what = f"mrafsc sweep {spec.name}"
     n_workers = _default_workers() if workers is None else int(workers)
     own_client = own_cluster = stream = bar = None
     t_start = t_exec = time.perf_counter()
@@ -257,21 +261,21 @@ def run_sweep(
             executor, n_workers = "none", 0
         elif client is not None:
             executor = f"dask client {getattr(client.scheduler, 'address', '?')}"
-            n_workers = _warm(client, spec)
+            n_workers = _warm(client, spec, progress)
         elif scheduler:
             from distributed import Client
 
             own_client = client = Client(scheduler)
             executor = f"dask scheduler {scheduler}"
-            n_workers = _warm(client, spec)
+            n_workers = _warm(client, spec, progress)
         elif n_workers == 0:
             executor = "serial (in-process)"
-            warm_up(spec.base_data, spec.base_dir, spec.engine)
+            first_use_stage(lambda: warm_up(spec.base_data, spec.base_dir, spec.engine), what=what, show=progress)
         else:
             n_workers = min(n_workers, len(tasks))
             own_cluster, own_client = _start_local_cluster(n_workers)
             client = own_client
-            _warm(client, spec)
+            _warm(client, spec, progress)
             executor = f"dask LocalCluster ({n_workers} processes x 1 thread)"
         t_exec = time.perf_counter()
         n_todo = sum(len(t["indices"]) for t in tasks.values())

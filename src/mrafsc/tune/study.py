@@ -42,6 +42,7 @@ from typing import Any
 import numpy as np
 
 from ..controllers.gains import GainRule, derive_gains
+from ..simulation.kernels import first_use_stage
 from .evaluate import Evaluator
 from .margin import HF_LIMIT, chattering_margin
 
@@ -293,7 +294,13 @@ def run_tune(settings: TuneSettings, *, progress: bool = True) -> dict[str, Any]
     if len(study.trials) == 0:
         study.enqueue_trial(default_point(n))
     done0 = _n_complete(study)
-    defaults_eval = ev.evaluate(trial_table(default_point(n), base, centre))  # also compiles before the fork
+    # also compiles the kernels before the fork: the first-use stage, shown when the cache is cold
+    defaults_eval = {}
+    first_use_stage(
+        lambda: defaults_eval.update(ev.evaluate(trial_table(default_point(n), base, centre))),
+        what="mrafsc tune",
+        show=progress,
+    )
     ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
     procs = [ctx.Process(target=_worker, args=(settings, w), daemon=True) for w in range(settings.workers)]
     bar = None
