@@ -87,7 +87,12 @@ def _cache_dir_for(fn: Callable[..., Any]) -> str | None:
 
 
 def kernel(
-    fn: Callable[..., Any] | None = None, *, inline: bool = False, nrt: bool = False, signature: Any = None
+    fn: Callable[..., Any] | None = None,
+    *,
+    inline: bool = False,
+    nrt: bool = False,
+    signature: Any = None,
+    cache: bool = True,
 ) -> Any:
     """Compile ``fn`` with numba (``nopython``, ``nogil``, NumPy error model, no fast-math), cached.
 
@@ -105,6 +110,10 @@ def kernel(
         then the loop is compiled once per signature and cached, whichever function it is given
         (a plain dispatcher argument would make numba compile, and cache, the loop anew for every
         function object, in every process).
+    cache : bool
+        Keep the compiled code in the disk cache (default). Off for code specialized on types that
+        are not mrafsc's (a user's controller): numba's cache index would then name the user's
+        module, and every process that cannot import it would fail to read the index.
     """
 
     def wrap(f: Callable[..., Any]) -> Any:
@@ -114,7 +123,7 @@ def kernel(
         if not nrt:
             opts["_nrt"] = False
         sig = () if signature is None else (signature,)
-        where = _cache_dir_for(f)
+        where = _cache_dir_for(f) if cache else None
         if where is None:
             return numba.njit(*sig, cache=False, **opts)(f)
         old = numba.config.CACHE_DIR

@@ -139,18 +139,19 @@ def test_every_shipped_controller_declares_its_compiled_form():
         assert isinstance(ctrl, (MRAFSC, PD, ComputedTorque, SlidingModeController))
 
 
-def test_the_documented_controller_of_ones_own_runs_compiled_and_equals_the_python_engine():
-    """docs/compiled-form.md's PI controller, as a user writes it: the compiled engine runs it, and
-    both engines compute the same numbers (its step is the one kernel)."""
+def test_the_documented_controller_of_ones_own_runs_compiled_and_equals_the_python_engine(tmp_path):
+    """docs/compiled-form.md's PI controller, as a user writes it (a module file of their own): the
+    compiled engine runs it, and both engines compute the same numbers (its step is the one kernel)."""
     import re
+    import runpy
 
     text = (Path(mrafsc.__file__).parents[2] / "docs" / "compiled-form.md").read_text()
     blocks = re.findall(r"```python\n(.*?)```", text, flags=re.DOTALL)
     assert len(blocks) == 2
-    ns: dict = {}
-    exec(blocks[0], ns)  # noqa: S102 - the documented code itself
     run = blocks[1].replace('"src/mrafsc/experiments/cases/case1.toml"', repr(str(CASE1)))
-    exec(run, ns)  # noqa: S102
+    module = tmp_path / "my_pi.py"
+    module.write_text(blocks[0] + "\n" + run)
+    ns = runpy.run_path(str(module))
     assert ns["result"].meta["engine"] == "compiled"
     sc = _scenario({"kind": "pd"}, duration=2.0)
     from mrafsc.simulation import simulate
@@ -161,3 +162,8 @@ def test_the_documented_controller_of_ones_own_runs_compiled_and_equals_the_pyth
     for name, x in a.arrays().items():
         np.testing.assert_array_equal(getattr(b, name), x, err_msg=name)
     assert np.max(np.abs(a.volts)) > 1.0
+    # the loop specialized on the user's types stays out of mrafsc's disk cache: its index would
+    # name the user's module, and a process that cannot import it could not read the index
+    from mrafsc._jit import cache_dir
+
+    assert not [p for p in cache_dir().rglob("*.nbi") if b"<run_path>" in p.read_bytes() or b"my_pi" in p.read_bytes()]

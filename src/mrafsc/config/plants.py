@@ -203,7 +203,8 @@ def _mjcf_table(n: int | None = None) -> Table:
         MJCFArm,
         ("drives", "disturbance"),
         _MJCF_DEFAULTS,
-        "An MJCF (or URDF) arm stepped by MuJoCo (mrafsc.plants.mujoco.load_mjcf_arm); it runs on the Python engine.",
+        "An MJCF (or URDF) arm on MuJoCo's rigid body (mrafsc.plants.mujoco.load_mjcf_arm); compiled when its "
+        "tree is a serial chain without MuJoCo constraints (docs/mujoco.md).",
     )
 
 

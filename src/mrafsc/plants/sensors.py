@@ -122,12 +122,13 @@ class Encoder:
         res.setflags(write=False)
         self.resolution: FloatArray = res
         self.noisy = bool(np.any(self.noise_std > 0.0))
+        # the delay line is allocated on first use (a run's size is checked before it starts)
         self._model = EncoderModel(
             on=True,
             resolution=np.array(res, dtype=np.float64),
             noise_std=np.array(self.noise_std, dtype=np.float64),
             delay=self.delay_samples,
-            line=np.zeros((self.delay_samples + 1, n)),
+            line=np.zeros((0, n)),
         )
         self._k = 0
 
@@ -142,10 +143,15 @@ class Encoder:
         self._k = 0
         self._model.line[...] = 0.0
 
+    def _live(self) -> EncoderModel:
+        if self._model.line.shape[0] == 0:
+            self._model = self._model._replace(line=np.zeros((self.delay_samples + 1, self.n_joints)))
+        return self._model
+
     def compiled_form(self) -> EncoderModel:
         """The constants and the live delay line that :func:`encoder_sample` reads (the compiled loop
         samples it as :meth:`measure` does, from the step count it has reached)."""
-        return self._model
+        return self._live()
 
     def quantize(self, q: Any) -> FloatArray:
         """Round joint angles to the nearest encoder count (rad), shape (n,); no noise, no delay."""
@@ -179,7 +185,7 @@ class Encoder:
                 )
             noise = rng.standard_normal(self.n_joints)
         y = np.empty(self.n_joints)
-        encoder_measure(self._model, self._k, v, noise, y)
+        encoder_measure(self._live(), self._k, v, noise, y)
         self._k += 1
         return y
 

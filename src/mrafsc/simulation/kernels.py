@@ -231,7 +231,9 @@ def loop_for(step: Any, P: Any, S: Any, *args: Any) -> Any:
     if loop is None:
         step.compile(ssig.args)
         full = types.UniTuple(types.int64, 2)(types.FunctionType(ssig), *ssig.args[:2], *key[1:])
-        loop = kernel(signature=full)(_closed_loop)
+        # Cached on disk only for mrafsc's own controllers: the cache index names the types' module.
+        ours = all(type(x).__module__.split(".")[0] == "mrafsc" for x in (P, S))
+        loop = kernel(signature=full, cache=ours)(_closed_loop)
         _LOOPS[key] = loop
     return loop
 
