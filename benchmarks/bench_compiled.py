@@ -13,11 +13,12 @@ Groups (the reference row of each marked ``*``; ratio = median / the reference's
 * **shipped 3-joint scenarios, 12 s**: each case's loop as shipped (encoder, payload) against the
   same case with an ideal sensor and no payload.
 
-Timer: the loop's own ``wall_time_s`` (perf_counter); on a loaded machine compare ratios of one
-run. Rows are timed round-robin; the first run of each row (compilation or the disk cache) is not
+Timer: the loop's own ``wall_time_s`` (perf_counter), or with ``--timer thread`` this thread's CPU
+time of the whole ``Scenario.run`` call (the loop, set-up and result; on a shared machine the wall
+clock mostly measures the neighbours); compare ratios of one run. Rows are timed round-robin; the first run of each row (compilation or the disk cache) is not
 timed. The load average before and after is printed.
 
-    python benchmarks/bench_compiled.py [--repeat 9] [--json out.json]
+    python benchmarks/bench_compiled.py [--repeat 9] [--timer wall|thread] [--json out.json]
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ import os
 import re
 import statistics
 import tempfile
+import time
 from pathlib import Path
 from typing import Any
 
@@ -141,7 +143,16 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=9)
     ap.add_argument("--json", type=Path, default=None)
+    ap.add_argument("--timer", choices=("wall", "thread"), default="wall")
     args = ap.parse_args(argv)
+
+    def timed(sc: Any) -> float:
+        if args.timer == "wall":
+            return sc.run().wall_time_s
+        t0 = time.thread_time()
+        sc.run()
+        return time.thread_time() - t0
+
     load0 = os.getloadavg()
     table = rows()
     engines = {}
@@ -150,7 +161,7 @@ def main(argv: list[str] | None = None) -> int:
     times: dict[str, list[float]] = {k: [] for k in table}
     for _ in range(args.repeat):
         for name, (_, sc, _) in table.items():
-            times[name].append(sc.run().wall_time_s)
+            times[name].append(timed(sc))
     panda = table["Panda 3 joints, MJCF, compiled"][1]
     from mrafsc.simulation import simulate
 

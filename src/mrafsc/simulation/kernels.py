@@ -16,6 +16,7 @@ import math
 from typing import Any, NamedTuple
 
 import numba
+import numpy as np
 from numba import types
 
 from .._jit import kernel
@@ -223,18 +224,32 @@ def closed_loop(step: Any, P: Any, S: Any, *args: Any) -> tuple[int, int]:
     return loop(step, P, S, *args)
 
 
+def _fingerprint(x: Any) -> Any:
+    """What numba's type of ``x`` depends on, cheaply (numba.typeof of a NamedTuple of arrays costs
+    about a millisecond): the class of a tuple and its fields', an array's dtype, dimensions,
+    layout and flags, a scalar's class."""
+    if isinstance(x, np.ndarray):
+        f = x.flags
+        return (x.dtype.str, x.ndim, f.c_contiguous, f.f_contiguous, f.writeable, f.aligned)
+    if isinstance(x, tuple):
+        return (type(x), *(_fingerprint(v) for v in x))
+    return type(x)
+
+
 def loop_for(step: Any, P: Any, S: Any, *args: Any) -> Any:
     """The compiled :func:`_closed_loop` for these argument types (compiling it on first use)."""
-    ssig = step_signature(P, S)
-    key = (ssig, *(numba.typeof(a) for a in args))
-    loop = _LOOPS.get(key)
-    if loop is None:
-        step.compile(ssig.args)
-        full = types.UniTuple(types.int64, 2)(types.FunctionType(ssig), *ssig.args[:2], *key[1:])
+    key = (_fingerprint(P), _fingerprint(S), *(_fingerprint(a) for a in args))
+    hit = _LOOPS.get(key)
+    if hit is None:
+        ssig = step_signature(P, S)
+        arg_types = tuple(numba.typeof(a) for a in args)
+        full = types.UniTuple(types.int64, 2)(types.FunctionType(ssig), *ssig.args[:2], *arg_types)
         # Cached on disk only for mrafsc's own controllers: the cache index names the types' module.
         ours = all(type(x).__module__.split(".")[0] == "mrafsc" for x in (P, S))
-        loop = kernel(signature=full, cache=ours)(_closed_loop)
-        _LOOPS[key] = loop
+        hit = _LOOPS[key] = (kernel(signature=full, cache=ours)(_closed_loop), ssig)
+    loop, ssig = hit
+    if ssig.args not in step.overloads:  # this step, for these types (another step may share them)
+        step.compile(ssig.args)
     return loop
 
 
