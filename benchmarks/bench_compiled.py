@@ -15,8 +15,9 @@ Groups (the reference row of each marked ``*``; ratio = median / the reference's
 
 Timer: the loop's own ``wall_time_s`` (perf_counter), or with ``--timer thread`` this thread's CPU
 time of the whole ``Scenario.run`` call (the loop, set-up and result; on a shared machine the wall
-clock mostly measures the neighbours); compare ratios of one run. Rows are timed round-robin; the first run of each row (compilation or the disk cache) is not
-timed. The load average before and after is printed.
+clock mostly measures the neighbours); compare ratios of one run. Rows are timed round-robin; the
+first run of each row (compilation or the disk cache) is not timed. The load average before and
+after is printed.
 
     python benchmarks/bench_compiled.py [--repeat 9] [--timer wall|thread] [--json out.json]
 """
