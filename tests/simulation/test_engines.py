@@ -250,3 +250,20 @@ def test_an_interrupt_keeps_what_was_simulated(engine: str, monkeypatch) -> None
     for name in ("q", "q_meas", "volts", "theta_norm"):
         np.testing.assert_array_equal(getattr(part, name)[:k], getattr(full, name), err_msg=name)
     assert np.all(np.isfinite(part.q))
+
+
+def test_the_first_use_stage_says_what_it_compiles_and_how_long_it_took(monkeypatch, capsys) -> None:
+    """With the kernels not cached, the stage announces the compilation and its expected time before
+    the work and its duration after; with them cached it says nothing."""
+    from mrafsc.simulation import kernels
+
+    ran = []
+    monkeypatch.setattr(kernels, "kernels_cached", lambda: False)
+    kernels.first_use_stage(lambda: ran.append(1), what="mrafsc run")
+    err = capsys.readouterr().err.splitlines()
+    assert ran == [1] and len(err) == 2
+    assert err[0].startswith("mrafsc run: compiling the simulation kernels") and kernels.FIRST_USE in err[0]
+    assert err[1].startswith("mrafsc run: kernels compiled in")
+    monkeypatch.setattr(kernels, "kernels_cached", lambda: True)
+    kernels.first_use_stage(lambda: ran.append(2), what="mrafsc run")
+    assert ran == [1, 2] and capsys.readouterr().err == ""
