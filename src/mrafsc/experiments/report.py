@@ -610,7 +610,7 @@ def _markdown(summary: dict[str, Any], claims: list[Claim], figs: list[Path]) ->
         "The computed-torque baseline is the one a control engineer would field: the nominal rigid-body inverse "
         "dynamics, the drives' own friction model F(qd_d) fed forward, and an integral term (conditional "
         "integration), error poles (l + 20)^2 (l + 5). The rigid-body-only version (no friction, no integral) "
-        "is shown on case 1. The baselines run on the Python engine.\n"
+        "is shown on case 1. The baselines run on the compiled engine, like the MRAFSC.\n"
     )
     L.append(_row("case", "controller", "RMS error (deg)", "EE RMS (mm)", "chattering TV (V/s)", "saturation"))
     L.append(_sep(6))

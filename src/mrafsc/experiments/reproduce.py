@@ -439,7 +439,7 @@ def reproduce(out: Path, *, quick: bool = False, as_printed: bool = False, progr
             kept[r.name] = ev["results"]
     timing["readings_s"] = time.perf_counter() - t_phase
 
-    # 4. baselines (Python engine)
+    # 4. baselines
     t_phase = time.perf_counter()
     baseline_rows = run_baselines(cases, quick=quick, on_run=lambda what: bar.step(what))
     timing["baselines_s"] = time.perf_counter() - t_phase
