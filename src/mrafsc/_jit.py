@@ -11,7 +11,9 @@ source of *every* module that holds kernels (the modules that import this one), 
 the numba version: any edit of any of them, or another numba, selects a fresh folder and everything
 is compiled again; going back to a previous source finds its folder again. The folder is
 ``$MRAFSC_CACHE_DIR``, else ``$XDG_CACHE_HOME/mrafsc``, else ``~/.cache/mrafsc``, then
-``numba-<digest>``; when it cannot be created the kernels are compiled without a disk cache.
+``numba-<digest>``. Where no such folder can be created or written (a read-only home, a
+container), the kernels are compiled in memory in every process, which takes about a minute, and
+one line on stderr says so and how to choose a writable folder.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ from __future__ import annotations
 import hashlib
 import os
 import re
+import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -65,16 +68,32 @@ def _cache_dir_for(fn: Callable[..., Any]) -> str | None:
     while (root.parent / "__init__.py").is_file():  # the top-level package holding the function
         root = root.parent
     if root not in _DIRS:
+        d = cache_dir(root)
+        why = ""
         try:
-            d = cache_dir(root)
             d.mkdir(parents=True, exist_ok=True)
-            _DIRS[root] = str(d) if os.access(d, os.W_OK | os.X_OK) else None
-        except OSError:
-            _DIRS[root] = None
+            if not os.access(d, os.W_OK | os.X_OK):
+                why = "it is not writable"
+        except OSError as exc:
+            why = exc.strerror or type(exc).__name__
+        _DIRS[root] = None if why else str(d)
+        if why:
+            print(
+                f"mrafsc: the kernel cache folder {str(d)!r} cannot be used ({why}); kernels are compiled "
+                "in every process (about a minute). Set MRAFSC_CACHE_DIR to a writable folder to keep them.",
+                file=sys.stderr,
+            )
     return _DIRS[root]
 
 
-def kernel(fn: Callable[..., Any] | None = None, *, inline: bool = False, nrt: bool = False) -> Any:
+def kernel(
+    fn: Callable[..., Any] | None = None,
+    *,
+    inline: bool = False,
+    nrt: bool = False,
+    signature: Any = None,
+    cache: bool = True,
+) -> Any:
     """Compile ``fn`` with numba (``nopython``, ``nogil``, NumPy error model, no fast-math), cached.
 
     Parameters
@@ -85,6 +104,16 @@ def kernel(fn: Callable[..., Any] | None = None, *, inline: bool = False, nrt: b
         Keep numba's reference counting. Kernels that allocate nothing are compiled without it:
         with it every call between compiled functions pays atomic increments and decrements on
         each array argument.
+    signature : numba signature, optional
+        Compile for this signature only, now (or load it from the cache). A kernel that takes
+        another kernel as an argument needs one whose argument is a ``numba.types.FunctionType``:
+        then the loop is compiled once per signature and cached, whichever function it is given
+        (a plain dispatcher argument would make numba compile, and cache, the loop anew for every
+        function object, in every process).
+    cache : bool
+        Keep the compiled code in the disk cache (default). Off for code specialized on types that
+        are not mrafsc's (a user's controller): numba's cache index would then name the user's
+        module, and every process that cannot import it would fail to read the index.
     """
 
     def wrap(f: Callable[..., Any]) -> Any:
@@ -93,13 +122,14 @@ def kernel(fn: Callable[..., Any] | None = None, *, inline: bool = False, nrt: b
             opts["inline"] = "always"
         if not nrt:
             opts["_nrt"] = False
-        where = _cache_dir_for(f)
+        sig = () if signature is None else (signature,)
+        where = _cache_dir_for(f) if cache else None
         if where is None:
-            return numba.njit(cache=False, **opts)(f)
+            return numba.njit(*sig, cache=False, **opts)(f)
         old = numba.config.CACHE_DIR
         numba.config.CACHE_DIR = where  # read once, when the dispatcher sets up its cache
         try:
-            return numba.njit(cache=True, **opts)(f)
+            return numba.njit(*sig, cache=True, **opts)(f)
         finally:
             numba.config.CACHE_DIR = old
 

@@ -127,7 +127,17 @@ def test_auto_falls_back_naming_the_component_and_compiled_refuses() -> None:
     assert "faults" in faulty.run().meta["engine_reason"]
     sc = _scenario("case1", 0.5)
     pd = PD(PDParams(n_joints=3, kp=10.0, kd=1.0), dt=sc.simulation.dt)
-    assert "PD" in compiled_support(sc.plant, pd, sc.trajectory, sc.encoder, ())
+    assert compiled_support(sc.plant, pd, sc.trajectory, sc.encoder, ()) == ""  # the PD has a compiled form
+
+    class Gravity:
+        """A user's gravity model, written in Python: the compiled PD cannot call it."""
+
+        def gravity(self, q):
+            return np.zeros(3)
+
+    pd = PD(PDParams(n_joints=3, kp=10.0, kd=1.0, torque_constant=1.0), dt=sc.simulation.dt, gravity_model=Gravity())
+    why = compiled_support(sc.plant, pd, sc.trajectory, sc.encoder, ())
+    assert "PD" in why and "Gravity" in why
 
     class Ramp:
         """A user's trajectory, written in Python."""
@@ -181,3 +191,79 @@ def test_a_plant_that_steps_itself_runs_on_the_python_engine() -> None:
     res = simulate(Stepper(sc.plant, 5), sc.controller, sc.trajectory, sc.simulation)
     assert res.meta["engine"] == "python" and "Stepper" in res.meta["engine_reason"]
     assert float(np.max(np.abs(res.q - ref.q))) <= 1e-9
+
+
+@pytest.mark.parametrize(
+    "controller",
+    [
+        {"kind": "pd", "gravity_compensation": True},
+        {"kind": "computed_torque", "friction_feedforward": True, "ki": 200.0, "velocity_filter": 0.005},
+        {"kind": "smc"},
+    ],
+    ids=["pd_gravity", "computed_torque", "smc"],
+)
+def test_engines_agree_on_the_baselines(controller: dict) -> None:
+    """Bit for bit: both engines run the baseline's one compiled step (quantizing encoder on)."""
+    sc = _scenario("case1", 3.0, plant={"payload_mass": 2.0, "payload_attach_time": 1.0})
+    src = {k: v for k, v in sc.source.items() if k != "variants"}
+    sc = scenario_from_dict({**src, "controller": controller})
+    a, b = _both(sc)
+    assert a.meta["engine"] == "compiled"
+    _agree(a, b, tol=0.0)
+    for name, x in a.arrays().items():
+        np.testing.assert_array_equal(getattr(b, name), x, err_msg=name)
+    assert a.theta is None and b.theta is None and a.theta_final is None
+
+
+@pytest.mark.parametrize("engine", ["compiled", "python"])
+def test_an_interrupt_keeps_what_was_simulated(engine: str, monkeypatch) -> None:
+    """Ctrl-C (here a SIGALRM handler raising KeyboardInterrupt) during a long run: the run stops
+    between two stretches of its loop and hands back the record so far, equal to the same rows of
+    an uninterrupted run."""
+    import signal
+
+    from mrafsc.errors import SimulationInterrupted
+    from mrafsc.simulation import engines
+
+    monkeypatch.setattr(engines, "CHUNK_STEPS", 200)
+    duration = 600.0 if engine == "compiled" else 60.0
+    sc = _scenario("case1", duration, sensor={"noise_std": 1e-4})
+    full = _scenario("case1", 2.0, sensor={"noise_std": 1e-4}).run(engine=engine)
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
+
+    old = signal.signal(signal.SIGALRM, interrupt)
+    try:
+        signal.setitimer(signal.ITIMER_REAL, 0.3)
+        with pytest.raises(SimulationInterrupted) as caught:
+            sc.run(engine=engine)
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, old)
+    part = caught.value.result
+    assert isinstance(caught.value, KeyboardInterrupt)
+    assert part.meta["interrupted"] is True and part.meta["engine"] == engine
+    rows = part.t.size
+    assert full.t.size < rows < duration * 200
+    k = full.t.size
+    for name in ("q", "q_meas", "volts", "theta_norm"):
+        np.testing.assert_array_equal(getattr(part, name)[:k], getattr(full, name), err_msg=name)
+    assert np.all(np.isfinite(part.q))
+
+
+def test_the_first_use_stage_says_what_it_compiles_and_how_long_it_took(monkeypatch, capsys) -> None:
+    """With the kernels not cached, the stage announces the compilation and its expected time before
+    the work and its duration after; with them cached it says nothing."""
+    from mrafsc.simulation import kernels
+
+    ran = []
+    monkeypatch.setattr(kernels, "kernels_cached", lambda: False)
+    kernels.first_use_stage(lambda: ran.append(1), what="mrafsc run")
+    err = capsys.readouterr().err.splitlines()
+    assert ran == [1] and len(err) == 2
+    assert err[0].startswith("mrafsc run: compiling the simulation kernels") and kernels.FIRST_USE in err[0]
+    assert err[1].startswith("mrafsc run: kernels compiled in")
+    monkeypatch.setattr(kernels, "kernels_cached", lambda: True)
+    kernels.first_use_stage(lambda: ran.append(2), what="mrafsc run")
+    assert ran == [1, 2] and capsys.readouterr().err == ""

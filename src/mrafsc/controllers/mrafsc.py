@@ -53,9 +53,9 @@ from ..reference import (
     reference_initial_into,
     reference_output_into,
 )
-from .base import ReferenceSample
+from .base import CompiledForm, ReferenceSample
 
-__all__ = ["MRAFSCParams", "MRAFSC", "FORMS", "KernelParams", "KernelState", "mrafsc_step"]
+__all__ = ["MRAFSCParams", "MRAFSC", "FORMS", "KernelParams", "KernelState", "mrafsc_step", "mrafsc_form_step"]
 
 FORMS = ("mimo", "siso")
 _PER_JOINT = ("beta", "scale", "eta", "mu", "Phi", "theta_max", "output_gain", "voltage_limit")
@@ -358,6 +358,28 @@ def mrafsc_step(P, S, q, rq, rqd):  # pragma: no cover - compiled
     reference_advance(P.feedforward, P.Ad, P.Bd, P.a1, S.z, rq)
 
 
+_REFERENCE_MODELS: dict[tuple[Any, ...], ReferenceModel] = {}
+
+
+def _reference_model(n: int, dt: float, a1: FloatArray, a2: FloatArray, mode: str) -> ReferenceModel:
+    """The (frozen) :class:`ReferenceModel` of these numbers, discretized once per process: the
+    runs of a sweep that share the reference model share its matrix exponentials."""
+    key = (n, float(dt), np.asarray(a1, float).tobytes(), np.asarray(a2, float).tobytes(), mode)
+    rm = _REFERENCE_MODELS.get(key)
+    if rm is None:
+        if len(_REFERENCE_MODELS) >= 256:
+            _REFERENCE_MODELS.clear()
+        rm = _REFERENCE_MODELS[key] = ReferenceModel(n, dt, a1, a2, mode)
+    return rm
+
+
+@kernel
+def mrafsc_form_step(P, S, t, q, ref):  # pragma: no cover - compiled
+    """:func:`mrafsc_step` in the signature of :class:`~mrafsc.controllers.base.CompiledForm`
+    (``ref`` (3, n): desired q, qd, qdd; the MRAFSC reads q and qd)."""
+    mrafsc_step(P, S, q, ref[0], ref[1])
+
+
 @dataclass
 class MRAFSC:
     """Model-reference adaptive fuzzy sliding-mode controller (Chiou & Huang 2004).
@@ -427,7 +449,7 @@ class MRAFSC:
         self.dt = check_scalar(self.dt, "dt", owner="MRAFSC", low=0.0, low_inclusive=False)
         p = self.params
         self.n_joints = p.n_joints
-        self.reference_model = ReferenceModel(p.n_joints, self.dt, p.ref_a1, p.ref_a2, p.reference_mode)
+        self.reference_model = _reference_model(p.n_joints, self.dt, p.ref_a1, p.ref_a2, p.reference_mode)
         n_in = p.n_joints if p.form == "mimo" else 1
         self.grid = RuleGrid(n_in, p.labels, p.sigma)
         rm = self.reference_model
@@ -490,6 +512,11 @@ class MRAFSC:
             S.theta[:] = self._check_theta0(theta0, "MRAFSC.reset").T
         elif self.theta0 is not None:
             S.theta[:] = self.theta0.T
+
+    def compiled_form(self) -> CompiledForm:
+        """The compiled step (:func:`mrafsc_form_step`), :attr:`kernel_params` and the live
+        :attr:`kernel_state` (:class:`~mrafsc.controllers.base.CompiledForm`)."""
+        return CompiledForm(step=mrafsc_form_step, params=self.kernel_params, state=self.kernel_state)
 
     def _check_theta0(self, theta0: Any, owner: str) -> FloatArray:
         n, m = self.n_joints, self.grid.n_rules

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -9,7 +10,9 @@ from typing import Any
 import numpy as np
 
 from ..config import load_scenario, read_toml, short
+from ..errors import SimulationInterrupted
 from ..io import atomic_write_json
+from ..simulation.kernels import first_use_stage
 
 __all__ = ["CASES_DIR", "scenario_path", "list_cases", "run_scenario_to_dir", "feasibility_of"]
 
@@ -42,24 +45,27 @@ def list_cases() -> list[tuple[str, str]]:
     return out
 
 
+def _short(scenario: Any) -> Any:
+    """The scenario cut to three control periods (the first-use stage's warm-up run)."""
+    from ..config import merge, scenario_from_dict
+
+    rate = float(scenario.simulation.control_rate)
+    src = {k: v for k, v in scenario.source.items() if k != "variants"}
+    short = merge(src, {"simulation": {"duration": 3.0 / rate, "transient": 0.0}})
+    return scenario_from_dict(short, name=scenario.name, base_dir=scenario.base_dir)
+
+
 def feasibility_of(scenario: Any) -> dict[str, Any]:
     """Torque a scenario's trajectory needs against the drive limits (inverse dynamics, payload and
     friction included), and whether it stays inside the joint limits."""
-    from ..feasibility import feasibility, joint_range_ok
+    from ..feasibility import run_demands
 
-    plant = scenario.plant
     sim = scenario.simulation
-    t = np.arange(0.0, sim.duration, sim.dt)
-    out: dict[str, Any] = {}
-    if hasattr(plant, "inverse_dynamics") and hasattr(plant, "torque_limit"):
-        rep = feasibility(plant, scenario.trajectory, t, plant.torque_limit)
-        out["feasibility_ratio"] = rep.ratio.tolist()
-        out["feasible"] = bool(rep.feasible)
-        warning = torque_warning(rep, getattr(plant, "joint_names", None))
-        if warning:
-            out["warnings"] = [warning]
-    rng = joint_range_ok(scenario.trajectory, t, plant.q_lower, plant.q_upper)
-    out["trajectory_within_joint_limits"] = bool(rng.all_ok)
+    out = run_demands(scenario.plant, scenario.trajectory, sim.duration, sim.dt)
+    peak, when = out.pop("peak_torque", None), out.pop("peak_time", None)
+    if peak is not None and not out["feasible"]:
+        limit = np.asarray(scenario.plant.torque_limit, dtype=float)
+        out["warnings"] = [torque_warning(out["feasibility_ratio"], peak, when, limit, scenario.plant.joint_names)]
     return out
 
 
@@ -67,21 +73,23 @@ def feasibility_of(scenario: Any) -> dict[str, Any]:
 UNITS_HINT_RATIO = 10.0
 
 
-def torque_warning(rep: Any, joint_names: Any = None) -> str:
+def torque_warning(ratio: Any, peak: Any, when: Any, limit: Any, joint_names: Any = None) -> str:
     """One line when the motion's inverse dynamics exceed the torque limits (``""`` when they do not):
-    the worst joint, its peak and limit; far beyond (more than :data:`UNITS_HINT_RATIO` times) a hint
-    at the usual causes, a model file's units or a reference too fast for the arm."""
-    if rep.feasible:
+    the worst joint, its peak (N m) at its time (s) and its limit (N m); far beyond (more than
+    :data:`UNITS_HINT_RATIO` times) a hint at the usual causes, a model file's units or a reference
+    too fast for the arm. ``ratio`` is peak / limit per joint."""
+    ratio = np.asarray(ratio, dtype=float)
+    if np.all(ratio <= 1.0):
         return ""
-    j = int(np.argmax(rep.ratio))
+    j = int(np.argmax(ratio))
     name = str(joint_names[j]) if joint_names is not None and len(joint_names) > j else f"{j + 1}"
-    over = [i + 1 for i, r in enumerate(rep.ratio) if r > 1.0]
+    over = [i + 1 for i, r in enumerate(ratio) if r > 1.0]
     line = (
-        f"the motion needs {rep.ratio[j]:.3g}x the torque limit of joint {name} (peak {rep.peak_torque[j]:.4g} N m "
-        f"at t = {rep.peak_time[j]:.3g} s, limit {rep.torque_limit[j]:.4g} N m; joints over their limit: "
+        f"the motion needs {ratio[j]:.3g}x the torque limit of joint {name} (peak {peak[j]:.4g} N m "
+        f"at t = {when[j]:.3g} s, limit {limit[j]:.4g} N m; joints over their limit: "
         f"{', '.join(map(str, over))}): the drives saturate and the arm cannot follow the reference"
     )
-    if rep.ratio[j] > UNITS_HINT_RATIO:
+    if ratio[j] > UNITS_HINT_RATIO:
         line += (
             "; so far beyond the limit, check the model's units (an MJCF file's angles are in degrees unless "
             '<compiler angle="radian">, masses in kg, lengths in m) and the reference\'s amplitude and speed'
@@ -96,8 +104,12 @@ def run_scenario_to_dir(
     quick: bool = False,
     overrides: dict[str, Any] | None = None,
     engine: str | None = None,
+    show_first_use: bool = False,
 ) -> dict[str, Any]:
     """Run one scenario file, write ``out/metrics.json`` and ``out/result.npz`` (+ ``result.json``).
+
+    ``show_first_use`` compiles the kernels as a stage of its own first, saying so on stderr when
+    they are not cached yet (the command line's ``mrafsc run``).
 
     ``engine`` overrides the scenario's ``[simulation] engine``; ``metrics.json`` records the engine
     that ran (``engine``) and, when the compiled one could not, why (``engine_reason``).
@@ -107,7 +119,23 @@ def run_scenario_to_dir(
         ov.setdefault("simulation", {})
         ov["simulation"] = {**ov["simulation"], "duration": 2.0, "transient": 0.5}
     scenario = load_scenario(path, overrides=ov or None)
-    result = scenario.run(engine=engine)
+    if show_first_use:
+        first_use_stage(lambda: _short(scenario).run(engine=engine), what="mrafsc run")
+    try:
+        result = scenario.run(engine=engine)
+    except SimulationInterrupted as stop:  # keep what was simulated, then stop as asked
+        part = stop.result
+        if part.t.size >= 2:
+            metrics = {**part.metrics(), "interrupted": True, "simulated_s": float(part.t[-1] + part.dt)}
+            metrics["scenario"] = scenario.name
+            part.save(out / "result.npz")
+            atomic_write_json(out / "metrics.json", metrics)
+            print(
+                f"interrupted at t = {metrics['simulated_s']:.1f} s: wrote what was simulated to "
+                f"{out / 'result.npz'} and {out / 'metrics.json'}",
+                file=sys.stderr,
+            )
+        raise
     metrics = result.metrics()
     metrics["engine"] = result.meta["engine"]
     metrics["engine_reason"] = result.meta["engine_reason"]
