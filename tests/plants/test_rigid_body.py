@@ -207,3 +207,18 @@ def test_cached_builds_still_validate_their_other_arguments():
         _build(armature=[-1.0, 0.0, 0.0])
     with pytest.raises(TypeError, match=r"locked_pose\['joint4'\]"):
         URDFRigidBody(PUMA560_URDF, PUMA560_JOINTS, locked_pose={"joint4": True}, ee_frame="wrist_center")
+
+
+def test_mass_scale_scales_every_link_and_leaves_the_cache_alone():
+    """M(q) - armature and g(q) are linear in the link inertias (centres of mass fixed)."""
+    arm = np.array([0.1, 0.2, 0.3])
+    one = _build(armature=arm)
+    heavy = _build(armature=arm, mass_scale=1.7)
+    again = _build(armature=arm)
+    q = np.array([0.3, -0.4, 0.5])
+    np.testing.assert_allclose(heavy.mass_matrix(q) - np.diag(arm), 1.7 * (one.mass_matrix(q) - np.diag(arm)))
+    np.testing.assert_allclose(heavy.gravity(q), 1.7 * one.gravity(q), atol=1e-12)
+    np.testing.assert_array_equal(again.mass_matrix(q), one.mass_matrix(q))  # the cached model is not scaled
+    for bad in (0.0, -1.0, float("nan")):
+        with pytest.raises(ValueError, match="'mass_scale' parameter of URDFRigidBody"):
+            _build(mass_scale=bad)

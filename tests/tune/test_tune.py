@@ -11,7 +11,6 @@ import numpy as np
 import pytest
 
 from mrafsc.cli import main
-from mrafsc.tune import Variation, scaled_urdf
 from mrafsc.tune.margin import chattering_margin
 
 EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "z1_3dof.toml"
@@ -68,16 +67,6 @@ def test_bad_config_exits_2(tmp_path, capsys):
     typo.write_text(EXAMPLE.read_text().replace('form = "mimo"', 'frm = "mimo"'))
     assert main(["tune", "--config", str(typo), "--out", str(tmp_path / "o")]) == 2
     assert "Unknown key 'frm' in [controller]" in capsys.readouterr().err
-
-
-def test_scaled_urdf_scales_mass_and_inertia_only():
-    text = (
-        '<link><inertial><origin xyz="0.1 0 0"/><mass value="2.0"/>'
-        '<inertia ixx="0.5" ixy="0" ixz="0" iyy="1e-3" iyz="0" izz="4"/></inertial></link>'
-    )
-    s = scaled_urdf(text, 0.7)
-    assert 'value="1.4"' in s and 'ixx="0.35"' in s and 'izz="2.8' in s and 'xyz="0.1 0 0"' in s
-    assert Variation(0.7, 1.3).label == "mass x0.7, friction x1.3"
 
 
 def test_chattering_margin_bisects_a_threshold():

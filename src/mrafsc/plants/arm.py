@@ -537,8 +537,10 @@ def build_urdf_rigid_body(
     locked_pose: Mapping[str, float] | None = None,
     ee_frame: str | None = None,
     gravity: Any = (0.0, 0.0, -9.81),
+    mass_scale: float = 1.0,
 ) -> URDFRigidBody:
-    """The :class:`URDFRigidBody` of ``joints`` with the drives' armature ``G^2 J_m``."""
+    """The :class:`URDFRigidBody` of ``joints`` with the drives' armature ``G^2 J_m`` (links scaled by
+    ``mass_scale``, see :class:`URDFRigidBody`)."""
     if not isinstance(drives, Drives):
         raise TypeError(f"The 'drives' parameter of load_urdf_arm must be a Drives. Got {fmt_value(drives)}.")
     joints = _check_joints(joints, "load_urdf_arm")
@@ -548,7 +550,13 @@ def build_urdf_rigid_body(
             f"Got {drives.n_joints} instead."
         )
     return URDFRigidBody(
-        path, joints, locked_pose=locked_pose, ee_frame=ee_frame, armature=drives.armature, gravity=gravity
+        path,
+        joints,
+        locked_pose=locked_pose,
+        ee_frame=ee_frame,
+        armature=drives.armature,
+        gravity=gravity,
+        mass_scale=mass_scale,
     )
 
 
@@ -573,6 +581,7 @@ def load_urdf_arm(
     gravity: Any = (0.0, 0.0, -9.81),
     counts_per_rev: int = 4000,
     friction_scale: float = 1.0,
+    mass_scale: float = 1.0,
     **drive_fields: Any,
 ) -> Arm:
     """Build an :class:`Arm` from a URDF file (any fixed-base arm).
@@ -615,6 +624,10 @@ def load_urdf_arm(
     friction_scale : float
         Factor (>= 0) on the viscous and Coulomb friction coefficients of the drives
         (a robustness knob; 1 = as given).
+    mass_scale : float
+        Factor (> 0) on the mass and rotational inertia of every link of the file (a robustness
+        knob), default 1. The centres of mass stay; the rotor inertia and the payload are not
+        scaled.
     **drive_fields
         Fields of :class:`~mrafsc.plants.actuators.Drives` overriding the defaults when
         ``drives`` is None: ``torque_limit``, ``gear_ratio``, ``motor_inertia``, ``viscous``,
@@ -656,7 +669,9 @@ def load_urdf_arm(
             f"{', '.join(sorted(drive_fields))}; put them in the Drives object."
         )
     drives = scale_friction(drives, friction_scale, owner="load_urdf_arm")
-    body = build_urdf_rigid_body(path, joints, drives, locked_pose=locked_pose, ee_frame=ee_frame, gravity=gravity)
+    body = build_urdf_rigid_body(
+        path, joints, drives, locked_pose=locked_pose, ee_frame=ee_frame, gravity=gravity, mass_scale=mass_scale
+    )
     payload = _payload_from(payload, payload_mass, payload_offset, payload_frame or body.ee_frame, "load_urdf_arm")
     return Arm(
         body,

@@ -274,6 +274,10 @@ class MJCFArm:
         ``tau_d(t, x)`` (N m, shape (n,)), opposing the drives as in :class:`~mrafsc.plants.arm.Arm`.
     counts_per_rev : int
         Motor encoder counts per revolution (:meth:`make_encoder`), default 4000.
+    mass_scale : float
+        Factor (> 0) on the mass and rotational inertia of every body of the file (a robustness
+        knob), default 1. The centres of mass and inertia axes stay; the joint armature, the rotor
+        inertia ``G^2 J_m`` included, is not scaled.
 
     Attributes
     ----------
@@ -321,6 +325,7 @@ class MJCFArm:
         gravity: Any = None,
         disturbance: Callable[[float, FloatArray], FloatArray] | None = None,
         counts_per_rev: int = 4000,
+        mass_scale: float = 1.0,
     ) -> None:
         mj = _mujoco()
         o = _OWNER
@@ -353,6 +358,7 @@ class MJCFArm:
         cpr = int(check_scalar(counts_per_rev, "counts_per_rev", owner=o, low=1, integer=True))
         h = None if timestep is None else check_scalar(timestep, "timestep", owner=o, low=0.0, low_inclusive=False)
         g = None if gravity is None else as_vector(gravity, "gravity", 3, owner=o)
+        k = check_scalar(mass_scale, "mass_scale", owner=o, low=0.0, low_inclusive=False)
 
         spec, full = _parse(p, o)
         jids = _joint_ids(full, joints, o)
@@ -393,6 +399,10 @@ class MJCFArm:
         n = len(joints)
         if model.nq != n or model.nv != n:  # pragma: no cover - every other joint was deleted
             raise RuntimeError(f"{o}: the reduced model has nq = {model.nq}, nv = {model.nv}, not {n}.")
+        if k != 1.0:  # body 0 is the world; the quantities derived from the masses are recomputed
+            model.body_mass[1:] *= k
+            model.body_inertia[1:] *= k
+            mj.mj_setConst(model, mj.MjData(model))
 
         if ee_site is not None:
             eid = mj.mj_name2id(model, mj.mjtObj.mjOBJ_SITE, ee_site)
@@ -432,6 +442,7 @@ class MJCFArm:
             arr.setflags(write=False)
         self.q_lower, self.q_upper = lo, hi
         self.counts_per_rev = cpr
+        self.mass_scale = k
         res = 2.0 * np.pi / (cpr * np.abs(drives.gear_ratio))
         res.setflags(write=False)
         self.encoder_resolution = res
@@ -721,13 +732,14 @@ def load_mjcf_arm(
     disturbance: Callable[[float, FloatArray], FloatArray] | None = None,
     counts_per_rev: int = 4000,
     friction_scale: float = 1.0,
+    mass_scale: float = 1.0,
     **drive_fields: Any,
 ) -> MJCFArm:
     """Build an :class:`MJCFArm` from an MJCF (or URDF) file, with default drives from the file.
 
     Parameters
     ----------
-    path, joints, locked_pose, ee_site, ee_body, integrator, timestep, gravity, disturbance, counts_per_rev
+    path, joints, locked_pose, ee_site, ee_body, integrator, timestep, gravity, disturbance, counts_per_rev, mass_scale
         As for :class:`MJCFArm`.
     drives : Drives, optional
         The drives. Default: torque limits from the file's force ranges (:func:`mjcf_torque_limits`),
@@ -797,4 +809,5 @@ def load_mjcf_arm(
         gravity=gravity,
         disturbance=disturbance,
         counts_per_rev=counts_per_rev,
+        mass_scale=mass_scale,
     )

@@ -162,6 +162,10 @@ class Puma560(Arm):
         m/s^2, default ``(0, 0, -9.81)`` (RTB's).
     friction_scale : float
         Factor (>= 0) on the viscous and Coulomb coefficients (robustness studies), default 1.
+    mass_scale : float
+        Factor (> 0) on the mass and rotational inertia of every link, the locked wrist included
+        (robustness studies), default 1. The centres of mass stay; the rotor inertia ``G^2 J_m``
+        and the payload are not scaled.
     """
 
     def __init__(
@@ -179,6 +183,7 @@ class Puma560(Arm):
         coulomb_sign: str = "joint",
         gravity: Any = (0.0, 0.0, -9.81),
         friction_scale: float = 1.0,
+        mass_scale: float = 1.0,
     ) -> None:
         mass = check_scalar(payload_mass, "payload_mass", owner=_OWNER, low=0.0)
         offset = as_vector(payload_offset, "payload_offset", 3, owner=_OWNER)
@@ -200,6 +205,7 @@ class Puma560(Arm):
             locked_pose=dict(zip(PUMA560_LOCKED_JOINTS, pose.tolist(), strict=True)),
             ee_frame="wrist_center",
             gravity=gravity,
+            mass_scale=mass_scale,
         )
         payload = PointMass(mass, offset, "wrist_center") if mass > 0.0 else None
         super().__init__(

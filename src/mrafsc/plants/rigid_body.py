@@ -366,6 +366,10 @@ class URDFRigidBody:
         :meth:`with_payload` to make a loaded copy).
     gravity : array_like, shape (3,)
         Gravity acceleration in the URDF base frame (m/s^2), default ``(0, 0, -9.81)``.
+    mass_scale : float
+        Factor (> 0) on the mass and the rotational inertia of every link, the locked ones
+        included, default 1. The centres of mass stay; the armature and a payload are not scaled.
+        ``M(q)`` less the armature, and ``g(q)``, scale by it.
 
     Attributes
     ----------
@@ -381,6 +385,7 @@ class URDFRigidBody:
     gravity_vector : ndarray, shape (3,)
     payloads : tuple of PointMass
         Point masses added to this model.
+    mass_scale : float
     ee_frame : str
     path : pathlib.Path
 
@@ -406,9 +411,14 @@ class URDFRigidBody:
         armature: Any = None,
         payload: PointMass | None = None,
         gravity: Any = (0.0, 0.0, -9.81),
+        mass_scale: float = 1.0,
     ) -> None:
         p = _check_path(path, _OWNER)
+        k = check_scalar(mass_scale, "mass_scale", owner=_OWNER, low=0.0, low_inclusive=False)
         model, names, (locked_q, q_lower, q_upper, effort), tips = _reduced_model(p, joints, locked_pose)
+        if k != 1.0:  # a link's spatial inertia is linear in its density: mass and inertia about the COM
+            for i, inertia in enumerate(model.inertias):
+                model.inertias[i] = pin.Inertia(k * inertia.mass, inertia.lever, k * inertia.inertia)
         n = len(names)
         if ee_frame is None:
             ee_frame = tip_frame(tips, _OWNER)
@@ -438,6 +448,7 @@ class URDFRigidBody:
         self.q_upper = q_upper
         self.effort_limit = effort
         self.locked_q = locked_q
+        self.mass_scale = k
         self.payloads: tuple[PointMass, ...] = ()
         self.model = model
         self._data = model.createData()

@@ -5,15 +5,18 @@ are scaled (:data:`DEFAULT_VARIATIONS`: -30 % and +30 % on both, and the two mix
 the worst case over them counts. The controller never sees the variation: its derived gains
 come from the nominal plant, as they would on a real arm whose model is off.
 
-Link masses are varied by writing a copy of the URDF whose every ``<mass>`` and ``<inertia>``
-is multiplied by the factor (same geometry, so the centres of mass stay); friction through the
-``[plant] friction_scale`` key. The PUMA 560 model (``model = "puma560"``) takes the friction
-variation only (its link masses come from its packaged URDF, not from the scenario).
+Every plant model takes both factors as ``[plant]`` keys: ``mass_scale`` multiplies the mass and
+the rotational inertia of every link of the model (centres of mass kept; the rotor inertia and a
+payload are not scaled), ``friction_scale`` the drives' viscous and Coulomb coefficients. A
+variation multiplies the scenario's own values of those keys.
+
+The tuned gains are judged once more on a reference the search never ran
+(:func:`held_out_trajectory`), so that a point fitted to the one motion of the scenario shows.
 """
 
 from __future__ import annotations
 
-import re
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,7 +26,7 @@ import numpy as np
 
 from ..config import plant_from_config, scenario_from_dict
 
-__all__ = ["Variation", "DEFAULT_VARIATIONS", "Evaluator", "scaled_urdf"]
+__all__ = ["Variation", "DEFAULT_VARIATIONS", "Evaluator", "held_out_trajectory", "HELD_OUT"]
 
 
 @dataclass(frozen=True)
@@ -47,20 +50,33 @@ DEFAULT_VARIATIONS: tuple[Variation, ...] = (
     Variation(0.7, 1.3),
 )
 
+#: How :func:`held_out_trajectory` changes the scenario's reference: a sine's amplitudes, angular
+#: frequencies and phases (rad); any other kind is played ``speed`` times as fast.
+HELD_OUT = {"amplitude": 0.8, "speed": 1.25, "phase": math.pi / 2}
 
-_MASS = re.compile(r'(<mass\b[^>]*\bvalue\s*=\s*")([^"]+)(")')
-_INERTIA = re.compile(r"<inertia\b[^>]*>")
-_ATTR = re.compile(r'(\bi(?:xx|xy|xz|yy|yz|zz)\s*=\s*")([^"]+)(")')
 
+def held_out_trajectory(trajectory: Any) -> dict[str, Any]:
+    """A ``[trajectory]`` table the tuner never runs, made from the scenario's ``trajectory``.
 
-def scaled_urdf(text: str, factor: float) -> str:
-    """URDF text with every link's mass and inertia tensor multiplied by ``factor``."""
+    A sinusoid (kinds ``sine`` and ``paper``) keeps its offsets; its amplitudes are multiplied by
+    ``HELD_OUT["amplitude"]`` (0.8, so the motion stays inside the joint range it used), its
+    angular frequencies by ``HELD_OUT["speed"]`` (1.25: peak accelerations x1.25, peak velocities
+    x1) and its phases shifted by ``HELD_OUT["phase"]`` (a quarter period). Every other kind is
+    played 1.25 times as fast (``time_scale``).
 
-    def mul(m: re.Match[str]) -> str:
-        return f"{m.group(1)}{float(m.group(2)) * factor!r}{m.group(3)}"
-
-    text = _MASS.sub(mul, text)
-    return _INERTIA.sub(lambda m: _ATTR.sub(mul, m.group(0)), text)
+    Parameters
+    ----------
+    trajectory : Trajectory
+        The scenario's reference (its ``to_dict()`` is read).
+    """
+    d = dict(trajectory.to_dict())
+    if d.get("kind") == "sine":
+        d["amplitude"] = [HELD_OUT["amplitude"] * a for a in d["amplitude"]]
+        d["omega"] = [HELD_OUT["speed"] * w for w in d["omega"]]
+        d["phase"] = [p + HELD_OUT["phase"] for p in d["phase"]]
+        return d
+    d["time_scale"] = float(d.get("time_scale", 1.0)) * HELD_OUT["speed"]
+    return d
 
 
 class Evaluator:
@@ -72,8 +88,6 @@ class Evaluator:
         The scenario dictionary (a parsed TOML file).
     base_dir : Path, optional
         The scenario file's folder (relative paths).
-    workdir : Path
-        Where the mass-scaled URDF copies are written.
     variations : sequence of Variation
     duration : float, optional
         Overrides ``[simulation] duration`` (and shortens the transient to a third of it if
@@ -85,7 +99,6 @@ class Evaluator:
         data: Mapping[str, Any],
         *,
         base_dir: Path | None,
-        workdir: Path,
         variations: Sequence[Variation] = DEFAULT_VARIATIONS,
         duration: float | None = None,
     ) -> None:
@@ -99,33 +112,24 @@ class Evaluator:
         self.base_dir = base_dir
         self.scenario = scenario_from_dict(data, name="tune", base_dir=base_dir)
         self.variations = tuple(variations)
-        self.plants = [self._plant(v, Path(workdir)) for v in self.variations]
+        self.plants = [self._plant(v) for v in self.variations]
 
     @property
     def n_joints(self) -> int:
         return self.scenario.plant.n_joints
 
-    def _plant(self, v: Variation, workdir: Path) -> Any:
-        table = dict(self.data["plant"])
-        if v.friction != 1.0:
-            table["friction_scale"] = float(table.get("friction_scale", 1.0)) * v.friction
-        if v.mass != 1.0:
-            if table.get("model", "puma560") != "urdf":
-                return plant_from_config({**table}, base_dir=self.base_dir)  # friction only (see module notes)
-            from ..plants.robots import resolve_urdf_path
-
-            src = resolve_urdf_path(table["path"], base_dir=self.base_dir)
-            workdir.mkdir(parents=True, exist_ok=True)
-            dst = workdir / f"{src.stem}_mass{v.mass:g}.urdf"
-            text = scaled_urdf(src.read_text(encoding="utf-8"), v.mass)
-            if not dst.exists() or dst.read_text(encoding="utf-8") != text:
-                tmp = dst.with_suffix(f".tmp{id(self)}")
-                tmp.write_text(text, encoding="utf-8")
-                tmp.replace(dst)
-            table["path"] = str(dst)
+    def _plant(self, v: Variation) -> Any:
         if v == Variation(1.0, 1.0):
             return self.scenario.plant
+        table = dict(self.data.get("plant", {}))
+        table["mass_scale"] = float(table.get("mass_scale", 1.0)) * v.mass
+        table["friction_scale"] = float(table.get("friction_scale", 1.0)) * v.friction
         return plant_from_config(table, base_dir=self.base_dir)
+
+    def held_out(self) -> Evaluator:
+        """The same evaluator on :func:`held_out_trajectory` of the scenario's reference."""
+        data = {**self.data, "trajectory": held_out_trajectory(self.scenario.trajectory)}
+        return Evaluator(data, base_dir=self.base_dir, variations=self.variations)
 
     def controller(self, table: Mapping[str, Any]) -> Any:
         """The MRAFSC of a ``[controller]`` table, gains derived from the *nominal* plant."""

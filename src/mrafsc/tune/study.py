@@ -184,9 +184,7 @@ def _worker(settings: TuneSettings, worker: int) -> None:
     from optuna.study import MaxTrialsCallback
 
     try:
-        ev = Evaluator(
-            settings.data, base_dir=settings.config.parent, workdir=settings.out / "plants", duration=settings.duration
-        )
+        ev = Evaluator(settings.data, base_dir=settings.config.parent, duration=settings.duration)
         base = _base_table(settings.data)
         centre = _centre(ev, base)
         study = _open_study(settings.out, settings.seed, worker)
@@ -285,7 +283,7 @@ def run_tune(settings: TuneSettings, *, progress: bool = True) -> dict[str, Any]
 
     out = settings.out
     start = time.perf_counter()
-    ev = Evaluator(settings.data, base_dir=settings.config.parent, workdir=out / "plants", duration=settings.duration)
+    ev = Evaluator(settings.data, base_dir=settings.config.parent, duration=settings.duration)
     base = _base_table(settings.data)
     centre = _centre(ev, base)
     n = ev.n_joints
