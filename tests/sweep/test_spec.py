@@ -43,6 +43,24 @@ def test_grid_is_the_cartesian_product_last_key_fastest():
         spec_from(lambda d: d.update({"parameters": {"plant.payload_mass": [0.0]}}), mode="grid")
 
 
+def test_a_grid_too_large_is_refused_before_it_is_built():
+    """A linspace of 1e9 points (8 GB as float64) is refused from its declared size, allocating nothing."""
+    import tracemalloc
+
+    def huge(d):
+        d["sweep"].pop("n")
+        d["parameters"] = {"plant.payload_mass": {"linspace": [0.0, 5.0, 1e9]}, "controller.Phi": [0.1, 0.3]}
+
+    tracemalloc.start()
+    try:
+        with pytest.raises(ValueError, match="The grid has 2000000000 runs; at most 10000000"):
+            spec_from(huge, mode="grid")
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < 50e6
+
+
 def test_apply_parameters_sets_each_key():
     base = quick_dict()
     spec = sw.load_sweep("quick")

@@ -460,6 +460,20 @@ def _parse_parameter(key: str, value: Any, mode: str) -> Parameter:
     return Parameter(key, kind, args=(float(lo_v), float(hi_v)))
 
 
+def _grid_size(value: Any) -> int:
+    """The number of points a grid parameter declares (1 where the value is malformed: its
+    parsing reports that)."""
+    if isinstance(value, (list, tuple)):
+        return max(1, len(value))
+    if isinstance(value, Mapping) and len(value) == 1:
+        ((_, args),) = value.items()
+        if isinstance(args, (list, tuple)) and len(args) == 3:
+            num = args[2]
+            if isinstance(num, (int, float)) and not isinstance(num, bool) and _finite(num) and num >= 1:
+                return int(num)
+    return 1
+
+
 def _draw(p: Parameter, n: int, rng: np.random.Generator) -> np.ndarray:
     if p.kind == "uniform":
         return rng.uniform(p.args[0], p.args[1], n)
@@ -578,6 +592,13 @@ def sweep_from_dict(
     raw = data.get("parameters", {})
     if not isinstance(raw, Mapping) or not raw:
         raise ValueError("The sweep file needs a non-empty [parameters] table (dotted scenario key = values).")
+    if mode == "grid":  # the run count from the declared sizes, before any grid is built
+        n_declared = math.prod(_grid_size(v) for v in raw.values())
+        if n_declared > MAX_RUNS:
+            raise ValueError(
+                f"[sweep] The grid has {n_declared} runs; at most {MAX_RUNS} are supported (shorten its lists or "
+                "the num of linspace / geomspace)."
+            )
     params = tuple(_parse_parameter(str(k), v, mode) for k, v in raw.items())
     if mode == "grid":
         if "n" in sw:
