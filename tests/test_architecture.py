@@ -12,14 +12,14 @@ its submodules is no cycle.
 Layers, lowest first. A module may import modules of its own layer or of lower layers:
 
 0. foundation: the package root ``mrafsc`` (``__version__``), ``errors``, ``_validation``, ``io``,
-   ``metrics``;
+   ``metrics``, ``interrupts`` (Ctrl-C and SIGTERM);
 1. equations: ``fuzzy``, ``reference``, ``adaptation``, ``theory`` (and ``theory._cli``, the
    argparse layer of ``mrafsc certify``, which needs nothing but the theory);
 2. components: ``plants``, ``controllers``, ``trajectories``, ``faults``;
 3. the sampled-data loop: ``simulation``;
 4. scenarios: ``config`` (builds a Scenario from TOML and runs it with the loop);
 5. the compiled engine: ``fast`` (``simulate_fast`` and ``run_fast`` take a Scenario);
-6. studies: ``experiments``, ``sweep``, ``tune``;
+6. studies: ``experiments``, ``sweep``, ``tune``, ``cluster`` (the Dask cluster they run on);
 7. the command line: ``cli``.
 
 A layer entry names a top-level module or package; a package's submodules share its layer.
@@ -37,13 +37,13 @@ SRC = Path(__file__).resolve().parents[1] / "src"
 PACKAGE = "mrafsc"
 
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
-    ("foundation", (PACKAGE, "errors", "_validation", "_jit", "io", "metrics")),
+    ("foundation", (PACKAGE, "errors", "_validation", "_jit", "io", "metrics", "interrupts")),
     ("equations", ("fuzzy", "reference", "adaptation", "theory")),
     ("components", ("plants", "controllers", "trajectories", "feasibility", "faults")),
     ("simulation", ("simulation",)),
     ("scenarios", ("config",)),
     ("presentation", ("viz",)),
-    ("studies", ("experiments", "sweep", "tune")),
+    ("studies", ("experiments", "sweep", "tune", "cluster")),
     ("command line", ("cli", "_fuzz")),
 )
 

@@ -10,7 +10,8 @@
 
 Bad input (a malformed file, an unknown key, a value out of range, a folder that cannot be
 written) exits with code 2 and one line on stderr naming what was wrong; ``--debug`` shows
-the traceback instead.
+the traceback instead. Ctrl-C (SIGINT) and SIGTERM stop a command alike: what is finished is
+kept, one line says so, and the exit code is 130 for SIGINT, 143 for SIGTERM.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from .interrupts import exit_code, signal_name, sigterm_as_interrupt
 from .io import check_writable
 
 __all__ = ["main", "build_parser", "prepare_out_dir"]
@@ -82,8 +84,11 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
+    from .cluster import check_local_workers
     from .sweep import run_sweep_cli
 
+    if args.workers is not None:
+        check_local_workers(args.workers, minimum=0)
     out = prepare_out_dir(args.out)
     return run_sweep_cli(
         args.config,
@@ -168,7 +173,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="output folder (results stream here; rerun to resume)")
     p.add_argument("--scheduler", default=None, help="dask.distributed scheduler address (default: local)")
     p.add_argument(
-        "--workers", type=int, default=None, help="local worker processes (default: cores; 0: serially in this process)"
+        "--workers",
+        type=int,
+        default=None,
+        help="local worker processes, at most the cores (default: the cores; 0: serially in this process)",
     )
     p.add_argument(
         "--engine",
@@ -193,17 +201,22 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point; returns the exit code (0 success, 2 bad input)."""
+    """Entry point; returns the exit code (0 success, 2 bad input, 130 Ctrl-C, 143 SIGTERM)."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    with sigterm_as_interrupt():
+        return _dispatch(args)
+
+
+def _dispatch(args: argparse.Namespace) -> int:
     func: Any = args.func
     if args.debug:
         return int(func(args))
     try:
         return int(func(args))
-    except KeyboardInterrupt:
-        print("mrafsc: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:
+        print("mrafsc: interrupted" + (" (SIGTERM)" if signal_name(exc) == "SIGTERM" else ""), file=sys.stderr)
+        return exit_code(exc)
     except BrokenPipeError:  # the reader went away (mrafsc certify | head): not bad input
         try:  # no second BrokenPipeError when Python flushes stdout at exit
             os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())

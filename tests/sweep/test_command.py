@@ -88,10 +88,18 @@ def test_cli_engine_option_overrides_the_file(tmp_path, capsys, reference):
     assert "invalid choice: 'fast'" in capsys.readouterr().err
 
 
-def test_ctrl_c_exits_130_with_one_line_and_a_rerun_completes_the_same_rows(tmp_path):
-    """Ctrl-C at a terminal signals the whole process group (the command and its Dask workers):
-    exit 130, one line on stderr, the chunks written so far kept; the same command resumes and
-    gives the rows of an uninterrupted run."""
+@pytest.mark.parametrize(
+    ("sig", "code", "line"),
+    [(signal.SIGINT, 130, "mrafsc: interrupted"), (signal.SIGTERM, 143, "mrafsc: interrupted (SIGTERM)")],
+)
+def test_a_signal_exits_with_one_line_and_a_rerun_completes_the_same_rows(tmp_path, sig, code, line):
+    """Ctrl-C at a terminal signals the whole process group (the command and its Dask workers), and
+    so may a scheduler's SIGTERM: exit 128 + the signal, one line on stderr (no warning of leaked
+    semaphores), the chunks written so far kept, the invocation in invocations.jsonl, no process
+    left; a rerun (in-process here, which the spec does not depend on) resumes and gives the rows of an
+    uninterrupted run."""
+    import psutil
+
     d = quick_dict()
     d["sweep"].update(n=16, chunk_size=1, engine="python")  # 16 chunks of one 0.5 s run (about 0.15 s each)
     d["overrides"]["simulation"].update(duration=0.5, transient=0.1)
@@ -118,17 +126,22 @@ def test_ctrl_c_exits_130_with_one_line_and_a_rerun_completes_the_same_rows(tmp_
         while not list(out.glob("chunks/chunk_*.npz")):
             assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
             time.sleep(0.02)
-        os.killpg(proc.pid, signal.SIGINT)
+        children = psutil.Process(proc.pid).children(recursive=True)
+        os.killpg(proc.pid, sig)
         stdout, stderr = proc.communicate(timeout=60)
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
-    assert proc.returncode == 130, stderr
-    assert stderr.splitlines() == ["mrafsc: interrupted"]
+    assert proc.returncode == code, stderr
+    assert stderr.splitlines() == [line]
     kept = len(list(out.glob("chunks/chunk_*.npz")))
     assert 1 <= kept < 16 and not list(out.glob("chunks/.chunk_*"))
+    (inv,) = sw.store.read_invocations(out)
+    assert inv["interrupted"] == signal.Signals(sig).name and inv["chunks_executed"] == kept
+    gone, alive = psutil.wait_procs(children, timeout=10)
+    assert not alive, alive
 
-    rerun = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    rerun = subprocess.run([*cmd[:-2], "0", "--no-progress"], capture_output=True, text=True, timeout=120)
     assert rerun.returncode == 0, rerun.stderr
     assert f"16/16 runs ({16 - kept} run now, {kept} chunks resumed)" in rerun.stdout
     spec = sw.load_sweep(cfg)

@@ -9,6 +9,7 @@ import pytest
 
 from mrafsc import sweep as sw
 from mrafsc.cli import main
+from mrafsc.cluster import usable_cores
 
 from .helpers import assert_same_rows, python_quick, quick_dict, write_toml
 
@@ -43,9 +44,18 @@ def test_scheduler_address_resumes_a_serial_sweep(tmp_path, reference):
     assert_same_rows(sw.load_results(tmp_path), ref)
 
 
-def test_bad_worker_arguments(tmp_path):
-    with pytest.raises(ValueError, match="--workers must be >= 0"):
+def test_bad_worker_arguments(tmp_path, capsys):
+    with pytest.raises(ValueError, match="--workers option must be an integer >= 0"):
         sw.run_sweep(python_quick(), tmp_path, workers=-1)
     with pytest.raises(ValueError, match="not both"):
         sw.run_sweep(python_quick(), tmp_path, workers=2, scheduler="tcp://127.0.0.1:1")
+    cores = usable_cores()
+    with pytest.raises(ValueError, match=f"at most {cores}, the cores this process may use"):
+        sw.run_sweep(python_quick(), tmp_path, workers=cores + 1)
     assert not (tmp_path / "manifest.json").exists()
+    # the command says so before it creates its folder
+    out = tmp_path / "o"
+    assert main(["sweep", "--config", "quick", "--out", str(out), "--workers", str(64 * cores)]) == 2
+    err = capsys.readouterr().err
+    assert f"--workers option must be at most {cores}" in err and err.count("\n") == 1
+    assert not out.exists()

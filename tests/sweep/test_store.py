@@ -38,3 +38,26 @@ def test_chunks_without_manifest_are_refused(tmp_path):
     (tmp_path / "chunks" / "chunk_00000.npz").write_bytes(b"x")
     with pytest.raises(ValueError, match="manifest"):
         sw.run_sweep(sw.load_sweep("quick"), tmp_path, workers=0, progress=False)
+
+
+def test_another_engine_into_the_same_folder_is_named(tmp_path):
+    sw.run_sweep(python_quick(), tmp_path, workers=0, progress=False, max_chunks=1)
+    with pytest.raises(ValueError, match="run with engine 'python'; this invocation asks for engine 'compiled'"):
+        sw.run_sweep(spec_from(engine="compiled"), tmp_path, workers=0, progress=False)
+
+
+def test_an_interrupted_invocation_writes_its_line(tmp_path):
+    """Ctrl-C after the first chunk: the chunk is kept and invocations.jsonl says what ran and why it stopped."""
+
+    def interrupt(k, cols):
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        sw.run_sweep(python_quick(), tmp_path, workers=0, progress=False, on_chunk=interrupt)
+    (line,) = sw.store.read_invocations(tmp_path)
+    assert line["interrupted"] == "SIGINT" and line["chunks_executed"] == 1 and line["runs_executed"] == 2
+    assert not line["complete"] and len(list((tmp_path / "chunks").glob("chunk_*.npz"))) == 1
+    rep = sw.run_sweep(python_quick(), tmp_path, workers=0, progress=False)
+    sw.summarize(tmp_path, spec=python_quick(), report=rep)
+    first, second = sw.store.read_invocations(tmp_path)
+    assert first["interrupted"] == "SIGINT" and second["interrupted"] == "" and second["complete"]

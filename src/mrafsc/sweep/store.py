@@ -1,23 +1,36 @@
 """The output folder of a sweep: the manifest, one atomically written file per chunk, resume.
 
 ``DIR/manifest.json`` holds the spec and its SHA-256; ``DIR/chunks/chunk_NNNNN.npz`` one chunk
-of runs each (no pickle). Rerunning the same sweep into the same folder skips the chunks already
-on disk; a different spec into the same folder is refused.
+of runs each (no pickle); ``DIR/invocations.jsonl`` one line per invocation (finished or
+interrupted). Rerunning the same sweep into the same folder skips the chunks already on disk; a
+different spec into the same folder is refused, naming the engine when that is the difference.
 """
 
 from __future__ import annotations
 
 import json
+import time
 import warnings
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..io import atomic_save_npz, atomic_write_json
+from ..io import atomic_save_npz, atomic_write_json, atomic_write_text, to_jsonable
 from .spec import SweepSpec
 
-__all__ = ["chunk_name", "read_manifest", "prepare", "load_chunk", "done_chunks", "write_chunk", "load_results"]
+__all__ = [
+    "chunk_name",
+    "read_manifest",
+    "prepare",
+    "load_chunk",
+    "done_chunks",
+    "write_chunk",
+    "load_results",
+    "append_invocation",
+    "read_invocations",
+]
 
 
 def chunk_name(k: int, n_chunks: int) -> str:
@@ -47,6 +60,17 @@ def prepare(spec: SweepSpec, out: Path) -> Path:
             )
         atomic_write_json(out / "manifest.json", spec.manifest())
     elif old.get("spec_hash") != spec.hash:
+        was = old.get("spec", {})
+        if (
+            isinstance(was, dict)
+            and was.get("engine") != spec.engine
+            and {**was, "engine": spec.engine} == json.loads(json.dumps(to_jsonable(spec.canonical()), default=str))
+        ):
+            raise ValueError(
+                f"The folder {str(out)!r} holds this sweep run with engine {was.get('engine')!r}; this invocation "
+                f"asks for engine {spec.engine!r} (--engine or [sweep] engine). Resume with --engine "
+                f"{was.get('engine')}, or use a new --out folder for the other engine."
+            )
         raise ValueError(
             f"The folder {str(out)!r} holds a different sweep (spec hash {str(old.get('spec_hash'))[:12]}, "
             f"{old.get('name')!r}); this spec hashes to {spec.hash[:12]}. A sweep resumes only with the "
@@ -111,3 +135,22 @@ def load_results(out_dir: str | Path) -> dict[str, np.ndarray]:
     cols = {k: np.concatenate([p[k] for p in parts]) for k in keys}
     order = np.argsort(cols["index"], kind="stable")
     return {k: v[order] for k, v in cols.items()}
+
+
+def append_invocation(out: Path, report: Mapping[str, Any]) -> None:
+    """Append one line to ``out/invocations.jsonl``: the time, an invocation's report
+    (:meth:`.scheduler.SweepReport.to_dict`) and, when runs were executed, the extrapolated time
+    of 10,000 runs."""
+    inv = {"finished": time.strftime("%Y-%m-%dT%H:%M:%S%z"), **report}
+    if report.get("runs_executed"):
+        inv["extrapolated_10000_runs_s"] = 10_000 / report["runs_per_s"]
+    log = Path(out) / "invocations.jsonl"
+    old = log.read_text(encoding="utf-8") if log.is_file() else ""
+    atomic_write_text(log, old + json.dumps(to_jsonable(inv), allow_nan=False) + "\n")
+
+
+def read_invocations(out: Path) -> list[dict[str, Any]]:
+    """The lines of ``out/invocations.jsonl``, oldest first (none if the file is missing)."""
+    log = Path(out) / "invocations.jsonl"
+    text = log.read_text(encoding="utf-8") if log.is_file() else ""
+    return [json.loads(line) for line in text.splitlines() if line.strip()]

@@ -8,18 +8,16 @@ appends the invocation's :class:`.scheduler.SweepReport` to ``invocations.jsonl`
 from __future__ import annotations
 
 import itertools
-import json
 import math
-import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..io import atomic_write_json, atomic_write_text, to_jsonable
+from ..io import atomic_write_json, atomic_write_text
 from .spec import Parameter, SweepSpec, parameter_from_dict
-from .store import load_results, read_manifest
+from .store import append_invocation, load_results, read_invocations, read_manifest
 
 if TYPE_CHECKING:
     from .scheduler import SweepReport
@@ -203,18 +201,9 @@ def summarize(
         "simulated_time_s": man["simulated_time_s"],
         "parameters": {p.key: p.describe() for p in params},
     }
-    log = out / "invocations.jsonl"
     if report is not None:
-        inv = {"finished": time.strftime("%Y-%m-%dT%H:%M:%S%z"), **report.to_dict()}
-        if report.runs_executed:
-            inv["extrapolated_10000_runs_s"] = 10_000 / report.runs_per_s
-        old = log.read_text(encoding="utf-8") if log.is_file() else ""
-        atomic_write_text(log, old + json.dumps(to_jsonable(inv), allow_nan=False) + "\n")
-    invocations = [
-        json.loads(line)
-        for line in (log.read_text(encoding="utf-8").splitlines() if log.is_file() else [])
-        if line.strip()
-    ]
+        append_invocation(out, report.to_dict())
+    invocations = read_invocations(out)
     summary["invocations"] = invocations
     ran = [i for i in invocations if i.get("runs_executed")]
     if ran:
