@@ -12,7 +12,7 @@ its submodules is no cycle.
 Layers, lowest first. A module may import modules of its own layer or of lower layers:
 
 0. foundation: the package root ``mrafsc`` (``__version__``), ``errors``, ``_validation``, ``io``,
-   ``metrics``, ``interrupts`` (Ctrl-C and SIGTERM);
+   ``metrics``, ``interrupts`` (Ctrl-C and SIGTERM), ``locks`` (an output folder held by one command);
 1. equations: ``fuzzy``, ``reference``, ``adaptation``, ``theory`` (and ``theory._cli``, the
    argparse layer of ``mrafsc certify``, which needs nothing but the theory);
 2. components: ``plants``, ``controllers``, ``trajectories``, ``faults``;
@@ -37,7 +37,7 @@ SRC = Path(__file__).resolve().parents[1] / "src"
 PACKAGE = "mrafsc"
 
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
-    ("foundation", (PACKAGE, "errors", "_validation", "_jit", "io", "metrics", "interrupts")),
+    ("foundation", (PACKAGE, "errors", "_validation", "_jit", "io", "metrics", "interrupts", "locks")),
     ("equations", ("fuzzy", "reference", "adaptation", "theory")),
     ("components", ("plants", "controllers", "trajectories", "feasibility", "faults")),
     ("simulation", ("simulation",)),

@@ -10,8 +10,9 @@
 
 Bad input (a malformed file, an unknown key, a value out of range, a folder that cannot be
 written) exits with code 2 and one line on stderr naming what was wrong; ``--debug`` shows
-the traceback instead. Ctrl-C (SIGINT) and SIGTERM stop a command alike: what is finished is
-kept, one line says so, and the exit code is 130 for SIGINT, 143 for SIGTERM.
+the traceback instead. An output folder another mrafsc command is writing is refused the same
+way. Ctrl-C (SIGINT) and SIGTERM stop a command alike: what is finished is kept, one line says
+so, and the exit code is 130 for SIGINT, 143 for SIGTERM.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from typing import Any
 
 from .interrupts import exit_code, signal_name, sigterm_as_interrupt
 from .io import check_writable
+from .locks import hold_folder
 
 __all__ = ["main", "build_parser", "prepare_out_dir"]
 
@@ -53,7 +55,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
         raise ValueError("Give a case name (mrafsc run case1 ...) or --config FILE.toml, not both and not neither.")
     path = Path(args.config) if args.config else scenario_path(args.case)
     out = prepare_out_dir(args.out)
-    metrics = run_scenario_to_dir(path, out, quick=args.quick, engine=args.engine)
+    with hold_folder(out, "mrafsc run"):
+        metrics = run_scenario_to_dir(path, out, quick=args.quick, engine=args.engine)
     rms = ", ".join(f"{v:.4f}" for v in metrics["rms_error_deg"])
     ee = ", ".join(f"{v:.3f}" for v in metrics["ee_rms_error_mm"])
     print(
@@ -79,7 +82,8 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     from .experiments.reproduce import reproduce
 
     out = prepare_out_dir(args.out)
-    reproduce(out, quick=args.quick, as_printed=args.as_printed, progress=not args.no_progress)
+    with hold_folder(out, "mrafsc reproduce"):
+        reproduce(out, quick=args.quick, as_printed=args.as_printed, progress=not args.no_progress)
     return 0
 
 
@@ -90,14 +94,15 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     if args.workers is not None:
         check_local_workers(args.workers, minimum=0)
     out = prepare_out_dir(args.out)
-    return run_sweep_cli(
-        args.config,
-        out,
-        scheduler=args.scheduler,
-        workers=args.workers,
-        progress=not args.no_progress,
-        engine=args.engine,
-    )
+    with hold_folder(out, "mrafsc sweep"):
+        return run_sweep_cli(
+            args.config,
+            out,
+            scheduler=args.scheduler,
+            workers=args.workers,
+            progress=not args.no_progress,
+            engine=args.engine,
+        )
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:
@@ -108,7 +113,8 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     )
     settings.out = prepare_out_dir(args.out)
     try:
-        rep = run_tune(settings, progress=not args.no_progress)
+        with hold_folder(settings.out, "mrafsc tune"):
+            rep = run_tune(settings, progress=not args.no_progress)
     except KeyboardInterrupt:
         print(
             f"mrafsc tune: interrupted; the finished trials are in {settings.out / 'study.db'}, "
