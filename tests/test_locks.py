@@ -7,14 +7,11 @@ import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import pytest
 
 from mrafsc.cli import main
 from mrafsc.locks import LOCK_NAME, FolderInUse, hold_folder, holder_of
-
-ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_a_held_folder_is_refused_naming_the_holder(tmp_path):
@@ -68,7 +65,7 @@ def test_the_commands_refuse_a_held_folder_in_one_line(tmp_path, capsys):
         for argv in (
             ["run", "case1", "--quick", "--out", str(out)],
             ["sweep", "--config", "quick", "--out", str(out), "--workers", "0", "--no-progress"],
-            ["tune", "--config", str(ROOT / "examples" / "z1_3dof.toml"), "--out", str(out), "--trials", "1"],
+            ["tune", "--config", "case1", "--out", str(out), "--trials", "1", "--no-progress"],
         ):
             assert main(argv) == 2, argv
             err = capsys.readouterr().err

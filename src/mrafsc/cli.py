@@ -9,10 +9,10 @@
     mrafsc animate RESULT.npz --out FILE.gif [--config FILE.toml] [--renderer auto|stick|mujoco]
 
 Bad input (a malformed file, an unknown key, a value out of range, a folder that cannot be
-written) exits with code 2 and one line on stderr naming what was wrong; ``--debug`` shows
-the traceback instead. An output folder another mrafsc command is writing is refused the same
-way. Ctrl-C (SIGINT) and SIGTERM stop a command alike: what is finished is kept, one line says
-so, and the exit code is 130 for SIGINT, 143 for SIGTERM.
+written, an output folder another mrafsc command is writing) exits with code 2 and one line on
+stderr naming what was wrong; ``--debug`` shows the traceback instead. Ctrl-C (SIGINT) and
+SIGTERM stop a command alike: what is finished is kept, one line says so, and the exit code is
+130 for SIGINT, 143 for SIGTERM.
 """
 
 from __future__ import annotations
@@ -109,28 +109,39 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     from .tune import TuneSettings, run_tune
 
     settings = TuneSettings(
-        args.config, args.out, trials=args.trials, workers=args.workers, duration=args.duration, seed=args.seed
+        args.config,
+        args.out,
+        trials=args.trials,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        duration=args.duration,
+        seed=args.seed,
     )
     settings.out = prepare_out_dir(args.out)
     try:
         with hold_folder(settings.out, "mrafsc tune"):
             rep = run_tune(settings, progress=not args.no_progress)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         print(
-            f"mrafsc tune: interrupted; the finished trials are in {settings.out / 'study.db'}, "
-            "rerun the same command to resume",
+            f"mrafsc tune: interrupted ({signal_name(exc)}); the finished trials are in "
+            f"{settings.study_path}, rerun the same command to resume",
             file=sys.stderr,
         )
-        return 130
+        return exit_code(exc)
     ch = rep["chosen"]["evaluation"]
     de = rep["defaults"]["evaluation"]
+    ho = rep["held_out"]
     print(
         f"tune: {rep['n_trials']} trials ({rep['trials_this_run']} this run) in {rep['wall_time_s']:.0f} s; "
         f"chosen worst RMS {ch['rms']:.4f} deg, {100 * ch['hf']:.2f} % above 20 Hz "
         f"(defaults {de['rms']:.4f} deg, {100 * de['hf']:.2f} %); "
         f"chattering margin x{rep['chattering_margin']['factor']:.2f} on rho"
     )
-    print(f"wrote {settings.out / 'best_controller.toml'}, pareto.png, tune.json (study: study.db)")
+    print(
+        f"held-out reference: chosen {ho['chosen']['rms']:.4f} deg, {100 * ho['chosen']['hf']:.2f} %; "
+        f"defaults {ho['defaults']['rms']:.4f} deg, {100 * ho['defaults']['hf']:.2f} %"
+    )
+    print(f"wrote {settings.out / 'best_controller.toml'}, pareto.png, tune.json (study: {settings.study_path.name})")
     return 0
 
 
@@ -194,10 +205,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_sweep)
 
     p = sub.add_parser("tune", help="search the MRAFSC gains (Optuna; robust to mass and friction -30/+30 %%)")
-    p.add_argument("--config", required=True, help="scenario TOML file (an MRAFSC [controller])")
-    p.add_argument("--out", required=True, help="output folder (study.db: rerun to resume)")
+    p.add_argument("--config", required=True, help="scenario TOML file (an MRAFSC [controller]) or a shipped case")
+    p.add_argument("--out", required=True, help="output folder (study.jsonl: rerun to resume)")
     p.add_argument("--trials", type=int, default=40, help="finished trials the study should hold (default 40)")
-    p.add_argument("--workers", type=int, default=1, help="local worker processes sharing the study (default 1)")
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="local worker processes, at most the cores (default 1: trials run in this process)",
+    )
+    p.add_argument("--scheduler", default=None, help="dask.distributed scheduler address (the trials run there)")
     p.add_argument("--duration", type=float, default=None, help="simulated time per run (s; default the scenario's)")
     p.add_argument("--seed", type=int, default=0, help="sampler seed (default 0)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
