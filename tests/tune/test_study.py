@@ -46,6 +46,12 @@ def _trials(out: Path):
         backend.close()
 
 
+def _last_op(out: Path) -> int | None:
+    """The operation of the study file's last complete record (a write may be under way)."""
+    lines = (out / STUDY_FILE).read_bytes().split(b"\n")[:-1]
+    return json.loads(lines[-1]).get("op_code") if lines else None
+
+
 def _n_complete_in_file(out: Path) -> int:
     p = out / STUDY_FILE
     if not p.is_file():
@@ -315,6 +321,10 @@ def test_sigterm_to_the_command_stops_its_workers_and_a_sigkill_leaves_trials_to
     n0 = _n_complete_in_file(out)
     try:
         _wait_complete(out, proc, n0 + 2)
+        deadline = time.monotonic() + 60
+        while _last_op(out) not in (4, 5):  # the next trial asked (4) or being drawn (5): it is RUNNING
+            assert proc.poll() is None and time.monotonic() < deadline
+            time.sleep(0.005)
         proc.send_signal(signal.SIGKILL)
         proc.wait(timeout=30)
     finally:
