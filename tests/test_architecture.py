@@ -12,7 +12,7 @@ its submodules is no cycle.
 Layers, lowest first. A module may import modules of its own layer or of lower layers:
 
 0. foundation: the package root ``mrafsc`` (``__version__``), ``errors``, ``_validation``, ``io``,
-   ``metrics``;
+   ``metrics``, ``interrupts`` (Ctrl-C and SIGTERM), ``locks`` (an output folder held by one command);
 1. equations: ``fuzzy``, ``reference``, ``adaptation``, ``theory`` (and ``theory._cli``, the
    argparse layer of ``mrafsc certify``, which needs nothing but the theory);
 2. components: ``plants``, ``controllers``, ``trajectories``, ``faults``;
@@ -20,7 +20,7 @@ Layers, lowest first. A module may import modules of its own layer or of lower l
 4. scenarios: ``config`` (builds a Scenario from TOML and runs it with the loop);
    then the runtime: ``runtime`` (a scenario on a robot: hardware protocol, safety, real-time loop);
 5. the compiled engine: ``fast`` (``simulate_fast`` and ``run_fast`` take a Scenario);
-6. studies: ``experiments``, ``sweep``, ``tune``;
+6. studies: ``experiments``, ``sweep``, ``tune``, ``cluster`` (the Dask cluster they run on);
 7. the command line: ``cli``.
 
 A layer entry names a top-level module or package; a package's submodules share its layer.
@@ -38,14 +38,14 @@ SRC = Path(__file__).resolve().parents[1] / "src"
 PACKAGE = "mrafsc"
 
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
-    ("foundation", (PACKAGE, "errors", "_validation", "_jit", "io", "metrics")),
+    ("foundation", (PACKAGE, "errors", "_validation", "_jit", "io", "metrics", "interrupts", "locks")),
     ("equations", ("fuzzy", "reference", "adaptation", "theory")),
     ("components", ("plants", "controllers", "trajectories", "feasibility", "faults")),
     ("simulation", ("simulation",)),
     ("scenarios", ("config",)),
     ("runtime", ("runtime",)),
     ("presentation", ("viz",)),
-    ("studies", ("experiments", "sweep", "tune")),
+    ("studies", ("experiments", "sweep", "tune", "cluster")),
     ("command line", ("cli", "_fuzz")),
 )
 

@@ -11,8 +11,10 @@
     mrafsc serve --config FILE.toml [--host 127.0.0.1] [--port 47810] [--loss P] [--delay-ms D]
 
 Bad input (a malformed file, an unknown key, a value out of range, a folder that cannot be
-written) exits with code 2 and one line on stderr naming what was wrong; ``--debug`` shows
-the traceback instead.
+written, an output folder another mrafsc command is writing) exits with code 2 and one line on
+stderr naming what was wrong; ``--debug`` shows the traceback instead. Ctrl-C (SIGINT) and
+SIGTERM stop a command alike: what is finished is kept, one line says so, and the exit code is
+130 for SIGINT, 143 for SIGTERM.
 """
 
 from __future__ import annotations
@@ -24,7 +26,9 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from .interrupts import exit_code, signal_name, sigterm_as_interrupt
 from .io import prepare_out_dir
+from .locks import hold_folder
 
 __all__ = ["main", "build_parser", "prepare_out_dir"]
 
@@ -38,7 +42,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
         raise ValueError("Give a case name (mrafsc run case1 ...) or --config FILE.toml, not both and not neither.")
     path = Path(args.config) if args.config else scenario_path(args.case)
     out = prepare_out_dir(args.out)
-    metrics = run_scenario_to_dir(path, out, quick=args.quick, engine=args.engine, show_first_use=True)
+    with hold_folder(out, "mrafsc run"):
+        metrics = run_scenario_to_dir(path, out, quick=args.quick, engine=args.engine, show_first_use=True)
     rms = ", ".join(f"{v:.4f}" for v in metrics["rms_error_deg"])
     ee = ", ".join(f"{v:.3f}" for v in metrics["ee_rms_error_mm"])
     print(
@@ -68,49 +73,66 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     from .experiments.reproduce import reproduce
 
     out = prepare_out_dir(args.out)
-    reproduce(out, quick=args.quick, as_printed=args.as_printed, progress=not args.no_progress)
+    with hold_folder(out, "mrafsc reproduce"):
+        reproduce(out, quick=args.quick, as_printed=args.as_printed, progress=not args.no_progress)
     return 0
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
+    from .cluster import check_local_workers
     from .sweep import run_sweep_cli
 
+    if args.workers is not None:
+        check_local_workers(args.workers, minimum=0)
     out = prepare_out_dir(args.out)
-    return run_sweep_cli(
-        args.config,
-        out,
-        scheduler=args.scheduler,
-        workers=args.workers,
-        progress=not args.no_progress,
-        engine=args.engine,
-    )
+    with hold_folder(out, "mrafsc sweep"):
+        return run_sweep_cli(
+            args.config,
+            out,
+            scheduler=args.scheduler,
+            workers=args.workers,
+            progress=not args.no_progress,
+            engine=args.engine,
+        )
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:
     from .tune import TuneSettings, run_tune
 
     settings = TuneSettings(
-        args.config, args.out, trials=args.trials, workers=args.workers, duration=args.duration, seed=args.seed
+        args.config,
+        args.out,
+        trials=args.trials,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        duration=args.duration,
+        seed=args.seed,
     )
     settings.out = prepare_out_dir(args.out)
     try:
-        rep = run_tune(settings, progress=not args.no_progress)
-    except KeyboardInterrupt:
+        with hold_folder(settings.out, "mrafsc tune"):
+            rep = run_tune(settings, progress=not args.no_progress)
+    except KeyboardInterrupt as exc:
         print(
-            f"mrafsc tune: interrupted; the finished trials are in {settings.out / 'study.db'}, "
-            "rerun the same command to resume",
+            f"mrafsc tune: interrupted ({signal_name(exc)}); the finished trials are in "
+            f"{settings.study_path}, rerun the same command to resume",
             file=sys.stderr,
         )
-        return 130
+        return exit_code(exc)
     ch = rep["chosen"]["evaluation"]
     de = rep["defaults"]["evaluation"]
+    ho = rep["held_out"]
     print(
         f"tune: {rep['n_trials']} trials ({rep['trials_this_run']} this run) in {rep['wall_time_s']:.0f} s; "
         f"chosen worst RMS {ch['rms']:.4f} deg, {100 * ch['hf']:.2f} % above 20 Hz "
         f"(defaults {de['rms']:.4f} deg, {100 * de['hf']:.2f} %); "
         f"chattering margin x{rep['chattering_margin']['factor']:.2f} on rho"
     )
-    print(f"wrote {settings.out / 'best_controller.toml'}, pareto.png, tune.json (study: study.db)")
+    print(
+        f"held-out reference: chosen {ho['chosen']['rms']:.4f} deg, {100 * ho['chosen']['hf']:.2f} %; "
+        f"defaults {ho['defaults']['rms']:.4f} deg, {100 * ho['defaults']['hf']:.2f} %"
+    )
+    print(f"wrote {settings.out / 'best_controller.toml'}, pareto.png, tune.json (study: {settings.study_path.name})")
     return 0
 
 
@@ -160,7 +182,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="output folder (results stream here; rerun to resume)")
     p.add_argument("--scheduler", default=None, help="dask.distributed scheduler address (default: local)")
     p.add_argument(
-        "--workers", type=int, default=None, help="local worker processes (default: cores; 0: serially in this process)"
+        "--workers",
+        type=int,
+        default=None,
+        help="local worker processes, at most the cores (default: the cores; 0: serially in this process)",
     )
     p.add_argument(
         "--engine",
@@ -172,10 +197,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_sweep)
 
     p = sub.add_parser("tune", help="search the MRAFSC gains (Optuna; robust to mass and friction -30/+30 %%)")
-    p.add_argument("--config", required=True, help="scenario TOML file (an MRAFSC [controller])")
-    p.add_argument("--out", required=True, help="output folder (study.db: rerun to resume)")
+    p.add_argument("--config", required=True, help="scenario TOML file (an MRAFSC [controller]) or a shipped case")
+    p.add_argument("--out", required=True, help="output folder (study.jsonl: rerun to resume)")
     p.add_argument("--trials", type=int, default=40, help="finished trials the study should hold (default 40)")
-    p.add_argument("--workers", type=int, default=1, help="local worker processes sharing the study (default 1)")
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="local worker processes, at most the cores (default 1: trials run in this process)",
+    )
+    p.add_argument("--scheduler", default=None, help="dask.distributed scheduler address (the trials run there)")
     p.add_argument("--duration", type=float, default=None, help="simulated time per run (s; default the scenario's)")
     p.add_argument("--seed", type=int, default=0, help="sampler seed (default 0)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -186,17 +217,22 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point; returns the exit code (0 success, 2 bad input)."""
+    """Entry point; returns the exit code (0 success, 2 bad input, 130 Ctrl-C, 143 SIGTERM)."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    with sigterm_as_interrupt():
+        return _dispatch(args)
+
+
+def _dispatch(args: argparse.Namespace) -> int:
     func: Any = args.func
     if args.debug:
         return int(func(args))
     try:
         return int(func(args))
-    except KeyboardInterrupt:
-        print("mrafsc: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:
+        print("mrafsc: interrupted" + (" (SIGTERM)" if signal_name(exc) == "SIGTERM" else ""), file=sys.stderr)
+        return exit_code(exc)
     except BrokenPipeError:  # the reader went away (mrafsc certify | head): not bad input
         try:  # no second BrokenPipeError when Python flushes stdout at exit
             os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
