@@ -88,6 +88,10 @@ def _param(key, value):
         (_param("controller.eta", {"uniform": [0.0, 10.0]}), r"'controller\.eta'.*\(0, "),
         (_param("controller.Phi", {"choice": []}), r"'controller\.Phi'.*non-empty"),
         (_param("simulation.seed", {"uniform": [0, 10]}), r"'simulation\.seed' takes integers"),
+        (
+            _param("simulation.seed", {"integers": [0, 1e13]}),
+            r"'simulation\.seed': integers = \[lo, hi\] needs integers",
+        ),
         (_param("sensor.noise_std", {"choice": ["a"]}), r"'sensor\.noise_std'.*finite numbers"),
     ],
 )
@@ -103,6 +107,7 @@ def test_bad_parameters_raise_valueerror_naming_the_key(mod, match):
         ({"mode": "latin"}, r"'mode' must be one of"),
         ({"n": 0}, r"'n' must be an integer >= 1"),
         ({"chunk_size": 0}, r"'chunk_size'"),
+        ({"chunk_size": 10**400}, r"'chunk_size' must be an integer in \[1, 2\*\*63 - 1\]"),
         ({"seed": -1}, r"'seed'"),
         ({"engine": "gpu"}, r"'engine'"),
         ({"engine": "fast"}, r"\[sweep\] 'engine' must be one of 'auto', 'compiled', 'python'\. Got 'fast' instead\."),

@@ -445,8 +445,9 @@ def _parse_parameter(key: str, value: Any, mode: str) -> Parameter:
     lo_v = info.check(lo, f"{kind} lower bound")
     hi_v = info.check(hi, f"{kind} upper bound")
     if kind == "integers":
-        if not float(lo).is_integer() or not float(hi).is_integer():
-            raise ValueError(f"Parameter {short(key)}: integers = [lo, hi] needs whole numbers. Got {short(args)}.")
+        if any(isinstance(x, bool) or not isinstance(x, int) for x in (lo, hi)):
+            # as the scenario's own integer keys: 3.0 is a float, not an integer
+            raise ValueError(f"Parameter {short(key)}: integers = [lo, hi] needs integers. Got {short(args)}.")
         lo_v, hi_v = int(lo), int(hi)
         if lo_v > hi_v:
             raise ValueError(f"Parameter {short(key)}: integers = [lo, hi] needs lo <= hi. Got {short(args)}.")
@@ -570,8 +571,8 @@ def sweep_from_dict(
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= 2**63 - 1:
         raise ValueError(f"[sweep] 'seed' must be an integer in [0, 2**63 - 1]. Got {short(seed)} instead.")
     chunk = sw.get("chunk_size", _DEFAULT_CHUNK)
-    if isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1:
-        raise ValueError(f"[sweep] 'chunk_size' must be an integer >= 1. Got {short(chunk)} instead.")
+    if isinstance(chunk, bool) or not isinstance(chunk, int) or not 1 <= chunk <= 2**63 - 1:
+        raise ValueError(f"[sweep] 'chunk_size' must be an integer in [1, 2**63 - 1]. Got {short(chunk)} instead.")
     desc = sw.get("description", "")
     if not isinstance(desc, str):
         raise ValueError(f"[sweep] 'description' must be a string. Got {short(desc)} instead.")
