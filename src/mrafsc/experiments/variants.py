@@ -19,7 +19,7 @@ from .runner import CASES_DIR
 __all__ = ["QUICK", "Case", "load_case", "scenario_dict"]
 
 # Shortened settings for --quick (tests): (duration, transient) per case
-QUICK = {"case1": (3.0, 1.0), "case2": (6.0, 1.0), "case3a": (10.0, 8.0), "case3b": (3.0, 1.0)}
+QUICK = {"case1": (3.0, 1.0), "case2": (6.0, 1.0), "case3a": (10.0, 8.0), "case3b": (3.0, 1.0), "tuning": (3.0, 1.0)}
 
 
 @dataclass(frozen=True)
