@@ -47,7 +47,11 @@ def main(argv: list[str] | None = None) -> dict:
 
     sc = load_scenario(
         CASES_DIR / "case1.toml",
-        overrides={"simulation": {"duration": args.duration, "record_every": args.record_every, "transient": 2.0}},
+        overrides={
+            "simulation": {"duration": args.duration, "record_every": args.record_every, "transient": 2.0},
+            # the controller docs/reliability.md was measured with (case 1 carries the paper's headline)
+            "controller": {"law": "saturated", "eta": [1000.0, 300.0, 300.0], "Phi": 0.3, "projection": True},
+        },
     )
     samples: list[tuple[float, float]] = []
     stop = threading.Event()

@@ -25,8 +25,16 @@ DURATION, T_FAULT, T = 5.0, 2.0, 0.005
 THETA_MAX, V_LIMIT = 2.0, 10.0
 
 
+#: The controller the recovery times of docs/reliability.md were measured with: case 1's motion under
+#: the library's default law with projection (case 1 itself carries the paper's headline, no projection).
+CONTROLLER = {"law": "saturated", "eta": [1000.0, 300.0, 300.0], "Phi": 0.3, "projection": True}
+
+
 def scenario(faults=None, *, record_theta=False, plant=None, sensor=None, seed=0):
-    ov: dict = {"simulation": {"duration": DURATION, "transient": 1.0, "record_theta": record_theta, "seed": seed}}
+    ov: dict = {
+        "simulation": {"duration": DURATION, "transient": 1.0, "record_theta": record_theta, "seed": seed},
+        "controller": dict(CONTROLLER),
+    }
     if faults:
         ov["faults"] = faults
     if plant:

@@ -24,9 +24,14 @@ CASE1 = CASES_DIR / "case1.toml"
 THETA_MAX, V_LIMIT = 2.0, 10.0
 
 
+#: The controller docs/reliability.md's long runs were measured with: case 1's motion under the
+#: library's default law with projection (case 1 itself carries the paper's headline, no projection).
+CONTROLLER = {"law": "saturated", "eta": [1000.0, 300.0, 300.0], "Phi": 0.3, "projection": True}
+
+
 def scenario(duration, record_every, **sim):
     sim = {"duration": duration, "record_every": record_every, "transient": 2.0, **sim}
-    return load_scenario(CASE1, overrides={"simulation": sim})
+    return load_scenario(CASE1, overrides={"simulation": sim, "controller": dict(CONTROLLER)})
 
 
 @pytest.fixture(scope="module")

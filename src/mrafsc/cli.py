@@ -1,9 +1,9 @@
 """The ``mrafsc`` command line: a thin layer over the library.
 
     mrafsc certify [--num ...] [--den ...] [--P11 400] [--json]
-    mrafsc run CASE | --config FILE.toml  --out DIR
+    mrafsc run CASE [--reading NAME] | --config FILE.toml  --out DIR
     mrafsc cases
-    mrafsc reproduce --out DIR [--quick]
+    mrafsc reproduce --out DIR [--quick] [--workers K]
     mrafsc sweep --config SWEEP.toml --out DIR
     mrafsc tune --config FILE.toml --out DIR [--trials N] [--workers K]
     mrafsc animate RESULT.npz --out FILE.gif [--config FILE.toml] [--renderer auto|stick|mujoco]
@@ -50,8 +50,18 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if (args.case is None) == (args.config is None):
         raise ValueError("Give a case name (mrafsc run case1 ...) or --config FILE.toml, not both and not neither.")
     path = Path(args.config) if args.config else scenario_path(args.case)
+    overrides = None
+    if args.reading is not None:
+        from .experiments.readings import reading, reading_overrides
+
+        if args.case is None:
+            raise ValueError("--reading applies to a shipped case (mrafsc run case1 --reading NAME), not to --config.")
+        reading(args.reading)  # a bad name fails here, before any work
+        out = prepare_out_dir(args.out)
+        overrides, label = reading_overrides(args.case, args.reading, quick=args.quick)
+        print(f"{args.case} under the reading {args.reading}: {label}")
     out = prepare_out_dir(args.out)
-    metrics = run_scenario_to_dir(path, out, quick=args.quick, engine=args.engine)
+    metrics = run_scenario_to_dir(path, out, quick=args.quick, overrides=overrides, engine=args.engine)
     rms = ", ".join(f"{v:.4f}" for v in metrics["rms_error_deg"])
     ee = ", ".join(f"{v:.3f}" for v in metrics["ee_rms_error_mm"])
     print(
@@ -77,7 +87,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     from .experiments.reproduce import reproduce
 
     out = prepare_out_dir(args.out)
-    reproduce(out, quick=args.quick, as_printed=args.as_printed, progress=not args.no_progress)
+    reproduce(out, quick=args.quick, as_printed=args.as_printed, progress=not args.no_progress, workers=args.workers)
     return 0
 
 
@@ -151,6 +161,11 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="loop engine (default: the scenario's [simulation] engine, else auto)",
     )
+    p.add_argument(
+        "--reading",
+        default=None,
+        help="a reading of mrafsc reproduce's matrix (e.g. saturated+friction_off; default: the case file, the headline)",
+    )
     p.set_defaults(func=_cmd_run)
 
     p = sub.add_parser("cases", help="list the shipped cases")
@@ -160,6 +175,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--quick", action="store_true", help="short version (tests)")
     p.add_argument("--as-printed", action="store_true", help="also run the printed (infeasible) trajectories")
+    p.add_argument("--workers", type=int, default=None, help="worker processes (default: the cores, at most 4)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_reproduce)
 

@@ -10,9 +10,9 @@ from mrafsc.experiments.runner import CASES_DIR, feasibility_of, list_cases
 PAPER = ["case1", "case2", "case3a", "case3b"]
 
 
-def test_the_four_paper_cases_are_shipped():
+def test_the_four_paper_cases_and_the_tuning_motion_are_shipped():
     names = [n for n, _ in list_cases()]
-    for c in PAPER:
+    for c in [*PAPER, "tuning"]:
         assert c in names
 
 
@@ -71,3 +71,34 @@ def test_run_case_by_name_writes_metrics_and_result(tmp_path):
     assert len(m["chattering_tv"]) == 3 and len(m["feasibility_ratio"]) == 3
     with np.load(tmp_path / "result.npz") as d:
         assert d["q"].shape[1] == 3
+
+
+def test_run_case1_under_a_reading(tmp_path, capsys):
+    import json
+
+    from mrafsc.cli import main
+
+    assert main(["run", "case1", "--quick", "--reading", "friction_off", "--out", str(tmp_path / "a")]) == 0
+    assert "under the reading friction_off: friction off" in capsys.readouterr().out
+    assert main(["run", "case1", "--quick", "--out", str(tmp_path / "b")]) == 0
+    a = json.loads((tmp_path / "a" / "metrics.json").read_text())
+    b = json.loads((tmp_path / "b" / "metrics.json").read_text())
+    assert a["rms_error_deg"] != b["rms_error_deg"]  # the plant without friction
+    # the headline reading is the case file itself
+    assert main(["run", "case1", "--quick", "--reading", "headline", "--out", str(tmp_path / "c")]) == 0
+    c = json.loads((tmp_path / "c" / "metrics.json").read_text())
+    assert c["rms_error_deg"] == b["rms_error_deg"]
+
+
+def test_run_with_a_bad_reading_exits_2_with_one_line(tmp_path, capsys):
+    from mrafsc.cli import main
+
+    assert main(["run", "case1", "--reading", "frictionless", "--out", str(tmp_path / "x")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "'frictionless' is not a level" in err[0]
+    assert not (tmp_path / "x").exists()  # refused before any work
+    assert (
+        main(["run", "--config", str(CASES_DIR / "case1.toml"), "--reading", "friction_off", "--out", str(tmp_path)])
+        == 2
+    )
+    assert "--reading applies to a shipped case" in capsys.readouterr().err

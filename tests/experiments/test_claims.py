@@ -1,11 +1,22 @@
-"""Verdict logic on synthetic inputs on both sides of every threshold."""
+"""Verdicts, margins, spread, flips and cause lines on synthetic claims, both sides of every threshold."""
 
+import json
 import math
 
 import pytest
 
-from mrafsc.experiments import report
-from mrafsc.experiments.claims import Claim, drift_rate, phase_rms, verdict
+from mrafsc.experiments.claims import (
+    Claim,
+    Part,
+    combine_readings,
+    drift_rate,
+    margin_text,
+    markdown_table,
+    phase_rms,
+    spread,
+    verdict,
+    worst,
+)
 
 
 @pytest.mark.parametrize(
@@ -28,117 +39,133 @@ def test_verdict_lower_is_better(value, expected):
     assert verdict(value, reproduced=0.15, partly=0.5, higher_is_better=False) == expected
 
 
-def test_inconsistent_thresholds_are_refused():
+def test_strict_comparison_and_inconsistent_thresholds():
+    assert verdict(5.0, reproduced=5.0, partly=5.0, inclusive=False) == "not reproduced"
+    assert verdict(5.01, reproduced=5.0, partly=5.0, inclusive=False) == "reproduced"
     with pytest.raises(ValueError, match="thresholds are inconsistent"):
         verdict(1.0, reproduced=1.0, partly=2.0)
 
 
-def test_claim_rejects_unknown_verdict_and_kind():
-    with pytest.raises(ValueError, match="verdict must be one of"):
-        Claim("x", "c", "m", {}, "t", "maybe")
-    with pytest.raises(ValueError, match="verdict must be one of"):  # a claim is not "confirmed"
-        Claim("x", "c", "m", {}, "t", "confirmed")
-    with pytest.raises(ValueError, match="verdict must be one of"):  # an erratum is not "reproduced"
-        Claim("x", "c", "m", {}, "t", "reproduced", kind="erratum")
+def _claim(values, parts, kind="claim", cid="c"):
+    return Claim(cid, "statement | with a bar", "m", values, "t", parts, kind=kind)
+
+
+def test_the_verdict_is_the_weakest_part_and_cannot_be_written_by_hand():
+    parts = [Part("a", 2.0, 1.2), Part("b", 0.15, 0.5, higher_is_better=False)]
+    assert _claim({"a": 3.0, "b": 0.1}, parts).verdict == "reproduced"
+    assert _claim({"a": 3.0, "b": 0.3}, parts).verdict == "partly"
+    assert _claim({"a": 1.0, "b": 0.1}, parts).verdict == "not reproduced"
+    with pytest.raises(ValueError, match="verdict must be the one the parts give"):
+        Claim("x", "c", "m", {"a": 3.0, "b": 0.1}, "t", parts, verdict="partly")
     with pytest.raises(ValueError, match="kind must be one of"):
-        Claim("x", "c", "m", {}, "t", "reproduced", kind="remark")
+        Claim("x", "c", "m", {}, "t", parts, kind="remark")
+    # an erratum is confirmed when its part passes
+    e = _claim({"m": 1}, [Part("m", 1.0, 1.0, higher_is_better=False)], kind="erratum")
+    assert e.verdict == "confirmed"
+    assert _claim({"m": 2}, [Part("m", 1.0, 1.0, higher_is_better=False)], kind="erratum").verdict == "not confirmed"
 
 
-@pytest.mark.parametrize(
-    ("tv_with", "tv_without", "expected"),
-    [
-        (100.0, 250.0, "reproduced"),
-        (100.0, 150.0, "partly"),
-        (100.0, 110.0, "not reproduced"),
-        (100.0, 50.0, "not reproduced"),
-    ],
-)
-def test_boundary_layer_chattering(tv_with, tv_without, expected):
-    assert report.claim_boundary_layer_chattering(tv_with, tv_without).verdict == expected
+def test_margin_by_hand():
+    # partly at 0.3 deg between 0.15 (reproduced) and 0.5 (partly): 0.5 is 40 % away, 0.15 is 100 % away
+    c = _claim({"x": 0.3}, [Part("x", 0.15, 0.5, higher_is_better=False)])
+    m = c.margin
+    assert m["direction"] == "down" and m["threshold"] == 0.5 and m["relative"] == pytest.approx(0.4)
+    assert m["flips_to"] == "not reproduced" and m["distance"] == pytest.approx(-0.2)
+    c = _claim({"x": 0.2}, [Part("x", 0.15, 0.5, higher_is_better=False)])
+    assert c.margin["direction"] == "up" and c.margin["threshold"] == 0.15
+    assert c.margin["relative"] == pytest.approx(1 / 3) and c.margin["flips_to"] == "reproduced"
+    # two failing parts: both must cross to improve; the margin is the larger of the two distances
+    parts = [Part("hf", 0.1, 0.1, inclusive=False), Part("r", 2.0, 1.2)]
+    c = _claim({"hf": 0.03, "r": 1.1}, parts)
+    assert c.verdict == "not reproduced"
+    assert c.margin["direction"] == "up" and c.margin["key"] == "hf" and sorted(c.margin["keys"]) == ["hf", "r"]
+    assert c.margin["relative"] == pytest.approx(0.7) and c.margin["flips_to"] == "partly"
+    assert "r too" in margin_text(c.margin)
+    # a reproduced claim with a part far above and one just above its threshold: the near one spoils it first
+    c = _claim({"a": 10.0, "b": 2.1}, [Part("a", 2.0, 1.2), Part("b", 2.0, 1.2)])
+    assert c.margin["key"] == "b" and c.margin["relative"] == pytest.approx(0.05)
+    # a value on its threshold is at distance 0
+    c = _claim({"a": 2.0}, [Part("a", 2.0, 1.2)])
+    assert c.verdict == "reproduced" and c.margin["relative"] == 0.0
+    # an infinite value (a diverged run) is never within a finite distance
+    c = _claim({"a": math.inf}, [Part("a", 2.0, 1.2)])
+    assert c.margin["key"] is None and math.isinf(c.margin["relative"])
 
 
-@pytest.mark.parametrize(
-    ("with_", "without", "expected"),
-    [(0.2, 0.1, "reproduced"), (0.1, 0.1, "partly"), (0.05, 0.1, "not reproduced")],
-)
-def test_boundary_layer_cost(with_, without, expected):
-    assert report.claim_boundary_layer_cost(with_, without).verdict == expected
+def test_spread_says_when_the_threshold_lies_within_it():
+    parts = [Part("x", 0.15, 0.5, higher_is_better=False)]
+    head = _claim({"x": 0.45}, parts)
+    samples = [("p1", _claim({"x": 0.40}, parts)), ("p2", _claim({"x": 0.55}, parts))]
+    s = spread(head, samples, "two perturbations")
+    assert s["n"] == 2 and s["key"] == "x" and s["min"] == 0.40 and s["max"] == 0.55
+    assert s["verdicts"] == {"partly": 1, "not reproduced": 1} and s["within"] is True
+    assert s["mean"] == pytest.approx((0.40 + 0.55 + 0.45) / 3)
+    s = spread(head, [("p1", _claim({"x": 0.44}, parts))], "one")
+    assert s["within"] is False and s["verdicts"] == {"partly": 1}
+    assert spread(head, [], "none")["n"] == 0
 
 
-@pytest.mark.parametrize(
-    ("d_with", "d_without", "diverged", "expected"),
-    [
-        (0.0, 0.01, False, "reproduced"),
-        (0.001, 0.002, False, "partly"),
-        (0.01, 0.001, False, "not reproduced"),
-        (0.0, float("nan"), True, "reproduced"),  # without e-mod the run diverged: unbounded
-        (0.0, float("nan"), False, "not reproduced"),  # the run is missing: no evidence
-    ],
-)
-def test_emod_bounded(d_with, d_without, diverged, expected):
-    assert report.claim_emod_bounded(d_with, d_without, diverged_without=diverged).verdict == expected
+class _R:
+    def __init__(self, name, label):
+        self.name, self.label = name, label
 
 
-@pytest.mark.parametrize(
-    ("rms", "tv", "expected"),
-    [
-        ((0.1, 0.2), (100, 300), "reproduced"),
-        ((0.1, 0.2), (100, 150), "partly"),
-        ((0.1, 0.2), (100, 100), "not reproduced"),
-        ((0.1, 0.09), (100, 300), "not reproduced"),
-    ],
-)
-def test_emod_tracking_needs_both_worse_tracking_and_chattering(rms, tv, expected):
-    assert report.claim_emod_tracking(rms[0], rms[1], tv[0], tv[1]).verdict == expected
+def _c(cid, value, kind="claim"):
+    return Claim(
+        cid,
+        "statement | with a bar",
+        "m",
+        {"max_error_deg": value},
+        "t",
+        [Part("max_error_deg", 0.15, 0.5, higher_is_better=False)],
+        kind=kind,
+    )
 
 
-@pytest.mark.parametrize(
-    ("d_m", "d_s", "expected"), [(1.0, 2.0, "reproduced"), (1.0, 1.1, "partly"), (2.0, 1.0, "not reproduced")]
-)
-def test_speed_doubling(d_m, d_s, expected):
-    assert report.claim_speed(d_m, d_s, {}).verdict == expected
+def test_combine_readings_flips_and_cause_lines():
+    readings = [_R("headline", "headline"), _R("friction_off", "friction off"), _R("fast", "fastest")]
+    by = {
+        "headline": [_c("fig5_accuracy", 0.3), _c("other", 0.1)],
+        "friction_off": [_c("fig5_accuracy", 0.069), _c("other", 0.1)],
+        "fast": [_c("fig5_accuracy", 4.7)],  # "other" does not apply here
+    }
+    claims = {c.id: c for c in combine_readings(by, readings, headline="headline")}
+    acc = claims["fig5_accuracy"]
+    assert acc.verdict == "partly" and acc.headline_reading == "headline"
+    assert [r["reading"] for r in acc.readings] == ["headline", "friction_off", "fast"]
+    assert [(f["reading"], f["verdict"]) for f in acc.flips] == [
+        ("friction_off", "reproduced"),
+        ("fast", "not reproduced"),
+    ]
+    assert acc.robust is False
+    assert acc.causes == ["reproduced with friction off (max_error_deg = 0.069)"]
+    other = claims["other"]
+    assert other.robust is True and other.flips == [] and other.causes == [] and len(other.readings) == 2
 
 
-def test_speed_doubling_needs_a_successful_equal_error_tuning():
-    c = report.claim_speed(1.0, 2.0, {}, mismatch=0.2)
-    assert c.verdict == "not reproduced" and "tuning failed" in c.detail
-    assert report.claim_speed(1.0, 2.0, {}, mismatch=0.04).verdict == "reproduced"
+def test_cause_line_when_no_reading_run_does_better():
+    readings = [_R("headline", "headline"), _R("b", "other")]
+    by = {"headline": [_c("fig5_accuracy", 3.0)], "b": [_c("fig5_accuracy", 2.0)]}
+    (c,) = combine_readings(by, readings, headline="headline")
+    assert c.robust and c.causes == [
+        "none of the 2 readings run (the headline, single factors and pairs of factors) does better than not reproduced"
+    ]
 
 
-def test_payload_claims():
-    vs, holds = report.claim_payload(1.1, 2.0)
-    assert (vs.verdict, holds.verdict) == ("reproduced", "reproduced")
-    vs, holds = report.claim_payload(1.4, 1.7)
-    assert (vs.verdict, holds.verdict) == ("partly", "partly")
-    vs, holds = report.claim_payload(2.8, 0.8)
-    assert (vs.verdict, holds.verdict) == ("not reproduced", "not reproduced")
-    # a chattering SISO run invalidates the comparison, not the MIMO's own claim
-    vs, holds = report.claim_payload(1.1, 2.0, {"siso_payload": 0.6, "mimo_payload": 0.01})
-    assert (vs.verdict, holds.verdict) == ("not reproduced", "reproduced")
-    assert "siso_payload" in vs.detail
+def test_markdown_table_from_claims_json_escapes_bars(tmp_path):
+    readings = [_R("headline", "headline"), _R("b", "other")]
+    by = {"headline": [_c("fig5_accuracy", 0.3)], "b": [_c("fig5_accuracy", 0.1)]}
+    p = tmp_path / "claims.json"
+    p.write_text(json.dumps([c.to_dict() for c in combine_readings(by, readings, headline="headline")]))
+    lines = markdown_table(p).strip().splitlines()
+    assert len(lines) == 3
+    assert "statement \\| with a bar" in lines[2] and "**partly**" in lines[2] and "1 of 2" in lines[2]
+    assert "max_error_deg = 0.3 vs 0.5" in lines[2]
+    from mrafsc.experiments.report import _split_row
 
-
-def test_accuracy_and_bound_and_printed_law():
-    assert report.claim_accuracy(0.1).verdict == "reproduced"
-    assert report.claim_accuracy(0.4).verdict == "partly"
-    assert report.claim_accuracy(0.6).verdict == "not reproduced"
-    assert report.claim_error_bound(0.008, 0.009, {}).verdict == "reproduced"
-    assert report.claim_error_bound(0.012, 0.009, {}).verdict == "partly"
-    assert report.claim_error_bound(0.02, 0.009, {}).verdict == "not reproduced"
-    assert report.claim_eq27({"max_error_deg": [0.5, 0.2, 0.1]}).verdict == "not confirmed"
-    assert report.claim_eq27({"max_error_deg": [2000.0, 1.0, 1.0]}).verdict == "confirmed"
-    assert report.claim_eq27({"diverged": "x"}).verdict == "confirmed"  # a run that ran away
-    assert report.claim_eq27({}).kind == "erratum"
-
-
-def test_p11_erratum_is_confirmed():
-    # Computed by hand: Q = [[8000, 800 - P11], [800 - P11, 60]] > 0 iff |800 - P11| < sqrt(480000);
-    # the printed lower bound 107.2 matches 800 - 692.8 = 107.18, the printed upper 907.2 does not.
-    c = report.claim_p11()
-    assert c.kind == "erratum" and c.verdict == "confirmed" and c.values["matches"] == 1
-    lo, hi = c.values["computed"]
-    assert lo == pytest.approx(800 - math.sqrt(480000), abs=1e-6)
-    assert hi == pytest.approx(800 + math.sqrt(480000), abs=1e-6)
+    for line in lines:
+        assert len(_split_row(line)) == 7
+    assert _split_row(lines[2])[2] == "statement | with a bar"
 
 
 def test_drift_and_phase_rms_by_hand():
@@ -151,127 +178,6 @@ def test_drift_and_phase_rms_by_hand():
 
 
 def test_worst_of_verdicts():
-    from mrafsc.experiments.claims import worst
-
     assert worst("reproduced", "partly") == "partly"
     assert worst("reproduced", "not reproduced", "partly") == "not reproduced"
     assert worst("reproduced") == "reproduced"
-
-
-def test_equal_error_tuning_on_synthetic_u_shaped_errors():
-    from mrafsc.experiments.reproduce import tune_to_equal_error
-
-    # SISO error (k - 0.3)^2 / k + 0.1: U-shaped, minimum near k = 0.32; MIMO error 0.5 at k = 1.
-    def siso(k):
-        return (k - 0.3) ** 2 / k + 0.1
-
-    def mimo(k):
-        return 0.5 / k**0.5
-
-    t = tune_to_equal_error(siso, mimo, grid=9, iterations=20)
-    assert t["tuned"] == "siso" and t["mimo_eta_multiplier"] == 1.0
-    assert t["siso_error"] == pytest.approx(0.5, rel=1e-3)
-    assert t["siso_eta_multiplier"] < 0.3  # matched on the low-rate side of the U
-    assert t["mismatch"] < 1e-3
-    # SISO cannot reach MIMO's error: the MIMO rate is lowered until it matches SISO's best
-    t = tune_to_equal_error(lambda k: siso(k) + 1.0, mimo, grid=9, iterations=30)
-    assert t["tuned"] == "mimo" and t["mimo_eta_multiplier"] < 1.0
-    assert t["mismatch"] < 1e-3
-    # an unreachable target is reported as a mismatch, not hidden
-    t = tune_to_equal_error(lambda k: 10.0 + 0 * k, lambda k: 0.5 + 0 * k, grid=3, iterations=3)
-    assert t["mismatch"] > 1.0
-
-
-def test_claim_wiring_compares_the_right_variants():
-    # Fake metrics in which each comparison favours the direction the paper claims: a swap of
-    # with/without anywhere in compute_claims flips a verdict.
-    tv, rms, mx, ee = "chattering_tv", "rms_error_deg", "max_error_deg", "ee_rms_error_mm"
-    m = {
-        "case1": {
-            "with_layer": {tv: [10.0] * 3, rms: [0.2] * 3, mx: [0.1] * 3},
-            "without_layer": {tv: [100.0] * 3, rms: [0.1] * 3, mx: [0.1] * 3},
-        },
-        "case2": {
-            "emod_projection": {rms: [0.1] * 3, tv: [10.0] * 3},
-            "no_emod_projection": {rms: [0.3] * 3, tv: [50.0] * 3},
-        },
-        "case3b": {
-            "mimo_payload": {ee: [1.0] * 3},
-            "mimo_no_payload": {ee: [1.0] * 3},
-            "siso_payload": {ee: [3.0] * 3},
-            "siso_no_payload": {ee: [1.0] * 3},
-        },
-    }
-    tuning = {"window_s": [2.0, 8.0], "siso_eta_multiplier": 0.2, "mimo_eta_multiplier": 1.0, "mismatch": 0.0}
-    claims = report.compute_claims({}, m, tuning=tuning, printed={"max_error_deg": [0.5]}, switch=8.0, duration=12.0)
-    v = {c.id: c.verdict for c in claims}
-    assert v["boundary_layer_chattering"] == "reproduced"
-    assert v["boundary_layer_cost"] == "reproduced"
-    assert v["emod_tracking"] == "reproduced"
-    assert v["mimo_payload_vs_siso"] == "reproduced"
-    assert v["mimo_payload_holds"] == "reproduced"
-    assert v["erratum_eq27_sign"] == "not confirmed"  # a printed-law run within 0.5 deg: no erratum
-
-
-class _R:
-    def __init__(self, name, label):
-        self.name, self.label = name, label
-
-
-def _c(cid, v, value, kind="claim"):
-    return Claim(cid, "statement | with a bar", "m", {"max_error_deg": value}, "t", v, kind=kind)
-
-
-def test_combine_readings_robustness_and_cause_lines():
-    from mrafsc.experiments.claims import combine_readings
-
-    readings = [_R("headline", "headline"), _R("friction_off", "friction off"), _R("fast", "fastest")]
-    by = {
-        "headline": [_c("fig5_accuracy", "partly", 0.3), _c("emod_bounded", "reproduced", 0.0)],
-        "friction_off": [_c("fig5_accuracy", "reproduced", 0.069), _c("emod_bounded", "reproduced", 0.0)],
-        "fast": [_c("fig5_accuracy", "not reproduced", 4.7)],  # emod_bounded does not apply here
-    }
-    claims = {c.id: c for c in combine_readings(by, readings, headline="headline")}
-    acc = claims["fig5_accuracy"]
-    assert acc.verdict == "partly" and acc.headline_reading == "headline"
-    assert [r["reading"] for r in acc.readings] == ["headline", "friction_off", "fast"]
-    assert acc.robust is False
-    assert acc.causes == ["reproduced with friction off (max_error_deg = 0.069)"]
-    em = claims["emod_bounded"]
-    assert em.robust is True and em.causes == [] and len(em.readings) == 2
-
-
-def test_cause_line_when_no_reading_does_better():
-    from mrafsc.experiments.claims import combine_readings
-
-    readings = [_R("headline", "headline"), _R("b", "other")]
-    by = {"headline": [_c("fig5_accuracy", "not reproduced", 3.0)], "b": [_c("fig5_accuracy", "not reproduced", 2.0)]}
-    (c,) = combine_readings(by, readings, headline="headline")
-    assert c.robust and c.causes == [
-        "no reading does better than not reproduced (headline: max_error_deg = 3; other: max_error_deg = 2)"
-    ]
-
-
-def test_markdown_table_from_claims_json_escapes_bars(tmp_path):
-    import json
-
-    from mrafsc.experiments.claims import combine_readings, markdown_table
-
-    readings = [_R("headline", "headline"), _R("b", "other")]
-    by = {
-        "headline": [_c("fig5_accuracy", "partly", 0.3), _c("erratum_eq27_sign", "confirmed", 900, "erratum")],
-        "b": [_c("fig5_accuracy", "reproduced", 0.1), _c("erratum_eq27_sign", "confirmed", 800, "erratum")],
-    }
-    p = tmp_path / "claims.json"
-    p.write_text(json.dumps([c.to_dict() for c in combine_readings(by, readings, headline="headline")]))
-    table = markdown_table(p)
-    lines = table.strip().splitlines()
-    assert len(lines) == 4
-    assert "statement \\| with a bar" in lines[2]
-    assert "**partly**" in lines[2] and "| no |" in lines[2] and "1 of 2" in lines[2]
-    assert "**confirmed**" in lines[3] and "| yes |" in lines[3] and "2 of 2" in lines[3]
-    from mrafsc.experiments.report import _split_row
-
-    for line in lines:
-        assert len(_split_row(line)) == 6
-    assert _split_row(lines[2])[2] == "statement | with a bar"

@@ -21,8 +21,8 @@ def out(tmp_path_factory):
 def test_every_case_and_variant_ran(out):
     summary = json.loads((out / "summary.json").read_text())
     expected = {
-        "case1": {"with_layer", "without_layer"},  # the relay is the reading "relay", not a headline run
-        "case2": {"emod_projection", "no_emod_projection", "emod_no_projection", "no_emod_no_projection"},
+        "case1": {"with_layer", "without_layer"},  # the Phi -> 0 limit is the reading "without_limit"
+        "case2": {"emod", "no_emod"},
         "case3a": {"mimo", "siso"},
         "case3b": {"mimo_payload", "mimo_no_payload", "siso_payload", "siso_no_payload"},
     }
@@ -30,97 +30,107 @@ def test_every_case_and_variant_ran(out):
         assert set(summary["metrics"][case]) == variants
         for v in variants:
             m = json.loads((out / case / v / "metrics.json").read_text())
-            if v == "no_emod_no_projection":  # the one variant allowed to run away
-                assert "diverged" in m or len(m["rms_error_deg"]) == 3
-            else:
-                assert "diverged" not in m and len(m["rms_error_deg"]) == 3
-    assert {r["controller"] for r in summary["baselines"]} == {
-        "pd",
-        "computed_torque",
-        "computed_torque_rigid_body",
-        "smc",
-        "computed_torque_payload_unknown",
-    }
-    # every MRAFSC run of the headline ran on the compiled engine
-    for case in expected:
-        for v in expected[case]:
-            m = json.loads((out / case / v / "metrics.json").read_text())
-            if "diverged" not in m:
-                assert m["engine"] == "compiled", (case, v)
+            assert "diverged" not in m and len(m["rms_error_deg"]) == 3
+            assert m["engine"] == "compiled", (case, v)  # every MRAFSC run of the headline
+            assert m["params"]["law"] == ("gradient" if v == "without_layer" else "sign_fix")
+            assert len(m["startup_max_error_deg"]) == 3 and len(m["command_peak_ratio"]) == 3
+    names = {r["controller"] for r in summary["baselines"]}
+    assert names == {"pd", "computed_torque", "smc", "computed_torque_oracle", "smc_oracle"}  # case 1 in quick
+    assert [c["case"] for c in summary["comparison"]] == ["case1"]
 
 
-def test_every_reading_ran_and_recorded_its_runs(out):
-    from mrafsc.experiments.readings import READINGS
+def test_the_headline_is_mrafsc_run_case1_and_the_case_files(out):
+    checks = json.loads((out / "summary.json").read_text())["checks"]
+    assert checks["run_case1"]["equal"] is True
+    assert all(v["matches"] for v in checks["case_files"].values())
+    md = (out / "report.md").read_text()
+    assert "**identical** (every digit)" in md
+
+
+def test_every_reading_and_perturbation_ran(out):
+    from mrafsc.experiments.perturbations import perturbations
+    from mrafsc.experiments.readings import all_readings, law_keys
 
     summary = json.loads((out / "summary.json").read_text())
-    assert [r["name"] for r in summary["readings"]] == [r.name for r in READINGS]
-    assert set(summary["laws"]) == {"sign_fix", "saturated", "gradient", "deadzone"}
-    for t in summary["laws"].values():
-        assert t["multiplier"] in [h[0] for h in t["history"]] and t["protocol"]
+    readings = all_readings(quick=True)
+    assert [r["name"] for r in summary["readings"]] == [r.name for r in readings]
+    assert summary["n_pairs"] > 0
+    assert summary["perturbations"] == [p.name for p in perturbations(quick=True)]
+    assert set(summary["laws"]) == {f"{law}/Phi={phi:g}" for law, phi in law_keys(readings)}
+    for t in [*summary["laws"].values(), *summary["baseline_tuning"].values()]:
+        assert (
+            t["multiplier"] in [h[0] for h in t["history"]] and t["protocol"] == summary["headline_rates"]["protocol"]
+        )
+        assert t["budget"] == 3  # one budget for every controller
     assert summary["speeds"]["case1"]["ratio"] <= 1.0
     assert summary["speeds"]["case1"]["time_scale"] >= 0.43
-    # a plant reading's runs are saved under readings/<name>
-    m = json.loads((out / "readings" / "friction_off" / "case1" / "with_layer" / "metrics.json").read_text())
+    # a reading's runs are saved as one file
+    m = json.loads((out / "readings" / "friction_off.json").read_text())
     head = json.loads((out / "case1" / "with_layer" / "metrics.json").read_text())
-    assert m["rms_error_deg"] != head["rms_error_deg"]
+    assert m["case1"]["with_layer"]["rms_error_deg"] != head["rms_error_deg"]
 
 
 def test_claims_follow_the_schema(out):
     claims = json.loads((out / "claims.json").read_text())
     ids = {c["id"] for c in claims}
-    for needed in (
+    assert ids == {
         "boundary_layer_chattering",
         "boundary_layer_cost",
         "emod_bounded",
+        "emod_tracking",
         "mimo_speed_doubling",
         "mimo_payload_vs_siso",
         "mimo_payload_holds",
+        "fig5_accuracy",
+        "guaranteed_bound",
         "erratum_P11_range",
         "erratum_eq27_sign",
-    ):
-        assert needed in ids
+    }
     for c in claims:
         assert set(c) >= {
-            "id",
-            "claim",
-            "metric",
-            "values",
-            "threshold",
-            "verdict",
-            "detail",
-            "kind",
-            "readings",
-            "robust",
-            "headline_reading",
-            "causes",
-        }
+            "id", "claim", "metric", "values", "threshold", "parts", "verdict", "detail", "kind", "readings",
+            "flips", "robust", "headline_reading", "causes", "margin", "spread", "threshold_source",
+        }  # fmt: skip
         assert c["kind"] in ("claim", "erratum")
         words = VERDICTS if c["kind"] == "claim" else ("confirmed", "not confirmed")
         assert c["verdict"] in words
-        assert isinstance(c["values"], dict) and c["threshold"]
+        assert isinstance(c["values"], dict) and c["threshold"] and c["parts"] and c["threshold_source"]
         assert c["headline_reading"] == "headline"
         assert c["readings"][0]["reading"] == "headline" and c["readings"][0]["values"] == c["values"]
         assert all(r["verdict"] in words and isinstance(r["values"], dict) for r in c["readings"])
-        assert c["robust"] == (len({r["verdict"] for r in c["readings"]}) == 1)
+        # flips are exactly the readings whose verdict differs from the headline's
+        assert [f["reading"] for f in c["flips"]] == [
+            r["reading"] for r in c["readings"] if r["verdict"] != c["verdict"]
+        ]
+        assert c["robust"] == (not c["flips"])
+        assert {"direction", "key", "value", "threshold", "relative", "flips_to"} <= set(c["margin"])
+        assert {"n", "verdicts", "within", "samples", "set"} <= set(c["spread"])
+        if c["id"] == "erratum_P11_range":
+            assert c["spread"]["n"] == 0  # algebra: no runs
+        else:
+            assert c["spread"]["n"] == 3 and sum(c["spread"]["verdicts"].values()) == 3
         if c["kind"] == "claim" and c["verdict"] != "reproduced":
             assert c["causes"], c["id"]  # every claim not (or partly) reproduced says why
-    kinds = {c["id"]: c["kind"] for c in claims}
-    assert kinds["erratum_P11_range"] == kinds["erratum_eq27_sign"] == "erratum"
-    assert kinds["fig5_accuracy"] == "claim"
     by_id = {c["id"]: c for c in claims}
-    assert len(by_id["boundary_layer_chattering"]["readings"]) >= 8
     assert "gradient" not in {r["reading"] for r in by_id["boundary_layer_chattering"]["readings"]}
+    assert "projection_on" not in {r["reading"] for r in by_id["emod_bounded"]["readings"]}
+    # the bound reads Phi, S and beta from the run it scores
+    b = by_id["guaranteed_bound"]
+    assert b["values"]["Phi"] == 0.1 and b["values"]["scale"] == 0.3 and b["values"]["beta"] == 10.0
+    phi3 = next(r for r in b["readings"] if r["reading"] == "phi_0.3")
+    assert phi3["values"]["Phi"] == 0.3
+    assert by_id["fig5_accuracy"]["values"]["startup_max_error_deg"] > by_id["fig5_accuracy"]["values"]["max_error_deg"]
 
 
 def test_every_figure_is_written_with_labelled_axes(out):
-    for name in FIGURES:
+    for name in (*FIGURES, "phi_sweep"):
         png, svg = out / f"{name}.png", out / f"{name}.svg"
         assert png.stat().st_size > 10_000
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
         text = svg.read_text()
-        assert "time (s)" in text
-        assert re.search(r"\((deg|V|mm|-)\)", text), name  # a unit on the y axis
-        assert "Fig." in text
+        assert "time (s)" in text or name == "phi_sweep"
+        assert re.search(r"\((deg|V|mm|-|V/s)\)", text), name  # a unit on the y axis
+        assert "Fig." in text or name == "phi_sweep"
 
 
 def test_report_embeds_figures_and_lists_claims(out):
@@ -129,16 +139,20 @@ def test_report_embeds_figures_and_lists_claims(out):
         "## Claims",
         "## Errata",
         "## Verdict matrix",
-        "## Readings",
+        "## Spread over the perturbations",
+        "## Tuning: one protocol",
+        "## Baselines against the MRAFSC",
+        "## Boundary-layer sweep",
         "## Reinterpretations",
-        "## Baselines",
-        "deviations.md",
-        "Tuning protocol",
+        "### Readings that flip a verdict",
     ):
         assert section in md, section
-    assert "fig05.png" in md
+    assert "fig05.png" in md and "phi_sweep.png" in md
+    # the deviations are linked relatively, to a copy beside the report
+    assert "[deviations.md](deviations.md)" in md and "file://" not in md
+    assert (out / "deviations.md").read_text().startswith("# Deviations from the paper")
     html = (out / "report.html").read_text()
-    assert html.count("data:image/png;base64,") == len(FIGURES)
+    assert html.count("data:image/png;base64,") == len(FIGURES) + 1  # and the Phi sweep
     claims = json.loads((out / "claims.json").read_text())
     for c in claims:
         assert c["id"] in md
@@ -171,14 +185,13 @@ class _Tables:
 
 def test_every_html_table_row_has_as_many_cells_as_its_header(out):
     t = _Tables((out / "report.html").read_text())
-    assert len(t.tables) >= 6
+    assert len(t.tables) >= 8
     for rows in t.tables:
         assert rows and all(n == rows[0] for n in rows), rows
-    # the verdict matrix: claim + one column per reading + robust, one row per claim
-    from mrafsc.experiments.readings import READINGS
-
+    # the verdict matrix: reading + one column per claim, one row per reading
     claims = json.loads((out / "claims.json").read_text())
-    assert [len(READINGS) + 2] * (len(claims) + 1) in t.tables
+    n_read = len(json.loads((out / "summary.json").read_text())["readings"])
+    assert [len(claims) + 1] * (n_read + 1) in t.tables
 
 
 def test_markdown_claims_table_rows_match_their_header(out):

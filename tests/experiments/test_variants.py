@@ -51,11 +51,13 @@ def test_unknown_variant_is_a_key_error():
 
 def test_shipped_case1_with_and_without_the_layer():
     case = load_case("case1")
-    assert set(case.variants) == {"with_layer", "without_layer", "relay"}
-    # "without boundary layer" is Eq. (26); the Phi -> 0 relay of the saturated law is the extra variant
+    assert set(case.variants) == {"with_layer", "without_layer", "without_limit"}
+    # "without boundary layer" is Eq. (26); the law's own Phi -> 0 limit is the other variant
     assert scenario_dict(case, "without_layer", quick=True)["controller"]["law"] == "gradient"
-    relay = scenario_dict(case, "relay", quick=True)["controller"]
-    assert (relay["law"], relay["Phi"]) == ("saturated", 0.001)
+    lim = scenario_dict(case, "without_limit", quick=True)["controller"]
+    assert (lim["law"], lim["Phi"]) == ("sign_fix", 0.001)
+    lim = scenario_dict(case, "without_limit", quick=True, under={"controller": {"law": "saturated"}})["controller"]
+    assert (lim["law"], lim["Phi"]) == ("saturated", 0.001)  # the relay eta w sign(s) of the saturated law
     assert case.meta["paper_omega"] == 8.0
     d = scenario_dict(case, "with_layer", quick=True)
     assert (d["simulation"]["duration"], d["simulation"]["transient"]) == (3.0, 1.0)

@@ -1,88 +1,222 @@
-"""Baselines on the paper's cases, with the same plant, drives and encoders as the MRAFSC.
+"""Baselines on the paper's cases, tuned by the MRAFSC's own protocol, on the same plant, drives and encoders.
 
-The computed-torque baseline is the one a control engineer would field on this arm: the rigid-body
-inverse dynamics of the nominal model, the drives' own friction F(qd_d) fed forward (the friction
-model it knows, :class:`~mrafsc.plants.actuators.Drives`), and an integral term for what the model
-still misses, with the error poles at (l + 20)^2 (l + 5) (kp = 600, kd = 45, ki = 2000). The
-rigid-body-only version (no friction, no integral) is kept on case 1 to show what each adds.
+Every baseline takes its gains from :func:`mrafsc.experiments.tuning.tune` (the held-out motion, the
+same objective and the same nine-run budget as the MRAFSC), along a stated one-parameter family
+(:data:`FAMILIES`):
+
+- independent-joint PD: bandwidth 20 k rad/s, critically damped (no model);
+- computed torque with integral action: error poles (l + 20 k)^2 (l + 5 k), i.e. kp = 600 k^2,
+  kd = 45 k, ki = 2000 k^3 (conditional integration);
+- boundary-layer sliding mode (Slotine & Li): switching gain K_s = 5 V, layer phi = 1 / k rad/s (the
+  gain inside the layer, K_s / phi = 5 k V s/rad, is what k scales: the sampled loop bounds it), slope
+  lambda = 10 1/s (the MRAFSC's beta), with the model's equivalent control.
+
+The model-based two are *fielded* with the nominal model and a stated model error
+(:data:`MODEL_ERROR`): every inertial parameter (link masses, first moments, inertias, rotor
+inertias) and the friction 30 % low, i.e. M_hat = 0.7 M, N_hat = 0.7 N and, for computed torque,
+the drives' friction model at 0.7 fed forward at the desired velocity. Their *oracle* versions, with
+the plant's exact rigid body (and, for computed torque, its exact friction model), are tuned the same
+way and shown apart: no engineer has them.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import dataclasses
 from typing import Any
 
-from .claims import ee_rms_mm
-from .variants import scenario_dict
+import numpy as np
 
-__all__ = ["BASELINES", "BASELINE_RUNS", "CT_FAIR", "run_baselines"]
+from .tuning import Family
 
-#: The fair computed-torque controller: inverse dynamics, drive friction fed forward, PID poles
-#: (l + 20)^2 (l + 5).
-CT_FAIR: dict[str, Any] = {
-    "kind": "computed_torque",
-    "friction_feedforward": True,
-    "kp": 600.0,
-    "kd": 45.0,
-    "ki": 2000.0,
-}
+__all__ = [
+    "MODEL_ERROR",
+    "FAMILIES",
+    "JUDGED",
+    "ScaledModel",
+    "baseline_scenario",
+    "judged_runs",
+    "compare",
+]
 
-# (name, label, [controller] table)
-BASELINES: tuple[tuple[str, str, dict[str, Any]], ...] = (
-    ("pd", "independent-joint PD (20 rad/s)", {"kind": "pd"}),
-    ("computed_torque", "computed torque: nominal model, drive friction fed forward, integral term", CT_FAIR),
-    ("smc", "boundary-layer SMC (Slotine & Li)", {"kind": "smc"}),
-)
-_ON = (("case1", "with_layer"), ("case3a", "mimo"), ("case3b", "mimo_payload"))
-#: Every baseline run: (case, variant, name, label, [controller] table).
-BASELINE_RUNS: tuple[tuple[str, str, str, str, dict[str, Any]], ...] = (
-    *((c, v, name, label, ctrl) for c, v in _ON for name, label, ctrl in BASELINES),
-    (
-        "case1",
-        "with_layer",
-        "computed_torque_rigid_body",
-        "computed torque, rigid body only (no friction, no integral)",
-        {"kind": "computed_torque"},
+#: Factor on the fielded model's inertial parameters and friction (the stated model error: 30 % low).
+MODEL_ERROR = 0.7
+
+
+class ScaledModel:
+    """A rigid-body model whose every inertial parameter is ``factor`` times another's.
+
+    M(q) and N(q, qd) (Coriolis, centripetal and gravity torques) are linear in the inertial
+    parameters, so scaling all of them scales both: ``mass_matrix = factor M``, ``bias = factor N``.
+
+    Parameters
+    ----------
+    model : object
+        With ``mass_matrix(q)`` (n, n) kg m^2, ``bias(q, qd)`` (n,) N m and ``n_joints``.
+    factor : float
+        > 0.
+    """
+
+    def __init__(self, model: Any, factor: float) -> None:
+        if not factor > 0:
+            raise ValueError(f"The 'factor' parameter of ScaledModel must be > 0. Got {factor!r} instead.")
+        self.model = model
+        self.factor = float(factor)
+        self.n_joints = int(model.n_joints)
+
+    def mass_matrix(self, q: Any) -> np.ndarray:
+        return self.factor * np.asarray(self.model.mass_matrix(q), dtype=float)
+
+    def bias(self, q: Any, qd: Any) -> np.ndarray:
+        return self.factor * np.asarray(self.model.bias(q, qd), dtype=float)
+
+
+def _pd(k: float) -> dict[str, Any]:
+    return {"kind": "pd", "bandwidth": 20.0 * k, "damping_ratio": 1.0}
+
+
+def _ct(k: float) -> dict[str, Any]:
+    return {"kind": "computed_torque", "kp": 600.0 * k * k, "kd": 45.0 * k, "ki": 2000.0 * k**3}
+
+
+def _ct_oracle(k: float) -> dict[str, Any]:
+    return {**_ct(k), "friction_feedforward": True}
+
+
+def _smc(k: float) -> dict[str, Any]:
+    return {"kind": "smc", "k_s": 5.0, "phi": 1.0 / k, "lam": 10.0, "use_model": True}
+
+
+_ERR = f"model: inertial parameters and friction x{MODEL_ERROR:g}"
+#: The baselines' gain families, fielded first, oracles last.
+FAMILIES: tuple[Family, ...] = (
+    Family("pd", "independent-joint PD", _pd, replace=True, gains="bandwidth 20 k rad/s, damping ratio 1"),
+    Family(
+        "computed_torque",
+        f"computed torque, nominal {_ERR}",
+        _ct,
+        replace=True,
+        model_scale=MODEL_ERROR,
+        gains="poles (l + 20 k)^2 (l + 5 k): kp = 600 k^2, kd = 45 k, ki = 2000 k^3",
     ),
-    (
-        "case3b",
-        "mimo_payload",
-        "computed_torque_payload_unknown",
-        "computed torque (as above), payload unknown to its model",
-        {**CT_FAIR, "model_payload_mass": 0.0},
+    Family(
+        "smc",
+        f"sliding mode, nominal {_ERR}",
+        _smc,
+        replace=True,
+        model_scale=MODEL_ERROR,
+        gains="K_s = 5 V, phi = 1 / k rad/s (in-layer gain 5 k V s/rad), lambda = 10 1/s",
+    ),
+    Family(
+        "computed_torque_oracle",
+        "computed torque, oracle: the plant's exact rigid body and friction",
+        _ct_oracle,
+        replace=True,
+        gains="as computed torque",
+    ),
+    Family(
+        "smc_oracle",
+        "sliding mode, oracle: the plant's exact rigid body",
+        _smc,
+        replace=True,
+        gains="as sliding mode",
     ),
 )
+#: The judged runs: (case, variant whose plant and motion are used), as the MRAFSC's headline runs.
+JUDGED: tuple[tuple[str, str], ...] = (("case1", "with_layer"), ("case3a", "mimo"), ("case3b", "mimo_payload"))
 
 
-def run_baselines(cases: dict[str, Any], *, quick: bool, on_run: Callable[[str], None]) -> list[dict[str, Any]]:
-    """Run every baseline of :data:`BASELINE_RUNS` (cases 1, 3A and 3B, the rigid-body-only computed
-    torque on case 1, computed torque with the payload unknown to its model on 3B). Returns one row
-    per run with its key metrics."""
+def baseline_scenario(d: dict[str, Any], family: Family, name: str = "baseline") -> Any:
+    """The :class:`~mrafsc.config.scenario.Scenario` of scenario table ``d`` (whose ``[controller]``
+    is the family's), with the fielded model error applied when the family has one."""
     from ..config import scenario_from_dict
 
-    rows = []
-    for case, variant, name, label, ctrl in BASELINE_RUNS:
-        # the baseline's [controller] table replaces the MRAFSC's wholesale (no MRAFSC keys leak in)
-        d = scenario_dict(cases[case], variant, quick=quick)
-        d["controller"] = dict(ctrl)
-        try:
-            res = scenario_from_dict(d, name=f"{case}/{variant}/{name}").run()
-        except FloatingPointError as exc:
-            rows.append({"case": case, "controller": name, "label": label, "diverged": str(exc)})
-            on_run(f"{case}/{name} (diverged)")
+    sc = scenario_from_dict(d, name=name)
+    if family.model_scale is None:
+        return sc
+    from ..controllers import ComputedTorque, SlidingModeController
+    from ..plants import scale_friction
+
+    c = sc.controller
+    model = ScaledModel(c.model, family.model_scale)
+    if isinstance(c, ComputedTorque):
+        new: Any = ComputedTorque(
+            c.params, model, dt=c.dt, friction_model=scale_friction(sc.plant.drives, family.model_scale)
+        )
+    elif isinstance(c, SlidingModeController):
+        new = SlidingModeController(c.params, dt=c.dt, model=model)
+    else:
+        raise TypeError(f"A model error applies to computed torque and sliding mode. Got {type(c).__name__}.")
+    return dataclasses.replace(sc, controller=new)
+
+
+def judged_runs(
+    families: Any, tuned: dict[str, dict[str, Any]], *, payload_unknown: bool = True
+) -> list[dict[str, Any]]:
+    """The judged baseline runs, each with its family's tuned multiplier k.
+
+    One per (judged case, family): ``case``, ``variant``, ``row`` (its name), ``family`` (the family's
+    name), ``k``, ``label`` and ``table_extra`` (keys merged into the family's table). With
+    ``payload_unknown``, the fielded computed torque also runs case 3B with a model that does not know
+    the payload (``model_payload_mass = 0``).
+    """
+    out = []
+    for case, variant in JUDGED:
+        for f in families:
+            out.append(
+                {
+                    "case": case,
+                    "variant": variant,
+                    "row": f.name,
+                    "family": f.name,
+                    "k": tuned[f.name]["multiplier"],
+                    "label": f.label,
+                    "table_extra": {},
+                }
+            )
+    if payload_unknown and (cases is None or "case3b" in cases):
+        f = next(f for f in families if f.name == "computed_torque")
+        out.append(
+            {
+                "case": "case3b",
+                "variant": "mimo_payload",
+                "row": "computed_torque_payload_unknown",
+                "family": f.name,
+                "k": tuned[f.name]["multiplier"],
+                "label": f"{f.label}, payload unknown to its model",
+                "table_extra": {"model_payload_mass": 0.0},
+            }
+        )
+    return out
+
+
+def compare(rows: list[dict[str, Any]], mrafsc: dict[str, dict[str, Any]], hf_limit: float) -> list[dict[str, Any]]:
+    """Per judged case: the MRAFSC's headline run against every tuned baseline.
+
+    ``rows`` are the baselines' judged runs (``case``, ``controller``, ``label``, metrics);
+    ``mrafsc[case]`` the MRAFSC's headline metrics. A baseline *beats* the MRAFSC on a case when
+    its RMS error (norm of the per-joint RMS) is lower and its command does not chatter (largest
+    fraction of power above 20 Hz <= ``hf_limit``).
+
+    Returns
+    -------
+    list of dict
+        One per case with baseline runs: ``case``, ``mrafsc_rms_deg``, ``beaten_by`` (names with their
+        RMS and largest high-frequency fraction, best first).
+    """
+    out = []
+    for case, _ in JUDGED:
+        m = mrafsc.get(case)
+        if m is None or "rms_error_deg" not in m or not any(r["case"] == case for r in rows):
             continue
-        m = res.metrics()
-        row = {
-            "case": case,
-            "controller": name,
-            "label": label,
-            "rms_error_deg": m["rms_error_deg"],
-            "max_error_deg": m["max_error_deg"],
-            "ee_rms_error_mm": m["ee_rms_error_mm"],
-            "chattering_tv": m["chattering_tv"],
-            "saturation_fraction": m["saturation_fraction"],
-            "ee_norm_rms_mm": ee_rms_mm(res, res.transient, res.t[-1] + 1),
-        }
-        rows.append(row)
-        on_run(f"{case}/{name}")
-    return rows
+        ref = float(np.linalg.norm(m["rms_error_deg"]))
+        beaten = []
+        for r in rows:
+            if r["case"] != case or "diverged" in r:
+                continue
+            rms = float(np.linalg.norm(r["rms_error_deg"]))
+            hf = float(np.nanmax(r["chattering_hf_fraction"]))
+            if rms < ref and hf <= hf_limit:
+                beaten.append({"controller": r["controller"], "label": r["label"], "rms_deg": rms, "hf_max": hf})
+        beaten.sort(key=lambda b: b["rms_deg"])
+        out.append({"case": case, "mrafsc_rms_deg": ref, "beaten_by": beaten})
+    return out

@@ -18,9 +18,9 @@ from typing import Any
 import numpy as np
 
 from ..simulation import SimulationResult
-from .plotting import Series, panel_limits, plot_panels
+from .plotting import Series, panel_limits, plot_panels, save_figure
 
-__all__ = ["make_figures", "FIGURES", "FIGURE_SPECS", "FigureSpec", "caption"]
+__all__ = ["make_figures", "phi_sweep_figure", "FIGURES", "FIGURE_SPECS", "FigureSpec", "caption", "FIG7_RULE"]
 
 JOINTS = ("(a) joint 1", "(b) joint 2", "(c) joint 3")
 AXES = ("(a) X", "(b) Y", "(c) Z")
@@ -39,11 +39,17 @@ def _ee_mm(r: SimulationResult) -> np.ndarray:
     return 1e3 * r.ee_error
 
 
-def _theta_per_joint(r: SimulationResult) -> np.ndarray:
-    """||theta_j||_2 over joint j's consequents (the column of theta feeding output j), shape (N, n)."""
+#: The rule whose consequents Fig. 7 draws: (Z, Z, Z), the centre of the paper's 27-rule grid
+#: (rule 13 in :class:`~mrafsc.fuzzy.RuleGrid`'s order), the rule that fires most once s is small.
+FIG7_RULE = 13
+FIG7_RULE_NAME = "(Z, Z, Z)"
+
+
+def _theta_centre_rule(r: SimulationResult) -> np.ndarray:
+    """theta_{k, j} of rule k = (Z, Z, Z) for every output j, signed, shape (N, n)."""
     if r.theta is None:
         raise ValueError("Fig. 7 needs the consequent history: run with [simulation] record_theta = true.")
-    return np.linalg.norm(r.theta, axis=1)
+    return np.asarray(r.theta[:, FIG7_RULE, :])
 
 
 @dataclass(frozen=True)
@@ -70,13 +76,12 @@ class FigureSpec:
     options: dict[str, Any] = field(default_factory=dict)
 
 
-_BL = (("with_layer", "with boundary layer (sign_fix, Phi = 0.3)"), ("without_layer", "without (Eq. 26)"))
-_EM_P = (("emod_projection", "with e-modification"), ("no_emod_projection", "without e-modification"))
-_EM_NP = (("emod_no_projection", "with e-modification"), ("no_emod_no_projection", "without e-modification"))
+_BL = (("with_layer", "with boundary layer"), ("without_layer", "without (Eq. 26)"))
+_EM = (("emod", "with e-modification"), ("no_emod", "without e-modification"))
 _3A = (("mimo", "MIMO MRAFSC"), ("siso", "SISO-based (tuned to equal error)"))
 _3B_M = (("mimo_payload", "10 kg payload"), ("mimo_no_payload", "no payload"))
 _3B_S = (("siso_payload", "10 kg payload"), ("siso_no_payload", "no payload"))
-_TH = "||theta_j|| (-)"
+_TH = f"theta of rule {FIG7_RULE_NAME} (-)"
 
 FIGURE_SPECS: tuple[FigureSpec, ...] = (
     FigureSpec(
@@ -102,33 +107,33 @@ FIGURE_SPECS: tuple[FigureSpec, ...] = (
     FigureSpec(
         "fig07",
         "case2",
-        *_EM_NP,
-        _theta_per_joint,
+        *_EM,
+        _theta_centre_rule,
         JOINTS,
         _TH,
-        "Fig. 7 - consequents per joint, case 2 (projection off): e-mod on (solid) / off (dotted)",
-        "per-joint consequent histories (norm of each joint's 27 consequents), projection off",
+        f"Fig. 7 - consequent of rule {FIG7_RULE_NAME} per output, case 2: e-mod on (solid) / off (dotted)",
+        f"the signed consequent theta_(k, j) of rule k = {FIG7_RULE_NAME} feeding each output j, no projection",
         options={"ylim_after": None},
     ),
     FigureSpec(
         "fig08",
         "case2",
-        *_EM_P,
+        *_EM,
         _deg_err,
         JOINTS,
         ERR,
-        "Fig. 8 - joint errors, case 2 (projection on): e-mod on (solid) / off (dotted)",
-        "joint errors with and without e-modification, projection on",
+        "Fig. 8 - joint errors, case 2: e-mod on (solid) / off (dotted)",
+        "joint errors with and without e-modification, no projection",
     ),
     FigureSpec(
         "fig09",
         "case2",
-        *_EM_P,
+        *_EM,
         _volts,
         JOINTS,
         VOLTS,
-        "Fig. 9 - control voltages, case 2 (projection on): e-mod on (solid) / off (dotted)",
-        "control voltages with and without e-modification, projection on",
+        "Fig. 9 - control voltages, case 2: e-mod on (solid) / off (dotted)",
+        "control voltages with and without e-modification, no projection",
     ),
     FigureSpec(
         "fig10",
@@ -180,34 +185,34 @@ FIGURE_SPECS: tuple[FigureSpec, ...] = (
     FigureSpec(
         "fig07_long",
         "case2",
-        *_EM_NP,
-        _theta_per_joint,
+        *_EM,
+        _theta_centre_rule,
         JOINTS,
         _TH,
-        "Fig. 7, long horizon - consequents per joint, case 2 (projection off): e-mod on / off",
-        "per-joint consequent histories over the long horizon, projection off",
+        f"Fig. 7, long horizon - consequent of rule {FIG7_RULE_NAME} per output, case 2: e-mod on / off",
+        f"the signed consequent of rule {FIG7_RULE_NAME} feeding each output over the long horizon, no projection",
         source="long_horizon",
         options={"ylim_after": None},
     ),
     FigureSpec(
         "fig08_long",
         "case2",
-        *_EM_P,
+        *_EM,
         _deg_err,
         JOINTS,
         ERR,
-        "Fig. 8, long horizon - joint errors, case 2 (projection on): e-mod on / off",
+        "Fig. 8, long horizon - joint errors, case 2: e-mod on / off",
         "joint errors with and without e-modification over the long horizon",
         source="long_horizon",
     ),
     FigureSpec(
         "fig09_long",
         "case2",
-        *_EM_P,
+        *_EM,
         _volts,
         JOINTS,
         VOLTS,
-        "Fig. 9, long horizon - control voltages, case 2 (projection on): e-mod on / off",
+        "Fig. 9, long horizon - control voltages, case 2: e-mod on / off",
         "control voltages with and without e-modification over the long horizon",
         source="long_horizon",
     ),
@@ -226,6 +231,12 @@ def speed_note(case: str, meta: dict[str, Any]) -> str:
 
 def caption(name: str, cases: dict[str, dict[str, Any]]) -> str:
     """The caption of figure ``name``: what it shows, the span, and the speed scale of the motion."""
+    if name == "phi_sweep":
+        return (
+            "case 1's RMS error and command total variation (after the 2 s start-up) against the boundary-layer "
+            "width Phi, the headline law at its tuned rates, Eq. (26) without the layer for reference; "
+            f"{speed_note('case1', cases.get('case1', {}))}"
+        )
     spec = _BY_NAME[name]
     span = "the whole run" if spec.t_range is None else f"{spec.t_range[0]:g}-{spec.t_range[1]:g} s"
     src = "the long-horizon reading" if spec.source == "long_horizon" else "the headline reading"
@@ -296,3 +307,42 @@ def make_figures(
             **spec.options,
         )
     return paths
+
+
+def phi_sweep_figure(sweep: dict[str, Any], out: Path) -> list[Path]:
+    """The boundary-layer trade-off: case 1's RMS error and command total variation against Phi.
+
+    ``sweep`` is the reproduction's ``phi_sweep`` (``law``, ``rows`` with ``Phi``, ``rms_deg``, ``tv``,
+    ``hf_max``; ``eq26``: the same numbers without the layer). Log-scaled Phi; Eq. (26) drawn as a
+    dashed line, the printed Phi = 0.1 as a dotted one. Returns the PNG and SVG paths (none when the
+    sweep has no finished run).
+    """
+    from matplotlib.figure import Figure
+
+    rows = [r for r in sweep.get("rows", []) if "rms_deg" in r]
+    if not rows:
+        return []
+    phi = np.array([r["Phi"] for r in rows])
+    fig = Figure(figsize=(7.5, 5.0))
+    axes = fig.subplots(2, 1, sharex=True)
+    eq26 = sweep.get("eq26", {})
+    for ax, key, label in (
+        (axes[0], "rms_deg", "RMS error, norm over joints (deg)"),
+        (axes[1], "tv", "command total variation,\nsum over joints (V/s)"),
+    ):
+        y = np.array([r[key] for r in rows])
+        ax.plot(phi, y, "o-", color="#1f3b73", label=f"law {sweep.get('law', '?')} with the layer")
+        chat = np.array([r["hf_max"] > 0.1 for r in rows])
+        if chat.any():
+            ax.plot(phi[chat], y[chat], "x", color="#c0392b", ms=9, label="chatters (> 10 % above 20 Hz)")
+        if key in eq26:
+            ax.axhline(eq26[key], color="#2e7d32", ls="--", lw=1.0, label="without the layer (Eq. 26)")
+        ax.axvline(0.1, color="0.5", ls=":", lw=0.9, label="printed Phi = 0.1")
+        ax.set_xscale("log")
+        ax.set_ylabel(label)
+        ax.grid(True, lw=0.3, alpha=0.6, which="both")
+    axes[0].legend(loc="best", fontsize=8, framealpha=0.9)
+    axes[1].set_xlabel("boundary-layer width Phi (normalized, layer |s| < Phi S)")
+    fig.suptitle("Boundary-layer sweep, case 1: accuracy against smoothness (headline law and rates)", fontsize=10)
+    fig.tight_layout()
+    return save_figure(fig, out, "phi_sweep")

@@ -1,53 +1,66 @@
-"""The readings under which every claim is evaluated: adaptive law, "without boundary layer", plant.
+"""The readings under which every claim is evaluated: factors of the paper's open choices, and their combinations.
 
-The paper leaves several things open (which sign-correct form of Eq. 27, what "without boundary
-layer" means, the gains in its units) and the simulated PUMA 560 differs from the paper's arm
-(friction, speed scaling). A *reading* is one defensible choice for all of them. The
-reproduction evaluates every claim under every reading that applies to it (:data:`READINGS`), so
-that a verdict that depends on a reading says so.
+The paper leaves several things open (which sign-correct form of Eq. 27, the boundary-layer width in
+its units, what "without boundary layer" means, whether the consequents are projected) and the
+simulated PUMA 560 differs from the paper's arm (friction, speed). Each is a *factor* with a few
+*levels* (:data:`FACTORS`); the first level of each is the headline's. A *reading* is one level per
+factor; the reproduction evaluates every claim under the headline, under every single-factor change
+and under every pair of factor changes (:func:`all_readings`), so that a verdict that depends on a
+choice, or on two choices together, says so.
 
-The headline reading (:data:`HEADLINE`) is the one closest to the printed text:
+The headline (:data:`HEADLINE`) is the reading closest to the printed text:
 
 - the ``sign_fix`` law, :math:`\\eta |s| w\\,\\mathrm{sat}(s/\\Phi)`: the minimal change that makes
-  Eq. (27) sign-correct (its ``s`` replaced by ``|s|``), and the only layer law here that tends to
+  Eq. (27) sign-correct (its ``s`` replaced by ``|s|``) and the only layer law here that tends to
   Eq. (26) as Phi -> 0, which the paper's "with / without boundary layer" comparison presupposes;
+- the printed Phi = 0.1 (normalized; the reproduction checks that the headline law does not chatter
+  at it, :data:`mrafsc.experiments.tuning.CHATTER_HF`);
 - "without boundary layer" = Eq. (26) at the same learning rates;
-- the nominal PUMA 560 (Coulomb friction as Robotics Toolbox encodes it), the shipped speed
-  scales, the paper's 12 s, projection onto |theta| <= theta_max on (Eq. 17's box).
+- no projection of the consequents (the paper has no projection step; its Fig. 7 axis reaches
+  +-10 against theta_max = 2): projection onto |theta| <= theta_max is the labelled deviation
+  ``projection_on``;
+- the nominal PUMA 560 (Coulomb friction as Robotics Toolbox encodes it), the shipped speed scales,
+  the paper's 12 s.
 
-Each law's learning rates come from one protocol, the same for every law (:func:`tune_law`):
-the case file's rates ``eta = [1000, 300, 300]`` times a multiplier k from the grid
-:data:`TUNE_GRID`, on case 1 over its tuning window (2-8 s), choosing the k of least RMS error
-(the norm of the per-joint RMS, deg) among those whose command does not chatter (no joint puts
-more than :data:`CHATTER_HF` of its command power above 20 Hz). The plant readings keep the
-headline law and its tuned rates (the controller is tuned once, then the conditions change, as
-in the paper).
+Each law's learning rates at each Phi come from one protocol (:mod:`mrafsc.experiments.tuning`) on a
+held-out motion; the plant readings keep the law's rates (tuned once, then the conditions change, as
+in the paper). The shipped case files carry the headline's law, Phi and rates, so that
+``mrafsc run case1`` runs the headline and ``mrafsc run case1 --reading NAME`` any reading.
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from .variants import Case, scenario_dict
+from ..config import merge
+from ..errors import InputError
+from .variants import QUICK, Case, load_case, scenario_dict
 
 __all__ = [
+    "Factor",
+    "FACTORS",
     "Reading",
-    "READINGS",
     "HEADLINE",
     "CLAIM_CASES",
-    "TUNE_GRID",
-    "TUNE_GRID_QUICK",
-    "CHATTER_HF",
+    "LAYER_CLAIMS",
+    "make_reading",
     "reading",
+    "all_readings",
     "applies",
-    "tune_law",
+    "why_not",
+    "law_keys",
+    "case_overrides",
+    "reading_overrides",
+    "PAPER_CASES",
     "fastest_speed",
     "speed_override",
+    "eta_base",
 ]
 
 #: Which case's runs each claim reads (the errata: the printed law on case 1, or none).
@@ -64,7 +77,10 @@ CLAIM_CASES: dict[str, tuple[str, ...]] = {
     "erratum_eq27_sign": ("printed",),
     "erratum_P11_range": (),
 }
-_LAYER = ("boundary_layer_chattering", "boundary_layer_cost", "guaranteed_bound")
+#: The claims about the boundary layer (they need a layer: not under Eq. 26).
+LAYER_CLAIMS = ("boundary_layer_chattering", "boundary_layer_cost", "guaranteed_bound")
+#: The claims that compare the run with and without the layer.
+_WITHOUT_CLAIMS = ("boundary_layer_chattering", "boundary_layer_cost")
 _CASE12 = (
     "boundary_layer_chattering",
     "boundary_layer_cost",
@@ -74,163 +90,303 @@ _CASE12 = (
     "emod_tracking",
 )
 
-#: Learning-rate multipliers tried by :func:`tune_law` (quarter decades from 0.32 to 31.6).
-TUNE_GRID: tuple[float, ...] = tuple(float(10.0 ** (e / 4)) for e in range(-2, 7))
-TUNE_GRID_QUICK: tuple[float, ...] = (1.0, 10.0**0.5, 10.0)
-#: Largest fraction of a joint's command power above 20 Hz that does not count as chattering.
-CHATTER_HF = 0.1
+
+@dataclass(frozen=True)
+class Factor:
+    """One open choice: its levels (the first is the headline's), their tokens and labels.
+
+    ``tokens[i]`` names level i in a reading's name (unique over all factors); ``labels[i]`` says it
+    in words.
+    """
+
+    name: str
+    levels: tuple[str, ...]
+    tokens: tuple[str, ...]
+    labels: tuple[str, ...]
+
+
+FACTORS: tuple[Factor, ...] = (
+    Factor(
+        "law",
+        ("sign_fix", "saturated", "gradient", "deadzone"),
+        ("sign_fix", "saturated", "gradient", "deadzone"),
+        ("law sign_fix", "law saturated (eta w sat(s/Phi))", "law gradient (Eq. 26)", "law deadzone"),
+    ),
+    Factor("Phi", ("0.1", "0.3"), ("phi_0.1", "phi_0.3"), ("Phi = 0.1 (printed)", "Phi = 0.3")),
+    Factor(
+        "without",
+        ("eq26", "limit"),
+        ("without_eq26", "without_limit"),
+        ("without = Eq. 26", "without = the law's Phi -> 0 limit (Phi = 0.001)"),
+    ),
+    Factor(
+        "friction",
+        ("nominal", "half", "off"),
+        ("friction_nominal", "friction_half", "friction_off"),
+        ("nominal friction", "friction halved", "friction off"),
+    ),
+    Factor("speed", ("shipped", "fastest"), ("speed_shipped", "fastest"), ("shipped speed", "fastest feasible speed")),
+    Factor("horizon", ("paper", "long"), ("horizon_paper", "long_horizon"), ("12 s", "long horizon (60 s)")),
+    Factor(
+        "projection",
+        ("off", "on"),
+        ("projection_off", "projection_on"),
+        ("no projection (as printed)", "projection on (deviation)"),
+    ),
+)
+_FACTOR = {f.name: f for f in FACTORS}
+_TOKEN = {tok: (f.name, lvl) for f in FACTORS for lvl, tok in zip(f.levels, f.tokens, strict=True)}
 
 
 @dataclass(frozen=True)
 class Reading:
-    """One defensible reading of the paper on the simulated arm.
+    """One level per factor; ``changes`` are the factors that differ from the headline.
 
     Attributes
     ----------
-    name : str
-        Key in ``claims.json`` (``"readings"[i]["reading"]``).
-    label : str
-        What the reading changes, in words (the report's matrix header and cause lines).
-    law : str
-        Adaptive law of every MRAFSC run (:data:`mrafsc.adaptation.LAWS`), at its tuned rates.
-    without : str
-        The case-1 "without boundary layer" variant: ``without_layer`` (Eq. 26) or ``relay``.
-    plant, controller : dict
-        ``[plant]`` / ``[controller]`` overrides of every run (merged over the variant).
-    speed : {"shipped", "fastest"}
-        The case files' speed scales, or the fastest the drives can follow (:func:`fastest_speed`).
-    horizon : {"paper", "long"}
-        The paper's 12 s, or the cases' ``long_duration`` (cases 1 and 2).
-    claims : tuple of str, optional
-        The claims it applies to (None: every claim but those in ``excluded``).
-    excluded : tuple of str
-        Claims it does not apply to (e.g. the layer claims under Eq. 26, which has no layer).
+    changes : tuple of (str, str)
+        (factor, level) of every factor not at its headline level, in :data:`FACTORS` order.
     """
 
-    name: str
-    label: str
-    law: str = "sign_fix"
-    without: str = "without_layer"
-    plant: dict[str, Any] = field(default_factory=dict)
-    controller: dict[str, Any] = field(default_factory=dict)
-    speed: str = "shipped"
-    horizon: str = "paper"
-    claims: tuple[str, ...] | None = None
-    excluded: tuple[str, ...] = ()
+    changes: tuple[tuple[str, str], ...] = ()
+
+    def level(self, factor: str) -> str:
+        """This reading's level of ``factor``."""
+        for f, lvl in self.changes:
+            if f == factor:
+                return lvl
+        return _FACTOR[factor].levels[0]
+
+    @property
+    def name(self) -> str:
+        """``headline``, or the changed levels' tokens joined by ``+`` (``saturated+friction_off``)."""
+        if not self.changes:
+            return "headline"
+        return "+".join(_FACTOR[f].tokens[_FACTOR[f].levels.index(lvl)] for f, lvl in self.changes)
+
+    @property
+    def label(self) -> str:
+        """The changed levels in words (``headline`` for the headline)."""
+        if not self.changes:
+            return "headline"
+        return ", ".join(_FACTOR[f].labels[_FACTOR[f].levels.index(lvl)] for f, lvl in self.changes)
+
+    @property
+    def law(self) -> str:
+        return self.level("law")
+
+    @property
+    def Phi(self) -> float:  # noqa: N802 - the paper's symbol
+        return float(self.level("Phi"))
+
+    @property
+    def without(self) -> str:
+        return self.level("without")
+
+    @property
+    def friction(self) -> str:
+        return self.level("friction")
+
+    @property
+    def speed(self) -> str:
+        return self.level("speed")
+
+    @property
+    def horizon(self) -> str:
+        return self.level("horizon")
+
+    @property
+    def projection(self) -> bool:
+        return self.level("projection") == "on"
+
+    def factors(self) -> dict[str, str]:
+        """Every factor's level (JSON-able)."""
+        return {f.name: self.level(f.name) for f in FACTORS}
 
 
-_HEADLINE_LAW = "sign_fix"
-READINGS: tuple[Reading, ...] = (
-    Reading("headline", "law sign_fix, without = Eq. 26, nominal plant (headline)"),
-    Reading("saturated", "law saturated (eta w sat(s/Phi))", law="saturated"),
-    Reading("gradient", "law gradient (Eq. 26)", law="gradient", excluded=_LAYER),
-    Reading("deadzone", "law deadzone", law="deadzone"),
-    Reading(
-        "relay",
-        "law saturated, without = relay (Phi -> 0)",
-        law="saturated",
-        without="relay",
-        claims=("boundary_layer_chattering", "boundary_layer_cost"),
-    ),
-    Reading("friction_half", "friction halved", plant={"friction_scale": 0.5}),
-    Reading("friction_off", "friction off", plant={"friction": False}),
-    Reading("fastest", "fastest feasible speed", speed="fastest"),
-    Reading("long_horizon", "long horizon (60 s)", horizon="long", claims=_CASE12),
-    Reading("projection_off", "projection off", controller={"projection": False}, excluded=("emod_bounded",)),
-)
-HEADLINE: Reading = READINGS[0]
-assert HEADLINE.law == _HEADLINE_LAW
+def make_reading(**levels: str) -> Reading:
+    """The reading with the given levels (others at the headline's), e.g. ``make_reading(law="saturated")``."""
+    for f, lvl in levels.items():
+        if f not in _FACTOR:
+            raise InputError(f"Unknown factor {f!r}. Factors: {', '.join(_FACTOR)}.")
+        if lvl not in _FACTOR[f].levels:
+            raise InputError(f"Unknown level {lvl!r} of factor {f!r}. Levels: {', '.join(_FACTOR[f].levels)}.")
+    changes = tuple((f.name, levels[f.name]) for f in FACTORS if levels.get(f.name, f.levels[0]) != f.levels[0])
+    return Reading(changes)
+
+
+HEADLINE: Reading = Reading()
 
 
 def reading(name: str) -> Reading:
-    """The reading called ``name``."""
-    for r in READINGS:
-        if r.name == name:
-            return r
-    raise KeyError(f"Unknown reading {name!r}. Readings: {', '.join(r.name for r in READINGS)}.")
+    """The reading called ``name`` (``headline`` or tokens joined by ``+``, e.g. ``saturated+friction_off``)."""
+    if name == "headline":
+        return HEADLINE
+    levels: dict[str, str] = {}
+    for tok in name.split("+"):
+        if tok not in _TOKEN:
+            tokens = ", ".join(t for f in FACTORS for t in f.tokens[1:])
+            raise InputError(
+                f"Unknown reading {name!r}: {tok!r} is not a level. A reading is 'headline' or levels joined by "
+                f"'+' (at most one per factor): {tokens}."
+            )
+        f, lvl = _TOKEN[tok]
+        if f in levels:
+            raise InputError(f"Unknown reading {name!r}: it gives two levels of the factor {f!r}.")
+        levels[f] = lvl
+    return make_reading(**levels)
+
+
+def why_not(r: Reading, claim_id: str) -> str | None:
+    """Why claim ``claim_id`` is not evaluated under reading ``r`` (None: it is)."""
+    if claim_id == "erratum_P11_range":
+        return None if not r.changes else "pure algebra: one reading"
+    if r.law == "gradient" and claim_id in LAYER_CLAIMS:
+        return "Eq. (26) has no boundary layer"
+    if r.without != "eq26" and claim_id not in _WITHOUT_CLAIMS:
+        return "the meaning of 'without boundary layer' enters only the with/without comparisons"
+    if r.horizon == "long" and claim_id not in _CASE12:
+        return "the long horizon is a reading of cases 1 and 2"
+    if r.projection and claim_id == "emod_bounded":
+        return "with projection theta is bounded by theta_max by construction, with or without e-modification"
+    if claim_id == "erratum_eq27_sign" and r.law != HEADLINE.law:
+        return "the printed law is the same under every law reading"
+    return None
 
 
 def applies(r: Reading, claim_id: str) -> bool:
-    """Whether claim ``claim_id`` is evaluated under reading ``r``.
+    """Whether claim ``claim_id`` is evaluated under reading ``r`` (:func:`why_not` is None)."""
+    return why_not(r, claim_id) is None
 
-    The law readings (and the headline) apply to every claim but the P11 erratum, which is pure
-    algebra and has one reading (the headline); plant readings to every claim on a simulation.
+
+def _redundant(r: Reading) -> bool:
+    # Eq. (26) has no Phi: its Phi readings repeat the plain gradient reading
+    return r.law == "gradient" and r.level("Phi") != _FACTOR["Phi"].levels[0]
+
+
+#: The pairs of levels ``--quick`` evaluates (the law saturated with each friction level).
+_QUICK_PAIRS = (("law", "saturated"), ("friction", "half"), ("friction", "off"))
+
+
+def all_readings(*, quick: bool = False, pairs: bool = True) -> tuple[Reading, ...]:
+    """The headline, every single-factor change and (``pairs``) every pair of factor changes.
+
+    Readings under which no claim applies, and the Phi readings of Eq. (26) (which has no Phi), are
+    left out. ``quick`` keeps two pairs (the law saturated with friction halved and off).
     """
-    if claim_id == "erratum_P11_range":
-        return r is HEADLINE or r.name == HEADLINE.name
-    if r.claims is not None and claim_id not in r.claims:
-        return False
-    if claim_id in r.excluded:
-        return False
-    if claim_id == "erratum_eq27_sign" and r.law != HEADLINE.law:
-        return False  # the printed law is the same under every law reading
-    return True
+    out = [HEADLINE]
+    alts = [(f.name, lvl) for f in FACTORS for lvl in f.levels[1:]]
+    out += [Reading(((f, lvl),)) for f, lvl in alts]
+    if pairs:
+        for (f1, l1), (f2, l2) in itertools.combinations(alts, 2):
+            if f1 == f2 or (quick and not ((f1, l1) == _QUICK_PAIRS[0] and (f2, l2) in _QUICK_PAIRS[1:])):
+                continue
+            out.append(Reading(((f1, l1), (f2, l2))))
+    return tuple(r for r in out if not _redundant(r) and any(applies(r, cid) for cid in CLAIM_CASES))
 
 
-def tune_law(
-    case1: Case,
-    law: str,
+def law_keys(readings: Any) -> list[tuple[str, float]]:
+    """The (law, Phi) pairs whose learning rates the readings need (Eq. 26 once, at the headline Phi)."""
+    keys = {(r.law, HEADLINE.Phi if r.law == "gradient" else r.Phi) for r in readings}
+    return sorted(keys)
+
+
+def eta_base(case: Case) -> list[float]:
+    """The case's base learning rates (1/s) that the tuned multiplier k scales (``[meta] eta_base``)."""
+    return [float(x) for x in case.meta.get("eta_base", case.base["controller"]["eta"])]
+
+
+def case_overrides(
+    case: Case,
+    r: Reading,
     *,
+    rates: dict[tuple[str, float], dict[str, Any]],
+    speeds: dict[str, dict[str, Any]],
     quick: bool,
-    run: Callable[[dict[str, Any]], dict[str, Any] | None],
-) -> dict[str, Any]:
-    """The learning-rate multiplier of ``law`` by the one protocol (see the module docstring).
+) -> tuple[dict[str, Any], dict[str, Any]]:
+    """``(under, extra)`` overrides that put ``case`` under reading ``r`` (see :func:`scenario_dict`).
+
+    ``under`` (merged before the variant, so that a variant's own law wins) sets the law, Phi and
+    learning rates; ``extra`` (merged last) the plant, projection, speed and horizon. Under the
+    headline both are empty unless the rates differ from the case file's: the headline scenario is
+    the case file itself.
 
     Parameters
     ----------
-    case1 : Case
-        Case 1 (its ``with_layer`` variant, ``meta.tune_window`` = [t0, t1] s).
-    law : str
-        The adaptive law.
-    quick : bool
-        Use :data:`TUNE_GRID_QUICK` (three points) instead of :data:`TUNE_GRID`.
-    run : callable
-        ``run(scenario_dict) -> metrics`` (None when the run diverged).
-
-    Returns
-    -------
-    dict
-        ``multiplier`` (k), ``eta`` (the rates), ``rms_deg`` and ``hf_max`` at k, ``feasible``
-        (whether some k did not chatter; if none, the smallest k is taken), ``history`` (one
-        ``[k, rms_deg, hf_max]`` per grid point), and the protocol in words (``protocol``).
+    rates : dict
+        (law, Phi) -> :func:`mrafsc.experiments.tuning.tune` result (``multiplier``), or ``{"eta": [...]}``:
+        this case's rates as they are.
+    speeds : dict
+        Case name -> :func:`fastest_speed` result (for ``r.speed == "fastest"``).
     """
-    t0, t1 = case1.meta.get("tune_window", [2.0, 8.0])
-    if quick:
-        t0, t1 = 1.0, 3.0
-    eta0 = np.asarray(case1.base["controller"]["eta"], dtype=float)
-    hist: list[list[float]] = []
-    for k in TUNE_GRID_QUICK if quick else TUNE_GRID:
-        d = scenario_dict(
-            case1,
-            "with_layer",
-            quick=False,
-            extra={
-                "controller": {"law": law, "eta": (k * eta0).tolist()},
-                "simulation": {"duration": float(t1), "transient": float(t0)},
-            },
+    key = (r.law, HEADLINE.Phi if r.law == "gradient" else r.Phi)
+    if "eta" in rates[key]:
+        eta = [float(x) for x in rates[key]["eta"]]
+    else:
+        eta = (rates[key]["multiplier"] * np.asarray(eta_base(case), dtype=float)).tolist()
+    ctrl = case.base["controller"]
+    under: dict[str, Any] = {}
+    want = {"law": r.law, "Phi": r.Phi, "eta": eta}
+    if any(ctrl.get(key_) != v for key_, v in want.items()):
+        under = {"controller": want}
+    extra: dict[str, Any] = {}
+    if r.friction == "half":
+        extra = merge(extra, {"plant": {"friction_scale": 0.5}})
+    elif r.friction == "off":
+        extra = merge(extra, {"plant": {"friction": False}})
+    if r.projection != bool(ctrl.get("projection", True)):
+        extra = merge(extra, {"controller": {"projection": r.projection}})
+    if r.speed == "fastest":
+        extra = merge(extra, speed_override(case, speeds[case.name]["factor"]))
+    if r.horizon == "long" and "long_duration" in case.meta:
+        dur = 2.0 * QUICK[case.name][0] if quick else float(case.meta["long_duration"])
+        extra = merge(extra, {"simulation": {"duration": dur}})
+    return under, extra
+
+
+#: The paper's cases, and the variant whose scenario is the case file's base (``mrafsc run CASE``).
+PAPER_CASES: dict[str, str] = {"case1": "with_layer", "case2": "emod", "case3a": "mimo", "case3b": "mimo_payload"}
+
+
+def reading_overrides(case_name: str, name: str, *, quick: bool = False) -> tuple[dict[str, Any], str]:
+    """Overrides that put the case file ``case_name`` under the reading ``name``, and the reading's label.
+
+    The learning rates come from the tuning protocol (:func:`mrafsc.experiments.tuning.tune_family`,
+    nine 8 s runs on the held-out motion, three short ones with ``quick``) unless the reading keeps the
+    case file's law and Phi; the fastest feasible speed is bisected when the reading asks for it. The
+    result is the run ``mrafsc reproduce`` makes of the case's base scenario under that reading (case
+    3A's equal-error tuning aside).
+
+    Raises
+    ------
+    InputError
+        For an unknown reading, or a case that is not one of the paper's (:data:`PAPER_CASES`).
+    """
+    r = reading(name)
+    if case_name not in PAPER_CASES:
+        raise InputError(
+            f"--reading applies to the paper's cases ({', '.join(PAPER_CASES)}). Got {case_name!r} instead."
         )
-        m = run(d)
-        if m is None:
-            hist.append([k, math.inf, math.inf])
-            continue
-        hist.append([k, float(np.linalg.norm(m["rms_error_deg"])), float(np.nanmax(m["chattering_hf_fraction"]))])
-    ok = [h for h in hist if h[2] <= CHATTER_HF and math.isfinite(h[1])]
-    best = min(ok, key=lambda h: h[1]) if ok else hist[0]
-    return {
-        "law": law,
-        "multiplier": best[0],
-        "eta": (best[0] * eta0).tolist(),
-        "rms_deg": best[1],
-        "hf_max": best[2],
-        "feasible": bool(ok),
-        "history": hist,
-        "window_s": [float(t0), float(t1)],
-        "protocol": (
-            f"case 1, {t0:g}-{t1:g} s: eta = k [1000, 300, 300] for k on a grid of quarter decades; "
-            f"least RMS error (norm of the per-joint RMS) with no joint above {CHATTER_HF:g} of its "
-            "command power above 20 Hz"
-        ),
-    }
+    from .tuning import mrafsc_family, tune_family
+
+    case = load_case(case_name)
+    key = (r.law, HEADLINE.Phi if r.law == "gradient" else r.Phi)
+    ctrl = case.base["controller"]
+    if (ctrl.get("law"), float(ctrl.get("Phi", math.nan))) == key:
+        rates = {key: {"eta": list(ctrl["eta"])}}  # the case file's own rates
+    else:
+        rates = {key: tune_family(mrafsc_family(r.law, key[1], eta_base(case)), quick=quick)}
+    speeds: dict[str, dict[str, Any]] = {}
+    if r.speed == "fastest":
+        from ..config import scenario_from_dict
+        from .runner import feasibility_of
+
+        def ratio(d: dict[str, Any]) -> float:
+            return float(np.max(feasibility_of(scenario_from_dict(d, name="feasibility"))["feasibility_ratio"]))
+
+        speeds[case_name] = fastest_speed(case, PAPER_CASES[case_name], ratio=ratio, iterations=2 if quick else 6)
+    under, extra = case_overrides(case, r, rates=rates, speeds=speeds, quick=quick)
+    return merge(under, extra), r.label
 
 
 def speed_override(case: Case, factor: float) -> dict[str, Any]:
