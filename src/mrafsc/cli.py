@@ -164,7 +164,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--reading",
         default=None,
-        help="a reading of mrafsc reproduce's matrix (e.g. saturated+friction_off; default: the case file, the headline)",
+        help="a reading of mrafsc reproduce's matrix, e.g. saturated+friction_off (default: the headline)",
     )
     p.set_defaults(func=_cmd_run)
 

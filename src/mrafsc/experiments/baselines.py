@@ -150,17 +150,20 @@ def baseline_scenario(d: dict[str, Any], family: Family, name: str = "baseline")
 
 
 def judged_runs(
-    families: Any, tuned: dict[str, dict[str, Any]], *, payload_unknown: bool = True
+    families: Any, tuned: dict[str, dict[str, Any]], *, payload_unknown: bool = True, cases: Any = None
 ) -> list[dict[str, Any]]:
     """The judged baseline runs, each with its family's tuned multiplier k.
 
     One per (judged case, family): ``case``, ``variant``, ``row`` (its name), ``family`` (the family's
     name), ``k``, ``label`` and ``table_extra`` (keys merged into the family's table). With
     ``payload_unknown``, the fielded computed torque also runs case 3B with a model that does not know
-    the payload (``model_payload_mass = 0``).
+    the payload (``model_payload_mass = 0``). ``cases`` limits the judged cases (default: all of
+    :data:`JUDGED`).
     """
     out = []
     for case, variant in JUDGED:
+        if cases is not None and case not in cases:
+            continue
         for f in families:
             out.append(
                 {
