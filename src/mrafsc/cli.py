@@ -86,6 +86,8 @@ def _cmd_cases(args: argparse.Namespace) -> int:
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     from .experiments.reproduce import reproduce
 
+    if args.workers is not None and args.workers < 1:
+        raise ValueError(f"--workers must be >= 1. Got {args.workers} instead.")
     out = prepare_out_dir(args.out)
     reproduce(out, quick=args.quick, as_printed=args.as_printed, progress=not args.no_progress, workers=args.workers)
     return 0

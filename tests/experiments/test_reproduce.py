@@ -253,3 +253,11 @@ def test_case3a_tuning_is_recorded(out):
     if t["mismatch"] > 0.05:  # quick mode's short search may not match: the claim must say so
         assert claims["mimo_speed_doubling"]["verdict"] == "not reproduced"
         assert "tuning failed" in claims["mimo_speed_doubling"]["detail"]
+
+
+def test_reproduce_refuses_a_bad_worker_count(tmp_path, capsys):
+    from mrafsc.cli import main
+
+    assert main(["reproduce", "--quick", "--workers", "0", "--out", str(tmp_path / "r")]) == 2
+    assert "--workers must be >= 1" in capsys.readouterr().err
+    assert not (tmp_path / "r").exists()

@@ -662,6 +662,10 @@ def reproduce(
     from .perturbations import SPREAD_TEXT, perturbations
     from .tuning import CHATTER_HF
 
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        from ..errors import InputError
+
+        raise InputError(f"The 'workers' parameter of reproduce must be an integer >= 1. Got {workers!r} instead.")
     start = time.perf_counter()
     out = Path(out)
     cases = {n: load_case(n) for n in CASE_NAMES}
