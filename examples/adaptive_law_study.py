@@ -13,8 +13,12 @@ import numpy as np
 from mrafsc.config import load_scenario
 from mrafsc.experiments.runner import scenario_path
 
+#: The controller the study varies: the library's default law with the gains the PUMA 560 cases
+#: used before they carried the reproduction's headline (sign_fix, Phi = 0.1, no projection).
+BASE = {"law": "saturated", "eta": [1000.0, 300.0, 300.0], "Phi": 0.3, "projection": True}
+
 RUNS = [
-    ("saturated (case default)", {}),
+    ("saturated (study default)", {}),
     ("saturated, eta 300 all joints", {"eta": 300.0}),
     ("saturated, eta 300, Phi 0.1", {"eta": 300.0, "Phi": 0.1}),
     ("saturated, eta 100", {"eta": 100.0}),
@@ -32,7 +36,7 @@ def main() -> None:
         f"{'TV (V/s)':>18s} {'HF frac':>16s}"
     )
     for label, ctrl in RUNS:
-        sc = load_scenario(scenario_path("case1"), overrides={"controller": ctrl})
+        sc = load_scenario(scenario_path("case1"), overrides={"controller": {**BASE, **ctrl}})
         try:
             m = sc.run().metrics()
         except FloatingPointError:
