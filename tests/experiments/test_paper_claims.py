@@ -119,6 +119,8 @@ def test_p11_erratum_is_confirmed():
     # the printed lower bound 107.2 matches 800 - 692.8 = 107.18, the printed upper 907.2 does not.
     c = pc.claim_p11()
     assert c.kind == "erratum" and c.verdict == "confirmed" and c.values["matches"] == 1
+    # one more matching bound would make the printed range right: the margin is that one bound of two
+    assert c.margin["threshold"] == 2 and c.margin["relative"] == 0.5 and c.margin["flips_to"] == "not confirmed"
     lo, hi = c.values["computed"]
     assert lo == pytest.approx(800 - math.sqrt(480000), abs=1e-6)
     assert hi == pytest.approx(800 + math.sqrt(480000), abs=1e-6)

@@ -436,7 +436,7 @@ def margin_text(m: dict[str, Any]) -> str:
     also = f"; {', '.join(others)} too" if others else ""
     return (
         f"{m['key']} = {_num(m['value'])} vs {_num(m['threshold'])} "
-        f"({100 * rel:.0f} % away{also}; across: {m['flips_to']})"
+        f"({100 * rel:.3g} % away{also}; across: {m['flips_to']})"
     )
 
 

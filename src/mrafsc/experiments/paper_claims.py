@@ -322,7 +322,16 @@ def claim_p11() -> Claim:
         "printed bounds that match the computed range within 1 % (of 2)",
         {"computed": [lo, hi], "printed": [plo, phi_], "matches": matches},
         "confirmed if fewer than 2 printed bounds match",
-        [Part("matches", 1.0, 1.0, higher_is_better=False, source="a printed range is right when both bounds are")],
+        [
+            Part(
+                "matches",
+                2.0,
+                2.0,
+                higher_is_better=False,
+                inclusive=False,
+                source="a printed range is right when both bounds are",
+            )
+        ],
         f"computed from Eq. (35): P11 in ({lo:.2f}, {hi:.2f}) = 800 -+ sqrt(480000); the printed upper "
         "bound 907.2 = 800 + 107.2 looks like a slip; P11 = 1000 still gives P, Q > 0",
         kind="erratum",
