@@ -37,6 +37,7 @@ from ..io import atomic_write_json, atomic_write_text
 from ..simulation import SimulationResult
 from .claims import ee_rms_mm, markdown_table
 from .perturbations import Perturbation
+from .pool import Pool, Progress
 from .readings import (
     CLAIM_CASES,
     HEADLINE,
@@ -534,79 +535,6 @@ def _job_as_printed(case: str, quick: bool, out: str) -> dict[str, Any]:
     return {"row": {"case": case, "variant": v, **m}, "n_runs": 1, "run_time_s": 0.0}
 
 
-class _Batch:
-    """Jobs started on a :class:`_Pool`: ``get(i)`` waits for job i, ``all()`` for every job, in order."""
-
-    def __init__(
-        self, pool: _Pool, jobs: list[tuple[Callable[..., Any], tuple[Any, ...]]], done: Callable[[str], None]
-    ):
-        self.jobs, self.done = jobs, done
-        self.results: dict[int, Any] = {}
-        self.futures = None
-        if pool.ex is not None:
-            self.futures = [pool.ex.submit(fn, *args) for fn, args in jobs]
-
-    def get(self, i: int) -> Any:
-        if i not in self.results:
-            if self.futures is None:  # in this process, in order
-                for j in range(len(self.results), i + 1):
-                    fn, args = self.jobs[j]
-                    self.results[j] = fn(*args)
-                    self.done(fn.__name__)
-            else:
-                self.results[i] = self.futures[i].result()
-                self.done(self.jobs[i][0].__name__)
-        return self.results[i]
-
-    def all(self) -> list[Any]:
-        return [self.get(i) for i in range(len(self.jobs))]
-
-
-class _Pool:
-    """Runs jobs on worker processes (fork) or, with ``workers <= 1``, in this process."""
-
-    def __init__(self, workers: int) -> None:
-        self.workers = workers
-        self.ex = None
-        if workers > 1:
-            import multiprocessing as mp
-            from concurrent.futures import ProcessPoolExecutor
-
-            method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
-            self.ex = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context(method))
-
-    def start(self, jobs: list[tuple[Callable[..., Any], tuple[Any, ...]]], done: Callable[[str], None]) -> _Batch:
-        """Start ``jobs`` (function, arguments); ``done(name)`` is called as each result is taken."""
-        return _Batch(self, jobs, done)
-
-    def close(self) -> None:
-        if self.ex is not None:
-            self.ex.shutdown(wait=True, cancel_futures=True)
-
-
-class _Progress:
-    def __init__(self, enabled: bool) -> None:
-        self.bar = None
-        if enabled:
-            from tqdm import tqdm
-
-            self.bar = tqdm(total=0, unit="job", desc="mrafsc reproduce", dynamic_ncols=True)
-
-    def stage(self, what: str, n: int) -> None:
-        if self.bar is not None:
-            self.bar.set_description_str(f"mrafsc reproduce: {what}")
-            self.bar.total = self.bar.n + n
-            self.bar.refresh()
-
-    def step(self, what: str) -> None:
-        if self.bar is not None:
-            self.bar.update(1)
-
-    def close(self) -> None:
-        if self.bar is not None:
-            self.bar.close()
-
-
 def _warm_up() -> None:
     """Compile (or load) the loop kernels in this process before the workers fork from it."""
     c = load_case("case1")
@@ -673,79 +601,78 @@ def reproduce(
     readings = all_readings(quick=quick)
     perts = perturbations(quick=quick)
     n_workers = workers if workers is not None else max(1, min(4, os.cpu_count() or 1))
-    bar = _Progress(progress)
+    bar = Progress(progress)
     timing: dict[str, float] = {}
     t_phase = time.perf_counter()
     _warm_up()
     timing["warm_up_s"] = time.perf_counter() - t_phase
-    pool = _Pool(n_workers)
     n_runs, run_time = 1, 0.0
     try:
-        # 1. gains by the one protocol; the fastest feasible speeds
-        t_phase = time.perf_counter()
-        keys = law_keys(readings)
-        it = 2 if quick else 6
-        jobs: list[tuple[Callable[..., Any], tuple[Any, ...]]] = [(_job_tune, (f.name, quick)) for f in FAMILIES]
-        jobs += [(_job_tune, (k, quick)) for k in keys]
-        jobs += [
-            (_job_speed, ("case1", "with_layer", it)),
-            (_job_speed, ("case3a", "mimo", it)),
-            (_job_speed, ("case3b", "mimo_payload", it)),
-        ]
-        bar.stage("tuning", len(jobs))
-        res1 = pool.start(jobs, bar.step).all()
-        tuned = {r["key"]: r["result"] for r in res1 if "key" in r}
-        n_runs += sum(r.get("n_runs", 0) for r in res1)
-        run_time += sum(r.get("run_time_s", 0.0) for r in res1)
-        rates = {k: tuned[k] for k in keys}
-        base_tuned = {f.name: tuned[f.name] for f in FAMILIES}
-        sp = {r["case"]: r["result"] for r in res1 if "case" in r}
-        speeds = {"case1": sp["case1"], "case2": sp["case1"], "case3a": sp["case3a"], "case3b": sp["case3b"]}
-        timing["tuning_s"] = time.perf_counter() - t_phase
+        with Pool(n_workers) as pool:
+            # 1. gains by the one protocol; the fastest feasible speeds
+            t_phase = time.perf_counter()
+            keys = law_keys(readings)
+            it = 2 if quick else 6
+            jobs: list[tuple[Callable[..., Any], tuple[Any, ...]]] = [(_job_tune, (f.name, quick)) for f in FAMILIES]
+            jobs += [(_job_tune, (k, quick)) for k in keys]
+            jobs += [
+                (_job_speed, ("case1", "with_layer", it)),
+                (_job_speed, ("case3a", "mimo", it)),
+                (_job_speed, ("case3b", "mimo_payload", it)),
+            ]
+            bar.stage("tuning", len(jobs))
+            res1 = pool.start(jobs, bar.step).all()
+            tuned = {r["key"]: r["result"] for r in res1 if "key" in r}
+            n_runs += sum(r.get("n_runs", 0) for r in res1)
+            run_time += sum(r.get("run_time_s", 0.0) for r in res1)
+            rates = {k: tuned[k] for k in keys}
+            base_tuned = {f.name: tuned[f.name] for f in FAMILIES}
+            sp = {r["case"]: r["result"] for r in res1 if "case" in r}
+            speeds = {"case1": sp["case1"], "case2": sp["case1"], "case3a": sp["case3a"], "case3b": sp["case3b"]}
+            timing["tuning_s"] = time.perf_counter() - t_phase
 
-        # 2. every reading, the spread, the baselines, the Phi sweep
-        t_phase = time.perf_counter()
-        jobs = []
-        # the two readings the figures draw first (the parent draws them while the rest runs), then the
-        # long-horizon ones (the longest jobs)
-        order = sorted(readings, key=lambda r: (r.name not in (HEADLINE.name, "long_horizon"), r.horizon != "long"))
-        for r in order:
-            keep = r == HEADLINE or r.name == "long_horizon"
-            jobs.append((_job_reading, (r.name, rates, speeds, quick, str(out), keep, None)))
-        n_read = len(jobs)
-        for p in perts:
-            jobs.append((_job_reading, (HEADLINE.name, rates, speeds, quick, None, False, p)))
-        n_spread = len(perts)
-        judged = judged_runs(FAMILIES, base_tuned, cases=("case1",) if quick else None)
-        jobs += [(_job_baseline, (j, quick)) for j in judged]
-        jobs += [(_job_phi, (p, quick)) for p in PHI_SWEEP]
-        jobs.append((_job_run_check, (quick,)))
-        if as_printed:
-            jobs += [(_job_as_printed, (c, quick, str(out))) for c in ("case1", "case3b")]
-        bar.stage("readings, spread, baselines", len(jobs))
-        batch = pool.start(jobs, bar.step)
-        kept = {}
-        for i, r in enumerate(order[:2]):
-            if r.name in (HEADLINE.name, "long_horizon"):
-                kept[r.name] = batch.get(i)["results"]
-        # the figures, while the workers run the rest
-        t_fig = time.perf_counter()
-        figs = figures.make_figures(
-            kept.get(HEADLINE.name, {}),
-            out,
-            switch=float(cases["case3a"].base["trajectory"]["switch_time"]),
-            cases={n: c.meta for n, c in cases.items()},
-            long=kept.get("long_horizon", {}),
-        )
-        figs += _animation(kept.get(HEADLINE.name, {}), out, quick)
-        timing["figures_s"] = time.perf_counter() - t_fig
-        res2 = batch.all()
-        n_runs += sum(r.get("n_runs", 0) for r in res2)
-        run_time += sum(r.get("run_time_s", 0.0) for r in res2)
-        timing["runs_s"] = time.perf_counter() - t_phase
+            # 2. every reading, the spread, the baselines, the Phi sweep
+            t_phase = time.perf_counter()
+            jobs = []
+            # the two readings the figures draw first (the parent draws them while the rest runs), then the
+            # long-horizon ones (the longest jobs)
+            order = sorted(readings, key=lambda r: (r.name not in (HEADLINE.name, "long_horizon"), r.horizon != "long"))
+            for r in order:
+                keep = r == HEADLINE or r.name == "long_horizon"
+                jobs.append((_job_reading, (r.name, rates, speeds, quick, str(out), keep, None)))
+            n_read = len(jobs)
+            for p in perts:
+                jobs.append((_job_reading, (HEADLINE.name, rates, speeds, quick, None, False, p)))
+            n_spread = len(perts)
+            judged = judged_runs(FAMILIES, base_tuned, cases=("case1",) if quick else None)
+            jobs += [(_job_baseline, (j, quick)) for j in judged]
+            jobs += [(_job_phi, (p, quick)) for p in PHI_SWEEP]
+            jobs.append((_job_run_check, (quick,)))
+            if as_printed:
+                jobs += [(_job_as_printed, (c, quick, str(out))) for c in ("case1", "case3b")]
+            bar.stage("readings, spread, baselines", len(jobs))
+            batch = pool.start(jobs, bar.step)
+            kept = {}
+            for i, r in enumerate(order[:2]):
+                if r.name in (HEADLINE.name, "long_horizon"):
+                    kept[r.name] = batch.get(i)["results"]
+            # the figures, while the workers run the rest
+            t_fig = time.perf_counter()
+            figs = figures.make_figures(
+                kept.get(HEADLINE.name, {}),
+                out,
+                switch=float(cases["case3a"].base["trajectory"]["switch_time"]),
+                cases={n: c.meta for n, c in cases.items()},
+                long=kept.get("long_horizon", {}),
+            )
+            figs += _animation(kept.get(HEADLINE.name, {}), out, quick)
+            timing["figures_s"] = time.perf_counter() - t_fig
+            res2 = batch.all()
+            n_runs += sum(r.get("n_runs", 0) for r in res2)
+            run_time += sum(r.get("run_time_s", 0.0) for r in res2)
+            timing["runs_s"] = time.perf_counter() - t_phase
     finally:
-        pool.close()
-    bar.close()
+        bar.close()
 
     ev_read = [res2[i] for i in range(n_read)]
     ev_spread = res2[n_read : n_read + n_spread]
