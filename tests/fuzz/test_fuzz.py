@@ -40,9 +40,11 @@ def test_mutants_are_seeded_and_cover_every_class():
 
 def test_the_oracle_catches_what_it_should():
     """A traceback-like failure, a multi-line message and an invalid file accepted are failures."""
-    good = next(m for m in _fuzz.mutants(40, seed=2) if m.cls == "unknown_key")
+    _, kind, text = _fuzz.seeds()[0]
+    # an unknown-key mutant of the same kind of file as the first seed (which it then pretends to be)
+    good = next(m for m in _fuzz.mutants(40, seed=2) if m.cls == "unknown_key" and m.kind == kind)
     assert _fuzz.check(good).result == "refused"
-    accepted = _fuzz.Mutant(good.source, good.kind, "unknown_key", "x", _fuzz.seeds()[0][2], must_refuse=True)
+    accepted = _fuzz.Mutant(good.source, good.kind, "unknown_key", "x", text, must_refuse=True)
     assert _fuzz.check(accepted).result == "accepted_invalid"
 
 
