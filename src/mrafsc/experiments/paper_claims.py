@@ -1,8 +1,8 @@
 """The paper's claims, computed from the runs of one reading.
 
 Each ``claim_*`` function takes the measured numbers and returns a :class:`~mrafsc.experiments.claims.Claim`
-whose parts carry the thresholds as numbers, with where each comes from. The thresholds were fixed
-when each claim was first written, before any reading was run, and are not tuned to the results:
+whose parts carry the thresholds as numbers, with where each comes from. The thresholds were set
+when the claims were written and reviewed, before the readings existed, and none has moved since:
 
 - :data:`CHATTER_HF` (0.10 of a joint's command power above 20 Hz) is the project's chattering
   criterion (``chattering_hf_fraction``), the same as the tuning protocol's;
@@ -12,7 +12,8 @@ when each claim was first written, before any reading was run, and are not tuned
   a figure like the paper's, "partly" where it is measurable;
 - 0.15 deg (0.5 deg) for Fig. 5: the paper's "about +-0.1 deg" with a 1.5x allowance (5x);
 - the bound itself (ratio 1; partly within 2x) for the guaranteed bound;
-- 5 % for the equal-error tuning of case 3A; 5 deg over 3 s for the printed law's runaway.
+- 5 % for the equal-error tuning of case 3A; 5 deg over 3 s for the printed law's runaway (the
+  printed-law run's "partly" limit from the start, kept when the claim became an erratum).
 
 :func:`compute_claims` reads every parameter a claim needs (Phi, S, beta, ...) from the runs it
 scores (``metrics[case][variant]["params"]``), never from a case file.
@@ -45,7 +46,7 @@ __all__ = [
 ]
 
 _NAN = float("nan")
-_FIXED = "fixed with the claim, before any reading was run"
+_FIXED = "set with the claim, before the readings existed; unchanged since"
 _HF_SOURCE = "the project's chattering criterion (chattering_hf_fraction > 0.10 on some joint)"
 
 
@@ -348,7 +349,15 @@ def claim_eq27(printed: dict[str, Any]) -> Claim:
         "largest joint error in a 3 s case-1 run with the printed law (deg)",
         {"max_error_deg": mx, "theta_max_abs": printed.get("theta_max_abs", _NAN)},
         "confirmed if the largest error exceeds 5 deg (or the run diverges)",
-        [Part("max_error_deg", 5.0, 5.0, inclusive=False, source=_FIXED)],
+        [
+            Part(
+                "max_error_deg",
+                5.0,
+                5.0,
+                inclusive=False,
+                source="the printed-law run's 'partly' limit from the start, kept when it became an erratum",
+            )
+        ],
         "s sat(s/Phi) >= 0, so the first term pushes every consequent up whatever the error's sign; "
         "the sign-correct readings are the laws sign_fix, saturated and deadzone",
         kind="erratum",
