@@ -434,16 +434,16 @@ def test_reproduce_refuses_a_planted_case_folder_link(tmp_path):
     out.mkdir()
     (out / "case1").symlink_to(elsewhere)
     with pytest.raises(InputError, match=r"case1' is a symbolic link"):
-        _save_run(out, "case1", "mimo", None, {"a": 1}, quick=True)
+        _save_run(out, "case1", "mimo", None, {"a": 1}, npz=False)
     assert list(elsewhere.iterdir()) == []
     (out / "case1").unlink()
     victims = _plant_links(out / "case2" / "tune", ["metrics.json"], tmp_path)
-    _save_run(out, "case2", "tune", None, {"a": 1}, quick=True)
+    _save_run(out, "case2", "tune", None, {"a": 1}, npz=False)
     _untouched(out / "case2" / "tune", victims)
     (out / "case3").mkdir()
     (out / "case3" / "tune").symlink_to(elsewhere)  # a link deeper down, too
     with pytest.raises(InputError, match=r"tune' is a symbolic link"):
-        _save_run(out, "case3", "tune/saturated", None, {"a": 1}, quick=True)
+        _save_run(out, "case3", "tune/saturated", None, {"a": 1}, npz=False)
 
 
 def test_animate_replaces_a_planted_link_at_its_output(tmp_path, capsys):
@@ -466,5 +466,5 @@ def test_reproduce_makes_nested_case_folders(tmp_path):
     """A case of several levels ("readings/saturated") is made level by level too."""
     from mrafsc.experiments.reproduce import _save_run
 
-    _save_run(tmp_path, "readings/saturated", "case1", None, {"a": 1}, quick=True)
+    _save_run(tmp_path, "readings/saturated", "case1", None, {"a": 1}, npz=False)
     assert json.loads((tmp_path / "readings" / "saturated" / "case1" / "metrics.json").read_text()) == {"a": 1}

@@ -75,9 +75,11 @@ def test_a_crash_of_the_checker_process_is_an_outcome_not_the_end():
 
 def test_the_oracle_catches_what_it_should():
     """A traceback-like failure, a multi-line message and an invalid file accepted are failures."""
-    good = next(m for m in _fuzz.mutants(40, seed=2) if m.cls == "unknown_key")
+    _, kind, text = _fuzz.seeds()[0]
+    # an unknown-key mutant of the same kind of file as the first seed (which it then pretends to be)
+    good = next(m for m in _fuzz.mutants(40, seed=2) if m.cls == "unknown_key" and m.kind == kind)
     assert _fuzz.check(good).result == "refused"
-    accepted = _fuzz.Mutant(good.source, good.kind, "unknown_key", "x", _fuzz.seeds()[0][2], must_refuse=True)
+    accepted = _fuzz.Mutant(good.source, good.kind, "unknown_key", "x", text, must_refuse=True)
     assert _fuzz.check(accepted).result == "accepted_invalid"
     name, kind, scenario, data = _fuzz._file_seeds()[0]  # a model file accepted where it must be refused
     model = _fuzz.Mutant(name, kind, "xml_nan_inf", "x", scenario, True, (("model.urdf", data),))

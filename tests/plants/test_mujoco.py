@@ -194,13 +194,23 @@ def case1_runs(case1, drives, pin_fixed):
     return {"mjcf": _run(case1, mj), "urdf_fixed": _run(case1, pin_fixed), "urdf": _run(case1, case1.plant)}
 
 
+# Trajectory equality of two plant implementations needs a loop that does not amplify round-off:
+# case 1's controller as the paper prints its law (saturated, Phi = 0.3, the printed rates) with an
+# ideal sensor. The headline's sign_fix at Phi = 0.1 and 3.16x the rates carries differences of
+# 1e-15 rad in the accelerations to ~1e-8 rad over 12 s.
+IDEAL_SMOOTH = {
+    "sensor": {"enabled": False},
+    "controller": {"law": "saturated", "Phi": 0.3, "eta": [1000.0, 300.0, 300.0]},
+}
+
+
 def test_case1_rms_equals_pinocchio_with_the_same_inertia(case1_runs, case1, drives, pin_fixed):
     mj, pin_ = case1_runs["mjcf"], case1_runs["urdf_fixed"]
     assert mj.meta["engine"] == "python"
     np.testing.assert_allclose(mj.rms_error(), pin_.rms_error(), rtol=0.02)
     # the same motion, not only the same statistics: with an ideal sensor (the encoder's counts
     # turn differences of 1e-13 into count flips that the adaptive loop carries on to ~1e-3 rad)
-    ideal = load_scenario(CASE1, overrides={"sensor": {"enabled": False}})
+    ideal = load_scenario(CASE1, overrides=IDEAL_SMOOTH)
     arm = MJCFArm(PUMA560_MJCF, PUMA560_JOINTS, drives, ee_site="wrist_center")
     a = simulate(arm, ideal.controller, ideal.trajectory, ideal.simulation)
     b = simulate(pin_fixed, ideal.controller, ideal.trajectory, ideal.simulation)
@@ -611,7 +621,7 @@ def test_what_the_compiled_tree_does_not_hold_is_refused_with_the_reason(arm4, a
 def test_mujoco_and_kernel_trajectories_equal_over_12_s(drives):
     """Case 1 on the packaged PUMA MJCF, ideal sensor: the compiled loop on MuJoCo's tree and the
     Python loop stepping mj_forward (RK4, drives at every stage) stay within 1e-9 rad over 12 s."""
-    sc = load_scenario(CASE1, overrides={"sensor": {"enabled": False}})
+    sc = load_scenario(CASE1, overrides=IDEAL_SMOOTH)
     compiled_arm = MJCFArm(PUMA560_MJCF, PUMA560_JOINTS, drives, ee_site="wrist_center")
     mujoco_arm = MJCFArm(PUMA560_MJCF, PUMA560_JOINTS, drives, ee_site="wrist_center")
     mujoco_arm.kernel = None  # MuJoCo's own forward dynamics at every RK4 stage

@@ -217,7 +217,7 @@ def test_engines_agree_on_the_baselines(controller: dict) -> None:
 
 @pytest.mark.parametrize("engine", ["compiled", "python"])
 def test_an_interrupt_keeps_what_was_simulated(engine: str, monkeypatch) -> None:
-    """Ctrl-C (here a SIGALRM handler raising KeyboardInterrupt) during a long run: the run stops
+    """Ctrl-C (here SIGINT sent by a SIGALRM handler) during a long run: the run stops
     between two stretches of its loop and hands back the record so far, equal to the same rows of
     an uninterrupted run."""
     import signal
@@ -226,12 +226,12 @@ def test_an_interrupt_keeps_what_was_simulated(engine: str, monkeypatch) -> None
     from mrafsc.simulation import engines
 
     monkeypatch.setattr(engines, "CHUNK_STEPS", 200)
-    duration = 600.0 if engine == "compiled" else 60.0
+    duration = 1500.0 if engine == "compiled" else 60.0
     sc = _scenario("case1", duration, sensor={"noise_std": 1e-4})
     full = _scenario("case1", 2.0, sensor={"noise_std": 1e-4}).run(engine=engine)
 
     def interrupt(signum, frame):
-        raise KeyboardInterrupt
+        signal.raise_signal(signal.SIGINT)  # what Ctrl-C sends, to whatever handles it now
 
     old = signal.signal(signal.SIGALRM, interrupt)
     try:

@@ -24,6 +24,7 @@ import numpy as np
 from .._validation import FloatArray, as_vector, check_choice
 from ..controllers.base import Controller
 from ..errors import NoCompiledForm, SimulationInterrupted
+from ..interrupts import Deferred
 from ..plants.base import Plant
 from ..plants.checks import check_plant
 from ..plants.sensors import ideal_encoder
@@ -257,7 +258,9 @@ def _run_compiled(
     status, k = 0, 0
     interrupted = False
     start = time.perf_counter()
-    try:
+    # Ctrl-C and SIGTERM are recorded while a stretch runs and acted on between stretches: a
+    # signal raised inside the dispatcher's argument conversion would surface as a TypeError.
+    with Deferred() as stop:
         for k0 in range(0, N_all, CHUNK_STEPS):
             k1 = min(N_all, k0 + CHUNK_STEPS)
             # Encoder.measure draws rng.standard_normal(n) once per step; (k1 - k0, n) draws a
@@ -269,8 +272,9 @@ def _run_compiled(
             if status:
                 break
             done = k1
-    except KeyboardInterrupt:
-        interrupted = True
+            if stop.requested:
+                break
+        interrupted, stop.signum = stop.requested, None  # answered below with the record so far
     wall = time.perf_counter() - start
     if status == 1:
         raise command_diverged(S.u.copy(), k * config.dt)
