@@ -10,7 +10,19 @@ import numpy as np
 
 from ._validation import FloatArray
 
-__all__ = ["rms", "max_abs", "total_variation_rate", "high_frequency_fraction", "saturation_fraction"]
+__all__ = [
+    "rms",
+    "max_abs",
+    "total_variation_rate",
+    "high_frequency_fraction",
+    "oscillation",
+    "saturation_fraction",
+    "OSCILLATION_LIMIT",
+]
+
+#: A run oscillates when more than this share of its tracking error's power lies between the
+#: reference's harmonics and 20 Hz (see :func:`oscillation`).
+OSCILLATION_LIMIT = 0.5
 
 
 def rms(x: FloatArray, mask: np.ndarray) -> FloatArray:
@@ -45,6 +57,83 @@ def high_frequency_fraction(u: FloatArray, dt: float, mask: np.ndarray, cutoff_h
     total = spec.sum(axis=0)
     high = spec[freq > cutoff_hz].sum(axis=0)
     return np.divide(high, total, out=np.zeros_like(total), where=total > 0)
+
+
+def oscillation(
+    err: FloatArray,
+    ref: FloatArray,
+    dt: float,
+    mask: np.ndarray,
+    *,
+    cutoff_hz: float = 20.0,
+    harmonics: int = 3,
+    width_hz: float = 0.5,
+) -> tuple[FloatArray, FloatArray]:
+    """Share of the tracking error's power between the reference's harmonics and ``cutoff_hz``,
+    and the frequency where it concentrates, per joint.
+
+    A loop that tracks smoothly leaves an error at the reference's own frequencies and their
+    first harmonics (gravity, Coriolis and friction distort a sine); a slow oscillation of the
+    loop (the 2-6 Hz limit cycle a conditionally stable adaptive loop falls into when its gain
+    drops, or an underdamped closed-loop mode rung by sensor noise) puts its power elsewhere
+    below ``cutoff_hz``, where :func:`high_frequency_fraction` does not look.
+
+    Method: Hann-windowed periodograms of the masked error ``err`` and reference ``ref`` (means
+    removed). The reference's frequencies are the bins where some joint's reference holds at least
+    1 % of its largest bin; every bin within two bins (the Hann main lobe) of one of their first
+    ``harmonics`` multiples is left out, and so is everything below the lowest of them (drift).
+    The share is the power of the remaining bins up to ``cutoff_hz`` over the error's total
+    power; the frequency is the centre of the band of ``width_hz`` among them that holds the most.
+
+    Parameters
+    ----------
+    err, ref : ndarray, shape (N, n)
+        Tracking error q_des - q (rad) and the desired angles (rad), at the recorded instants.
+    dt : float
+        Spacing of the samples (s).
+    mask : ndarray of bool, shape (N,)
+        The samples after the transient.
+    cutoff_hz, harmonics, width_hz
+        Upper edge of the band (Hz), harmonics of the reference left out, width of the band whose
+        centre is reported (Hz).
+
+    Returns
+    -------
+    share : ndarray, shape (n,)
+        In [0, 1]; 0 if the error is zero.
+    freq : ndarray, shape (n,)
+        Hz; 0 where no bin is left.
+    """
+    e = err[mask]
+    r = ref[mask]
+    N, n = e.shape
+    win = np.hanning(N)[:, None] if N > 2 else np.ones((N, 1))
+    pe = np.abs(np.fft.rfft((e - e.mean(axis=0)) * win, axis=0)) ** 2
+    pr = np.abs(np.fft.rfft((r - r.mean(axis=0)) * win, axis=0)) ** 2
+    f = np.fft.rfftfreq(N, dt)
+    df = f[1] - f[0] if f.shape[0] > 1 else 1.0
+    peak = pr.max(axis=0)
+    ref_bins = np.any((pr >= 0.01 * peak[None, :]) & (peak[None, :] > 0) & (f[:, None] > 0), axis=1)
+    keep = (f > 0) & (f <= cutoff_hz)
+    f_ref = f[ref_bins]
+    if f_ref.size:
+        keep &= f > f_ref.min() + 2.0 * df
+        for k in range(1, int(harmonics) + 1):
+            keep &= np.min(np.abs(f[:, None] - k * f_ref[None, :]), axis=1) > 2.0 * df
+    total = pe.sum(axis=0)
+    share = np.zeros(n)
+    freq = np.zeros(n)
+    if not keep.any():
+        return share, freq
+    inside = np.where(keep[:, None], pe, 0.0)
+    share = np.divide(inside.sum(axis=0), total, out=np.zeros(n), where=total > 0)
+    half = max(1, int(round(0.5 * width_hz / df)))
+    kernel = np.ones(2 * half + 1)
+    for j in range(n):
+        band = np.where(keep, np.convolve(inside[:, j], kernel, mode="same"), 0.0)
+        if total[j] > 0:
+            freq[j] = f[int(np.argmax(band))]
+    return share, freq
 
 
 def saturation_fraction(u: FloatArray, limit: FloatArray, mask: np.ndarray) -> float:

@@ -35,6 +35,8 @@ METRIC_KEYS = (
     "ee_max_error_mm",
     "chattering_tv",
     "chattering_hf_fraction",
+    "oscillation_fraction",
+    "oscillation_hz",
     "saturation_fraction",
     "theta_max_abs",
     "final_theta_norm",
@@ -137,14 +139,17 @@ class SimulationResult:
         after the transient in ``feedforward`` mode, smaller in ``filter`` mode),
         ``ee_rms_error_mm``, ``ee_max_error_mm`` (per axis X, Y, Z), ``chattering_tv`` (V/s
         per joint), ``chattering_hf_fraction`` (command power above 20 Hz; NaN for a
-        decimated record, whose Nyquist frequency may be below it), ``saturation_fraction``,
+        decimated record, whose Nyquist frequency may be below it), ``oscillation_fraction`` and
+        ``oscillation_hz`` (per joint: the share of the tracking error's power in its strongest
+        narrow band below 20 Hz away from the reference's harmonics, and that band's frequency:
+        a slow oscillation, :func:`mrafsc.metrics.oscillation`), ``saturation_fraction``,
         ``theta_max_abs``, ``final_theta_norm``, ``joint_limit_violation``, ``n_faults``,
         ``wall_time_s``. With ``record_every > 1`` the total variation is the loop's full-rate
         accumulator (every control step; ``meta["chattering_tv_full_rate"]``) and the saturation
         fraction that of the decimated record.
 
         ``keys`` (optional) selects some of them, in that order, and computes only those (a
-        sweep needs ten of the fourteen); each value is the one the full dictionary holds.
+        sweep needs ten of the sixteen); each value is the one the full dictionary holds.
         """
         if keys is None:
             keys = METRIC_KEYS
@@ -158,6 +163,9 @@ class SimulationResult:
             ee_err = self.ee_error
         if "rms_error_deg" in keys or "max_error_deg" in keys:
             err = self.tracking_error
+        if "oscillation_fraction" in keys or "oscillation_hz" in keys:
+            step = self.dt * int(self.meta.get("record_every", 1))
+            osc = _m.oscillation(self.tracking_error, self.q_des, step, mk)
         out: dict[str, Any] = {}
         for k in keys:
             if k == "rms_error_deg":
@@ -184,6 +192,10 @@ class SimulationResult:
                     v = [float("nan")] * self.n_joints
                 else:
                     v = _m.high_frequency_fraction(self.volts, self.dt, mk).tolist()
+            elif k == "oscillation_fraction":
+                v = osc[0].tolist()
+            elif k == "oscillation_hz":
+                v = osc[1].tolist()
             elif k == "saturation_fraction":
                 v = _m.saturation_fraction(self.volts, self.voltage_limit, mk)
             elif k == "theta_max_abs":
