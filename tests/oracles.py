@@ -160,8 +160,19 @@ class OracleMRAFSC:
         rm = ReferenceModel(params.n_joints, dt, params.ref_a1, params.ref_a2, params.reference_mode)
         self.Ad, self.Bd, self.a1, self.ff = rm.Ad, rm.Bd, rm.a1, rm.mode == "feedforward"
         self.grid = RuleGrid(params.n_joints if params.form == "mimo" else 1, params.labels, params.sigma)
-        self.alpha = 0.0 if params.derivative_filter == 0.0 else float(np.exp(-dt / params.derivative_filter))
+        tf = np.asarray(params.derivative_filter, dtype=float)
+        self.alpha = np.where(tf > 0.0, np.exp(-dt / np.where(tf > 0.0, tf, 1.0)), 0.0)
         self.mu = params.mu if params.e_modification else np.zeros(params.n_joints)
+        # the velocity observer's current-estimator gains, triple pole at exp(-w_o T)
+        p = np.exp(-np.asarray(params.observer_bandwidth, dtype=float) * dt)
+        on = np.asarray(params.observer_bandwidth) > 0.0
+        self.obs_on = on
+        self.obs_L = np.where(
+            on[:, None],
+            np.column_stack([1.0 - p**3, 1.5 / dt * (1.0 - p) ** 2 * (1.0 + p), (1.0 - p) ** 3 / dt**2]),
+            0.0,
+        )
+        self.obs_b = np.asarray(params.observer_gain, dtype=float)
         self.theta_max = params.theta_max if params.projection else None
         self.reset()
 
@@ -178,6 +189,7 @@ class OracleMRAFSC:
         self.q_m_ = np.zeros(n) if q0 is None else np.array(q0, dtype=float)
         self.u_ = np.zeros(n)
         self.n_faults_ = 0
+        self.obs = np.zeros((n, 3))
 
     def _output(self, rq, rqd):
         return rq + self.z[:, 0] if self.ff else self.z[:, 0].copy()
@@ -210,8 +222,20 @@ class OracleMRAFSC:
                 self._advance(ref.q)
             return self.u_.copy()
         self.q_m_ = self._output(ref.q, ref.qd)
+        qd_m = ref.qd + self.z[:, 1] if self.ff else self.z[:, 1].copy()
         e = self.q_m_ - q
         raw = np.zeros_like(e) if self.e_prev is None else (e - self.e_prev) / (self.dt * self.gap)
+        if np.any(self.obs_on):
+            h = self.dt * self.gap
+            if self.e_prev is None:
+                self.obs = np.column_stack([q, np.zeros_like(q), np.zeros_like(q)])
+            else:  # predict with the held command, correct with the measured angle
+                a = self.obs[:, 2] + self.obs_b * self.u_
+                pred = np.column_stack([self.obs[:, 0] + h * self.obs[:, 1] + 0.5 * h * h * a, self.obs[:, 1] + h * a])
+                eps = q - pred[:, 0]
+                new = np.column_stack([pred, self.obs[:, 2]]) + self.obs_L * eps[:, None]
+                self.obs = np.where(self.obs_on[:, None], new, self.obs)
+                raw = np.where(self.obs_on, qd_m - self.obs[:, 1], raw)
         self.e_prev, self.gap = e, 1
         self.de = self.alpha * self.de + (1.0 - self.alpha) * raw
         s = self.de + p.beta * e

@@ -44,3 +44,30 @@ def test_rms_and_max_on_the_masked_samples():
     mask = np.array([True, True, False])
     assert m.rms(x, mask)[0] == pytest.approx(np.sqrt(12.5))
     assert m.max_abs(x, mask)[0] == 4.0
+
+
+def _osc_case(parts, f_ref=0.35, T=0.005, dur=10.0):
+    t = np.arange(0.0, dur, T)
+    ref = 0.3 * np.sin(2 * np.pi * f_ref * t)[:, None]
+    err = sum(a * np.sin(2 * np.pi * f * t + 0.3) for a, f in parts)[:, None]
+    return m.oscillation(err, ref, T, np.ones(t.size, bool))
+
+
+def test_oscillation_ignores_the_reference_and_its_harmonics():
+    # lag at the reference frequency and gravity/Coriolis-like harmonics 2 f and 3 f: no oscillation
+    share, _ = _osc_case([(1e-3, 0.35), (3e-4, 0.70), (2e-4, 1.05)])
+    assert share[0] < 1e-3
+
+
+def test_oscillation_share_of_a_limit_cycle_is_its_power_share():
+    # a 4.2 Hz oscillation of amplitude B beside a lag of amplitude A: share B^2 / (A^2 + B^2)
+    a, b = 1e-3, 2e-3
+    share, freq = _osc_case([(a, 0.35), (b, 4.2)])
+    assert share[0] == pytest.approx(b * b / (a * a + b * b), abs=0.01)
+    assert freq[0] == pytest.approx(4.2, abs=0.15)
+
+
+def test_oscillation_leaves_chattering_above_the_cutoff_to_the_hf_metric():
+    share, _ = _osc_case([(1e-3, 0.35), (1e-3, 45.0)])
+    assert share[0] < 1e-3
+    assert m.oscillation(np.zeros((400, 2)), np.ones((400, 2)), 0.005, np.ones(400, bool))[0].tolist() == [0.0, 0.0]

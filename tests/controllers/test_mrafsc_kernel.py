@@ -59,6 +59,20 @@ def test_other_sizes_filter_mode_and_q0(n: int) -> None:
     _run(params, n, q0=np.full(n, 0.1))
 
 
+@pytest.mark.parametrize("form", ["mimo", "siso"])
+def test_observer_and_per_joint_filters_equal_the_oracle(form: str) -> None:
+    # joint 1: the velocity observer; joint 2: the backward difference through its own filter;
+    # joint 3: the observer and a filter after it
+    params = MRAFSCParams(
+        form=form,
+        eta=400.0,
+        derivative_filter=[0.0, 0.02, 0.004],
+        observer_bandwidth=[60.0, 0.0, 150.0],
+        observer_gain=[20.0, 0.0, 5.0],
+    )
+    _run(params, 77 if form == "mimo" else 78)
+
+
 @pytest.mark.parametrize(
     ("labels", "sigma"),
     [((-1.0, 0.0, 1.0), 1.0), ((-1.0, 1.0), 0.1), ((-1.0, -0.3, 0.2, 1.0), 0.5), ((-1.0, -0.5, 0.0, 0.5, 1.0), 0.3)],

@@ -4,8 +4,9 @@ One control period of :class:`MRAFSC` (paper Fig. 1, Eqs. 7, 12, 21, 27, 32-33):
 
 1. Reference model (Eq. 12): q_m, qd_m from the desired trajectory (:mod:`mrafsc.reference`).
 2. Tracking error e = q_m - q from the *measured* (quantized) angle, and its rate by a
-   backward difference of the sampled error, optionally low-pass filtered (the paper's PC
-   had only encoder counts).
+   backward difference of the sampled error (the paper's PC had only encoder counts), or as
+   qd_m minus the velocity of an observer built for a quantized angle
+   (:mod:`mrafsc.controllers.observer`); either optionally low-pass filtered.
 3. Sliding variable / augmented error (Eq. 21 with c = [beta, 1]):
    :math:`s_j = \dot e_j + \beta_j e_j` (rad/s).
 4. Normalization: :math:`\bar s_j = s_j / S_j`; the fuzzy inputs are
@@ -54,11 +55,24 @@ from ..reference import (
     reference_output_into,
 )
 from .base import ReferenceSample
+from .observer import observer_gains, observer_update
 
 __all__ = ["MRAFSCParams", "MRAFSC", "FORMS", "KernelParams", "KernelState", "mrafsc_step"]
 
 FORMS = ("mimo", "siso")
-_PER_JOINT = ("beta", "scale", "eta", "mu", "Phi", "theta_max", "output_gain", "voltage_limit")
+_PER_JOINT = (
+    "beta",
+    "scale",
+    "eta",
+    "mu",
+    "Phi",
+    "theta_max",
+    "output_gain",
+    "voltage_limit",
+    "derivative_filter",
+    "observer_bandwidth",
+    "observer_gain",
+)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -108,8 +122,15 @@ class MRAFSCParams:
         Reference model D(l) = l^2 + a2 l + a1 (paper Eq. 34: 400 and 40).
     reference_mode : {'feedforward', 'filter'}
         See :mod:`mrafsc.reference`.
-    derivative_filter : float
-        Time constant (s) of a first-order filter on the differenced error; 0 = none.
+    derivative_filter : float or (n,)
+        Time constant (s) of a first-order filter on the error's rate; 0 = none.
+    observer_bandwidth : float or (n,)
+        Bandwidth (rad/s) of the velocity observer of :mod:`mrafsc.controllers.observer`; the
+        error's rate is then de = qd_m - (the observed velocity) instead of the backward
+        difference of the sampled error. 0 (default) = the backward difference.
+    observer_gain : float or (n,)
+        The observer's b: joint acceleration per command unit (rad/s^2 per V, or per N m for a
+        torque-driven plant), > 0 wherever ``observer_bandwidth`` > 0.
 
     Notes
     -----
@@ -137,7 +158,9 @@ class MRAFSCParams:
     ref_a1: Any = 400.0
     ref_a2: Any = 40.0
     reference_mode: str = "feedforward"
-    derivative_filter: float = 0.0
+    derivative_filter: Any = 0.0
+    observer_bandwidth: Any = 0.0
+    observer_gain: Any = 0.0
 
     def __post_init__(self) -> None:
         owner = "MRAFSCParams"
@@ -162,6 +185,12 @@ class MRAFSCParams:
                 as_vector(getattr(self, name), name, n, owner=owner, broadcast=True, low=0.0, low_inclusive=False),
             )
         check_choice(self.reference_mode, "reference_mode", REFERENCE_MODES, owner=owner)
+        if np.any((self.observer_bandwidth > 0.0) & ~(self.observer_gain > 0.0)):
+            raise ValueError(
+                f"The 'observer_gain' parameter of {owner} must be > 0 on every joint whose observer_bandwidth "
+                f"is > 0. Got observer_gain = {self.observer_gain.tolist()} with observer_bandwidth = "
+                f"{self.observer_bandwidth.tolist()} instead."
+            )
         if self.law == "deadzone" and np.any(self.Phi >= 1.0):
             # The laws see x = clip(s / S, -1, 1): a dead zone |x| < Phi >= 1 covers every input.
             j = int(np.argmax(self.Phi >= 1.0))
@@ -171,11 +200,6 @@ class MRAFSCParams:
                 f"Got {self.Phi.tolist()} instead."
             )
         object.__setattr__(self, "sigma", check_scalar(self.sigma, "sigma", owner=owner, low=0.0, low_inclusive=False))
-        object.__setattr__(
-            self,
-            "derivative_filter",
-            check_scalar(self.derivative_filter, "derivative_filter", owner=owner, low=0.0),
-        )
         labels = as_vector(self.labels, "labels", owner=owner)
         object.__setattr__(self, "labels", tuple(labels.tolist()))
         if self.form == "mimo" and len(self.labels) ** n > 200_000:
@@ -202,8 +226,12 @@ class KernelParams(NamedTuple):
     """Reference-model mode (else ``filter``)."""
     dt: float
     """Control period T (s)."""
-    alpha: float
-    """Pole of the derivative filter, exp(-T / tau) (0: no filter)."""
+    alpha: FloatArray
+    """(n,) poles of the derivative filters, exp(-T / tau_j) (0: no filter)."""
+    obs_gain: FloatArray
+    """(n,) the velocity observer's b (joint acceleration per command unit)."""
+    obs_l: FloatArray
+    """(n, 3) the observer's correction gains; a row of zeros: the backward difference on that joint."""
     beta: FloatArray
     scale: FloatArray
     eta: FloatArray
@@ -243,6 +271,10 @@ class KernelState(NamedTuple):
     u: FloatArray
     x: FloatArray
     """(n,) clipped normalized inputs."""
+    qd_m: FloatArray
+    """(n,) reference-model velocity of the last step (rad/s)."""
+    obs: FloatArray
+    """(n, 3) the velocity observer's state: angle (rad), velocity (rad/s), disturbance (rad/s^2)."""
     q0: FloatArray
     has_z: np.ndarray
     has_e_prev: np.ndarray
@@ -270,6 +302,8 @@ def new_state(n: int, m: int, n_labels: int) -> KernelState:
         q_m=z(n),
         u=z(n),
         x=z(n),
+        qd_m=z(n),
+        obs=z((n, 3)),
         q0=z(n),
         has_z=z(1, np.int64),
         has_e_prev=z(1, np.int64),
@@ -313,7 +347,7 @@ def mrafsc_step(P, S, q, rq, rqd):  # pragma: no cover - compiled
             reference_initial_into(P.feedforward, rq, rq, rqd, S.z)
         S.has_z[0] = 1
     if ref_ok:
-        reference_output_into(P.feedforward, S.z, rq, rqd, S.q_m, S.x)  # qd_m is not used: x is scratch
+        reference_output_into(P.feedforward, S.z, rq, rqd, S.q_m, S.qd_m)
     if not (finite and ref_ok):
         S.n_faults[0] += 1
         S.gap[0] += 1
@@ -322,16 +356,25 @@ def mrafsc_step(P, S, q, rq, rqd):  # pragma: no cover - compiled
             reference_advance(P.feedforward, P.Ad, P.Bd, P.a1, S.z, rq)
         return
     S.fault[0] = 0
-    # 2.-4. e = q_m - q, its backward difference (optionally filtered), s = de + beta e (Eq. 21),
+    # 2.-4. e = q_m - q, its rate (backward difference or observer, optionally filtered), s = de + beta e (Eq. 21),
     # and the normalized, clipped fuzzy inputs x = clip(s / S, -1, 1) (Sec. 2.1).
     gap = S.gap[0]
     first = S.has_e_prev[0] == 0
     for j in range(n):
         e = S.q_m[j] - q[j]
-        raw = 0.0 if first else (e - S.e_prev[j]) / (P.dt * gap)
+        if P.obs_l[j, 0] > 0.0:  # the observer's velocity (mrafsc.controllers.observer)
+            if first:
+                S.obs[j, 0] = q[j]
+                S.obs[j, 1] = 0.0
+                S.obs[j, 2] = 0.0
+            else:
+                observer_update(S.obs, j, q[j], S.u[j], P.obs_gain[j], P.obs_l, P.dt * gap)
+            raw = 0.0 if first else S.qd_m[j] - S.obs[j, 1]
+        else:
+            raw = 0.0 if first else (e - S.e_prev[j]) / (P.dt * gap)
         S.e_prev[j] = e
         S.e[j] = e
-        de = P.alpha * S.de[j] + (1.0 - P.alpha) * raw
+        de = P.alpha[j] * S.de[j] + (1.0 - P.alpha[j]) * raw
         S.de[j] = de
         s = de + P.beta[j] * e
         S.s[j] = s
@@ -438,7 +481,9 @@ class MRAFSC:
             projection=bool(p.projection),
             feedforward=rm.mode == "feedforward",
             dt=float(self.dt),
-            alpha=0.0 if p.derivative_filter == 0.0 else float(np.exp(-self.dt / p.derivative_filter)),
+            alpha=np.array([0.0 if tf == 0.0 else math.exp(-self.dt / tf) for tf in p.derivative_filter]),
+            obs_gain=f64(p.observer_gain),
+            obs_l=np.where(p.observer_bandwidth[:, None] > 0.0, observer_gains(p.observer_bandwidth, self.dt), 0.0),
             beta=f64(p.beta),
             scale=f64(p.scale),
             eta=f64(p.eta),
