@@ -113,10 +113,16 @@ def run_two_link(form: str, duration: float, controller: dict[str, Any]) -> Any:
     plant = TwoLinkArm(input="torque")
     sim = SimulationConfig(duration=duration, control_rate=200.0, substeps=5, seed=0, transient=min(2.0, duration / 3))
     traj = trajectory_from_config(_sine([2.0, 3.0], [-1.0, 1.0]), 2)
+    encoder = Encoder(plant.gear_ratio, counts_per_rev=4000)
     ctrl = mrafsc_from_table(
-        {"kind": "mrafsc", **controller, "form": form}, plant, sim.dt, trajectory=traj, duration=duration
+        {"kind": "mrafsc", **controller, "form": form},
+        plant,
+        sim.dt,
+        trajectory=traj,
+        duration=duration,
+        sensor=encoder,
     )
-    return simulate(plant, ctrl, traj, sim, encoder=Encoder(plant.gear_ratio, counts_per_rev=4000), meta=ctrl.info)
+    return simulate(plant, ctrl, traj, sim, encoder=encoder, meta=ctrl.info)
 
 
 def run_arm(name: str, form: str, duration: float, controller: dict[str, Any] | None = None) -> Any:

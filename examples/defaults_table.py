@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import re
 import sys
@@ -37,8 +36,12 @@ from typing import Any
 
 import numpy as np
 
+from mrafsc.metrics import OSCILLATION_LIMIT
+
 ERD = "example-robot-data:"
 AMPLITUDE = 0.3  # rad
+#: The Franka arms' "ready" pose: joints 1 and 3 (and 5 and 7) stay clear of alignment.
+READY = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]
 
 
 def _copy(name: str, text: str) -> str:
@@ -81,7 +84,9 @@ def _so100_urdf() -> str:
     return _copy("so100.urdf", text)
 
 
-def _urdf(path: str, joints: list[str], ee: str, locked: dict[str, float] | None = None, **extra: Any) -> dict[str, Any]:
+def _urdf(
+    path: str, joints: list[str], ee: str, locked: dict[str, float] | None = None, **extra: Any
+) -> dict[str, Any]:
     path = path if os.path.isabs(path) else ERD + path
     return {"model": "urdf", "path": path, "joints": joints, "ee_frame": ee, "locked_pose": locked or {}, **extra}
 
@@ -112,11 +117,15 @@ def arms() -> dict[str, tuple[dict[str, Any] | None, list[float], list[float]]]:
             [2.0, 1.5, 2.4],
             [0.0, 0.3, -1.8],
         ),
-        "panda_7": (_urdf(panda, pj, "panda_link8"), [2.0, 1.5, 1.8, 2.4, 1.2, 2.2, 1.6], [0.0, 0.3, 0.0, -1.8, 0.0, 1.9, 0.785]),
+        "panda_7": (_urdf(panda, pj, "panda_link8"), [2.0, 1.5, 1.8, 2.4, 1.2, 2.2, 1.6], READY),
         "z1_3": (_urdf(z1, zj[:3], "link06"), [2.0, 1.5, 2.4], [0.0, 1.2, -1.2]),
         "z1_6": (_urdf(z1, zj, "link06"), [2.0, 1.5, 2.4, 1.8, 2.2, 1.2], [0.0, 1.2, -1.2, 0.0, 0.0, 0.0]),
         "xarm_3": (_urdf(xarm, [xj[0], xj[1], xj[3]], "link_eef"), [2.0, 1.5, 2.4], [0.0, 0.3, 1.2]),
-        "xarm_7": (_urdf(xarm, xj, "link_eef"), [2.0, 1.5, 1.8, 2.4, 1.2, 2.2, 1.6], [0.0, 0.3, 0.0, 1.2, 0.0, 1.0, 0.0]),
+        "xarm_7": (
+            _urdf(xarm, xj, "link_eef"),
+            [2.0, 1.5, 1.8, 2.4, 1.2, 2.2, 1.6],
+            [0.0, 0.7, 0.0, 1.2, 0.0, 1.3, 0.0],
+        ),
         "so100_3": (_urdf(so, sj[:3], "jaw", input="torque"), [2.0, 1.5, 2.4], [0.0, 1.5, -1.5]),
         "so100_5": (_urdf(so, sj, "jaw", input="torque"), [2.0, 1.5, 2.4, 1.8, 1.2], [0.0, 1.5, -1.5, -0.6, 0.0]),
         "kinova_3": (
@@ -141,7 +150,7 @@ def arms() -> dict[str, tuple[dict[str, Any] | None, list[float], list[float]]]:
                 "timestep": 0.001,
             },
             [2.0, 1.5, 1.8, 2.4, 1.2, 2.2, 1.6],
-            [0.0, 0.0, 0.0, -1.6, 0.0, 1.6, 0.8],
+            READY,
         )
     return out
 
@@ -156,6 +165,7 @@ CONDITIONS: dict[str, tuple[dict[str, Any], float, float]] = {
     "50hz": ({"counts_per_rev": 2**14}, 50.0, 1.0),
     "1khz": ({"counts_per_rev": 2**14}, 1000.0, 1.0),
     "speed3": ({"counts_per_rev": 2**14}, 200.0, 3.0),
+    "speed3i": ({"enabled": False}, 200.0, 3.0),
 }
 
 #: condition -> (RMS limit (deg), whether HF < 10 % is required, whether no oscillation is required)
@@ -168,6 +178,7 @@ TARGETS: dict[str, tuple[float, bool, bool]] = {
     "50hz": (0.5, False, False),
     "1khz": (0.1, True, True),
     "speed3": (0.12, False, False),
+    "speed3i": (0.12, False, False),
 }
 
 
@@ -209,8 +220,8 @@ def run_two_link(data: dict[str, Any]) -> Any:
     plant = TwoLinkArm(input="torque")
     sim = simulation_from_config(data["simulation"])
     traj = trajectory_from_config(data["trajectory"], 2)
-    ctrl = mrafsc_from_table(data["controller"], plant, sim.dt, trajectory=traj, duration=sim.duration)
     enc = encoder_from_config(data["sensor"], plant)
+    ctrl = mrafsc_from_table(data["controller"], plant, sim.dt, trajectory=traj, duration=sim.duration, sensor=enc)
     return simulate(plant, ctrl, traj, sim, encoder=enc, meta=ctrl.info)
 
 
@@ -237,34 +248,13 @@ def run_row(arm: str, cond: str, form: str, duration: float, controller: dict[st
         "hf": m["chattering_hf_fraction"],
         "saturation": m["saturation_fraction"],
         "wall_s": time.perf_counter() - t0,
+        "osc": m["oscillation_fraction"],
+        "osc_hz": m["oscillation_hz"],
     }
-    for k in ("oscillation_fraction", "oscillation_rms_deg"):
-        if k in m:
-            row[k] = m[k]
-    if "oscillation_fraction" not in m:
-        row.update(_oscillation(res))
     d = res.meta.get("derived_gains", {})
     row["derived"] = d.get("derived", {})
     row["inputs"] = d.get("inputs", {})
     return row
-
-
-def _oscillation(res: Any) -> dict[str, Any]:
-    """Share of the error's power between 3x the highest reference frequency and 20 Hz (exploration)."""
-    mk = res.mask
-    e = res.tracking_error[mk]
-    e = e - e.mean(axis=0)
-    w = np.hanning(e.shape[0])[:, None]
-    spec = np.abs(np.fft.rfft(e * w, axis=0)) ** 2
-    f = np.fft.rfftfreq(e.shape[0], res.dt)
-    qd = res.q_des[mk] - res.q_des[mk].mean(axis=0)
-    sd = np.abs(np.fft.rfft(qd * w, axis=0)) ** 2
-    fref = float(np.max(f[np.argmax(sd, axis=0)]))
-    band = (f > 3.5 * fref) & (f <= 20.0)
-    tot = spec.sum(axis=0)
-    share = spec[band].sum(axis=0) / np.where(tot > 0, tot, 1.0)
-    peak = [float(f[band][np.argmax(spec[band][:, j])]) if band.any() else 0.0 for j in range(e.shape[1])]
-    return {"osc_share": share.tolist(), "osc_peak_hz": peak}
 
 
 def verdict(row: dict[str, Any]) -> str:
@@ -276,8 +266,7 @@ def verdict(row: dict[str, Any]) -> str:
         miss.append("rms")
     if need_hf and max(row["hf"]) >= 0.10:
         miss.append("hf")
-    osc = row.get("oscillation_fraction", row.get("osc_share"))
-    if need_osc and osc is not None and max(osc) >= 0.10:
+    if need_osc and max(row["osc"]) >= OSCILLATION_LIMIT:
         miss.append("osc")
     return "ok" if not miss else "MISS " + ",".join(miss)
 
@@ -301,7 +290,10 @@ def main(argv: list[str] | None = None) -> int:
             rows = list(ex.map(run_row, *zip(*jobs, strict=True)))
     else:
         rows = [run_row(*j) for j in jobs]
-    print(f"{'arm':9s} {'n':>2s} {'cond':8s} {'form':4s}  {'RMS max':>7s} {'HF max':>7s} {'osc max':>7s}  verdict")
+    print(
+        f"{'arm':9s} {'n':>2s} {'cond':8s} {'form':4s}  {'RMS max':>7s} {'HF max':>7s} {'osc max':>7s} "
+        f"{'Hz':>4s}  verdict"
+    )
     n_miss = 0
     for r in rows:
         v = verdict(r)
@@ -309,12 +301,12 @@ def main(argv: list[str] | None = None) -> int:
         if "diverged" in r:
             print(f"{r['arm']:9s} {'':2s} {r['cond']:8s} {r['form']:4s}  diverged: {r['diverged'][:60]}")
             continue
-        osc = r.get("oscillation_fraction", r.get("osc_share"))
+        osc = r["osc"]
+        jo = int(np.argmax(osc))
         print(
             f"{r['arm']:9s} {r['joints']:2d} {r['cond']:8s} {r['form']:4s}  {max(r['rms_deg']):7.3f} "
-            f"{100 * max(r['hf']):6.1f}% {100 * max(osc):6.1f}%  {v}   "
+            f"{100 * max(r['hf']):6.1f}% {100 * osc[jo]:6.1f}% {r['osc_hz'][jo]:4.1f}  {v:14s} "
             + " ".join(f"{x:.3f}" for x in r["rms_deg"])
-            + (f"  peak {r['osc_peak_hz']}" if "osc_peak_hz" in r and v != "ok" else "")
         )
     load = os.getloadavg()
     print(

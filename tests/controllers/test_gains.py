@@ -9,7 +9,16 @@ import numpy as np
 import pytest
 
 from mrafsc.config import scenario_from_dict
-from mrafsc.controllers.gains import DEFAULT_RHO, GainRule, derive_gains, rule_energy
+from mrafsc.controllers.gains import (
+    DEFAULT_RHO,
+    INERTIA_RHO,
+    LOOP_CONSTANTS,
+    GainRule,
+    derivative_noise,
+    derive_gains,
+    rule_energy,
+    sensor_noise,
+)
 from mrafsc.controllers.mrafsc import MRAFSCParams
 from mrafsc.plants.planar import TwoLinkArm
 from mrafsc.trajectories import Sinusoid
@@ -45,10 +54,10 @@ def _minv_closed_form(plant, traj, horizon=10.0, k=200):
 
 @pytest.mark.parametrize("input_", ["voltage", "torque"])
 @pytest.mark.parametrize("form", ["mimo", "siso"])
-def test_scale_follows_the_loop_gain_rule(form, input_):
+def test_inertia_design_follows_the_loop_gain_rule(form, input_):
     plant, traj = _two_link_case(input_)
     dt, rho = 0.005, 0.7
-    params, rep = derive_gains(plant, traj, dt, {"form": form}, rule=GainRule(rho=rho))
+    params, rep = derive_gains(plant, traj, dt, {"form": form}, rule=GainRule(design="inertia", rho=rho))
     # K theta_max k_t = (V_max / theta_max) theta_max (tau_max / V_max) = tau_max, in both input modes
     want = dt * plant.torque_limit * _minv_closed_form(plant, traj) / rho
     np.testing.assert_allclose(params.scale, want, rtol=1e-10)
@@ -58,13 +67,111 @@ def test_scale_follows_the_loop_gain_rule(form, input_):
     assert params.mu[0] == pytest.approx(0.02 * c / C1**3, rel=1e-12)
     assert sorted(rep["derived"]) == ["eta", "mu", "output_gain", "scale"]
     json.dumps(rep)  # JSON-able
+    assert GainRule(design="inertia").rho == INERTIA_RHO and GainRule().rho == DEFAULT_RHO
+
+
+def _modes_closed_form(plant, traj, horizon=10.0, k=200):
+    """max and mean (M^-1)_jj and the eigenvalue range of D^-1/2 M^-1 D^-1/2 (D = diag of the max),
+    from the 2x2 inverse adj(M) / det(M) and the eigenvalues of a symmetric 2x2 matrix."""
+    q = traj.sample_many(np.linspace(0.0, horizon, k))[0]
+    inv = []
+    for qk in q:
+        M = plant.mass_matrix(qk)
+        det = M[0, 0] * M[1, 1] - M[0, 1] ** 2
+        inv.append((M[1, 1] / det, M[0, 0] / det, -M[0, 1] / det))
+    inv = np.array(inv)
+    dmax = inv[:, :2].max(axis=0)
+    a, c, b = inv[:, 0] / dmax[0], inv[:, 1] / dmax[1], inv[:, 2] / np.sqrt(dmax[0] * dmax[1])
+    r = np.sqrt(((a - c) / 2) ** 2 + b**2)
+    return dmax, inv[:, :2].mean(axis=0), float(((a + c) / 2 + r).max()), float(((a + c) / 2 - r).min())
+
+
+@pytest.mark.parametrize("form", ["mimo", "siso"])
+@pytest.mark.parametrize("rate", [50.0, 200.0, 1000.0])
+def test_loop_design_with_the_true_angles(form, rate):
+    # no sensor noise: the crossover is the stability bound rho g' / (lambda_hi T), the zeros follow
+    # the slowest mode, the velocity is the backward difference
+    plant, traj = _two_link_case("torque")
+    dt = 1.0 / rate
+    params, rep = derive_gains(plant, traj, dt, {"form": form})
+    dmax, _, lam_hi, lam_lo = _modes_closed_form(plant, traj)
+    k = LOOP_CONSTANTS
+    w = DEFAULT_RHO * 0.85 / (lam_hi * dt)
+    np.testing.assert_allclose(rep["inputs"]["crossover"], [w, w], rtol=1e-10)
+    assert rep["inputs"]["lambda_hi"] == pytest.approx(lam_hi, rel=1e-10)
+    assert rep["inputs"]["lambda_lo"] == pytest.approx(lam_lo, rel=1e-10)
+    # S = g' A / w with A = K theta_max k_t max (M^-1)_jj = tau_max max (M^-1)_jj
+    np.testing.assert_allclose(params.scale, 0.85 * plant.torque_limit * dmax / w, rtol=1e-10)
+    w_lo = w * lam_lo / k.lam_ref
+    np.testing.assert_allclose(params.beta, min(k.beta_max, k.beta_ratio * w_lo), rtol=1e-10)
+    c = C1**2 if form == "mimo" else C1
+    eta = min(k.zero_ratio * w_lo * 0.3 * 2.0 * 0.85 / c, 300.0 * C1**3 / c)
+    np.testing.assert_allclose(params.eta, eta, rtol=1e-10)
+    assert params.mu[0] == pytest.approx(0.02 * c / C1**3 * k.mu_factor, rel=1e-12)
+    assert not np.any(params.derivative_filter) and not np.any(params.observer_bandwidth)
+    assert rep["inputs"]["velocity_estimate"] == ["difference", "difference"]
+    json.dumps(rep)
+
+
+def test_noise_of_the_differenced_angle_against_its_closed_form():
+    # white angle noise through (1 - z^-1) / T: power 4 sin^2(theta / 2) / T^2 = (2 - 2 cos theta) / T^2,
+    # whose integral from theta_0 to pi over pi is (2 (pi - theta_0) + 2 sin theta_0) / (pi T^2)
+    T, sigma = 0.005, 1e-4
+    th0 = 2 * math.pi * 20.0 * T
+    want = sigma * math.sqrt((2 * (math.pi - th0) + 2 * math.sin(th0)) / (math.pi * T * T))
+    assert derivative_noise(np.array([sigma]), T, 0.0)[0] == pytest.approx(want, rel=1e-4)
+    # a filter only lowers it
+    assert derivative_noise(np.array([sigma]), T, 0.01)[0] < 0.5 * want
+
+
+def test_sensor_noise_is_the_quantization_and_the_white_noise():
+    from mrafsc.plants import Encoder
+
+    enc = Encoder([1.0, 50.0], counts_per_rev=4000, noise_std=[0.0, 1e-4], delay_samples=2)
+    sq, d = sensor_noise(enc, 2)
+    res = 2 * math.pi / 4000 / np.array([1.0, 50.0])
+    np.testing.assert_allclose(sq, np.sqrt(res**2 / 12 + np.array([0.0, 1e-8])), rtol=1e-12)
+    assert d == 2
+    assert sensor_noise(None, 2)[0].tolist() == [0.0, 0.0]
+
+
+def test_a_coarse_sensor_lowers_the_crossover_to_its_noise_bound_and_gets_an_observer():
+    from mrafsc.controllers.gains import observer_noise
+    from mrafsc.plants import Encoder
+
+    plant, traj = _two_link_case("torque")
+    dt = 0.005
+    enc = Encoder([1.0, 1.0], counts_per_rev=4000)
+    params, rep = derive_gains(plant, traj, dt, {"form": "siso"}, sensor=enc)
+    inp = rep["inputs"]
+    w = np.asarray(inp["crossover"])
+    assert np.all(w < inp["crossover_stability"])
+    assert inp["velocity_estimate"] == ["observer", "observer"]
+    np.testing.assert_allclose(params.observer_bandwidth, LOOP_CONSTANTS.observer_ratio * w, rtol=1e-12)
+    _, mean_minv, _, _ = _modes_closed_form(plant, traj)
+    np.testing.assert_allclose(params.observer_gain, mean_minv, rtol=1e-10)  # k_t = 1 (torque input)
+    # at the bound, the noise the estimate passes above 20 Hz, times the loop gain K theta_max g' / S,
+    # is `noise` times the command the motion needs
+    sq, _ = sensor_noise(enc, 2)
+    for j in range(2):
+        hf = observer_noise(sq[j : j + 1], dt, params.observer_bandwidth[j])[0]
+        got = params.output_gain[j] * params.theta_max[j] * 0.85 * hf / params.scale[j]
+        assert got == pytest.approx(GainRule().noise * inp["command_rms"][j], rel=1e-6)
+    # the same sensor at a finer resolution leaves more of the stability bound
+    _, fine = derive_gains(plant, traj, dt, {"form": "siso"}, sensor=Encoder([1.0, 1.0], counts_per_rev=2**16))
+    assert np.all(np.asarray(fine["inputs"]["crossover"]) > w)
 
 
 def test_three_joint_mimo_reproduces_the_reference_tuning():
     from mrafsc.plants import Puma560
     from mrafsc.trajectories import Sinusoid as S
 
-    params, _ = derive_gains(Puma560(), S(amplitude=[0.3] * 3, omega=[2.0] * 3, offset=[0, 0.5, -0.5]), 0.005)
+    params, _ = derive_gains(
+        Puma560(),
+        S(amplitude=[0.3] * 3, omega=[2.0] * 3, offset=[0, 0.5, -0.5]),
+        0.005,
+        rule=GainRule(design="inertia"),
+    )
     np.testing.assert_allclose(params.eta, 300.0)
     np.testing.assert_allclose(params.mu, 0.02)
     np.testing.assert_allclose(params.output_gain, 5.0)  # the PUMA 560's hand-set value
@@ -80,7 +187,7 @@ def test_given_values_are_kept_and_derive_false_keeps_fixed_defaults():
     ref = MRAFSCParams(n_joints=2)
     np.testing.assert_allclose(off.scale, ref.scale)
     np.testing.assert_allclose(off.eta, ref.eta)
-    assert rep_off == {"enabled": False, "rho": DEFAULT_RHO, "given": [], "derived": {}}
+    assert rep_off == {"enabled": False, "design": "loop", "rho": DEFAULT_RHO, "given": [], "derived": {}}
 
 
 def test_bad_rule_names_the_parameter():
@@ -107,13 +214,18 @@ def _scenario(controller):
 def test_scenario_hook_reports_derived_gains_and_can_be_switched_off():
     sc = scenario_from_dict(_scenario({}))
     rep = sc.controller.info["derived_gains"]
-    assert rep["enabled"] and sorted(rep["derived"]) == ["eta", "mu", "output_gain", "scale"]
+    assert rep["enabled"] and rep["design"] == "loop"
+    assert {"eta", "mu", "output_gain", "scale", "beta", "derivative_filter"} <= set(rep["derived"])
     np.testing.assert_allclose(sc.controller.params.scale, rep["derived"]["scale"])
+    # the scenario's encoder (4000 counts on the joint: the URDF has no gears) reaches the rule
+    assert rep["inputs"]["sensor_noise_rad"][0] == pytest.approx(2 * math.pi / 4000 / math.sqrt(12), rel=1e-12)
     off = scenario_from_dict(_scenario({"derive": False}))
     np.testing.assert_allclose(off.controller.params.scale, 0.3)
     assert off.controller.info["derived_gains"]["derived"] == {}
-    rho2 = scenario_from_dict(_scenario({"rho": 2 * DEFAULT_RHO}))
-    np.testing.assert_allclose(rho2.controller.params.scale * 2, sc.controller.params.scale, rtol=1e-12)
+    old = scenario_from_dict(_scenario({"design": "inertia"}))
+    assert sorted(old.controller.info["derived_gains"]["derived"]) == ["eta", "mu", "output_gain", "scale"]
+    rho2 = scenario_from_dict(_scenario({"design": "inertia", "rho": 2 * INERTIA_RHO}))
+    np.testing.assert_allclose(rho2.controller.params.scale * 2, old.controller.params.scale, rtol=1e-12)
     with pytest.raises(ValueError, match=r"\[controller\].*'rho' parameter"):
         scenario_from_dict(_scenario({"rho": 0.0}))
     with pytest.raises(ValueError, match="Unknown key 'rh0' in \\[controller\\]; did you mean 'rho'"):

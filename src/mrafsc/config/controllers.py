@@ -10,6 +10,7 @@ plus a few keys of the configuration's own (``gravity_compensation``, ``model_pa
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -55,20 +56,20 @@ class ControllerSetup:
 
 
 def _mrafsc_table(siso: bool = False) -> Table:
-    from ..controllers.gains import GainRule
+    from ..controllers.gains import DERIVED_KEYS, GainRule
     from ..controllers.mrafsc import MRAFSCParams
 
-    derived = Described("derived from the plant (derive = true), else the MRAFSCParams default")
+    derived = Described("derived from the loop (derive = true), else the MRAFSCParams default")
     keys = keys_of(
         MRAFSCParams,
         exclude=("n_joints",),
         defaults={
             "voltage_limit": _VLIM,
             **({"form": "siso"} if siso else {}),
-            **{k: derived for k in ("scale", "eta", "mu", "output_gain")},
+            **{k: derived for k in DERIVED_KEYS},
         },
     )
-    rule = keys_of(GainRule)
+    rule = keys_of(GainRule, defaults={"rho": Described("1.5 with design = 'loop', 0.8 with design = 'inertia'")})
     setup = keys_of(ControllerSetup, types={"theta0": Str()}, defaults={"theta0": Described("none (theta = 0)")})
     return Table(
         "controller",
@@ -78,7 +79,8 @@ def _mrafsc_table(siso: bool = False) -> Table:
             "The SISO-based controller of the paper's case 3 (MRAFSC with form = 'siso')."
             if siso
             else "The paper's MIMO (or SISO-based) MRAFSC (mrafsc.controllers.MRAFSC); the gains not "
-            "given are derived from the plant (mrafsc.controllers.gains.derive_gains) unless derive = false."
+            "given are derived from the plant, the sensor and the rate (mrafsc.controllers.gains.derive_gains) "
+            "unless derive = false."
         ),
     )
 
@@ -93,6 +95,7 @@ def _build_mrafsc(
     duration: float | None = None,
     base_dir: Path | None = None,
     check: Callable[[Any], None] | None = None,
+    sensor: Any = None,
 ) -> Any:
     from ..controllers.gains import GainRule, derive_gains
     from ..controllers.mrafsc import MRAFSC
@@ -103,12 +106,15 @@ def _build_mrafsc(
         kw["form"] = "siso"
     if "labels" in kw:
         kw["labels"] = tuple(kw["labels"])
-    rule = keyed("controller", GainRule, **{k: kw.pop(k) for k in ("derive", "rho") if k in kw})
+    rule_keys = tuple(f.name for f in dataclasses.fields(GainRule))
+    rule = keyed("controller", GainRule, **{k: kw.pop(k) for k in rule_keys if k in kw})
     theta0_path = kw.pop("theta0", None)
     # the controller's command range defaults to the plant's drive range
     kw.setdefault("voltage_limit", np.asarray(plant.voltage_limit, dtype=float).tolist())
     horizon = 10.0 if duration is None else max(float(duration), dt)
-    params, report = keyed("controller", derive_gains, plant, trajectory, dt, kw, rule=rule, horizon=horizon)
+    params, report = keyed(
+        "controller", derive_gains, plant, trajectory, dt, kw, rule=rule, horizon=horizon, sensor=sensor
+    )
     if check is not None:
         check(params)
     info: dict[str, Any] = {"derived_gains": report}
@@ -134,6 +140,7 @@ def mrafsc_from_table(
     trajectory: Any = None,
     duration: float | None = None,
     base_dir: Path | None = None,
+    sensor: Any = None,
 ) -> Any:
     """The MRAFSC of a ``[controller]`` table (``kind`` "mrafsc" or "siso"), its gains derived where
     not given (:func:`~mrafsc.controllers.gains.derive_gains`; the report is
@@ -152,12 +159,15 @@ def mrafsc_from_table(
         Sampled horizon of the trajectory (s), default 10 s.
     base_dir : Path, optional
         Folder that a relative ``theta0`` path is taken against.
+    sensor : Encoder, optional
+        The joint-angle sensor the controller reads (its resolution, noise and delay enter the
+        derived gains); None: the true angles.
     """
     kind, kw = read_controller(table, plant)
     if kind not in ("mrafsc", "siso"):
         raise ValueError(f"[controller] kind = {kind!r} is not an MRAFSC ('mrafsc' or 'siso').")
     return _build_mrafsc(
-        kw, plant, dt, siso=kind == "siso", trajectory=trajectory, duration=duration, base_dir=base_dir
+        kw, plant, dt, siso=kind == "siso", trajectory=trajectory, duration=duration, base_dir=base_dir, sensor=sensor
     )
 
 
@@ -371,17 +381,27 @@ def controller_from_config(
     trajectory: Any = None,
     duration: float | None = None,
     base_dir: Path | None = None,
+    sensor: Any = None,
 ) -> Any:
     """Build the controller of a ``[controller]`` table for ``plant`` at control period ``dt`` (s).
 
     ``check(params)`` is called with the MRAFSC's parameters before its rule base is built
     (the scenario's cost limits); ``trajectory``, ``duration`` (s) and ``base_dir`` serve the
-    MRAFSC's derived gains and warm start.
+    MRAFSC's derived gains and warm start, ``sensor`` (the scenario's encoder, None for the true
+    angles) its derived gains.
     """
     kind, kw = read_controller(t, plant)
     if kind in ("mrafsc", "siso"):
         return _build_mrafsc(
-            kw, plant, dt, siso=kind == "siso", trajectory=trajectory, duration=duration, base_dir=base_dir, check=check
+            kw,
+            plant,
+            dt,
+            siso=kind == "siso",
+            trajectory=trajectory,
+            duration=duration,
+            base_dir=base_dir,
+            check=check,
+            sensor=sensor,
         )
     return CONTROLLER_KINDS[kind].build(kw, plant, dt)
 

@@ -184,6 +184,8 @@ def scenario_from_dict(data: Mapping[str, Any], *, name: str = "scenario", base_
     n = int(plant.n_joints)
     check_run_size(sim, n)
     trajectory = trajectory_from_config(tables["trajectory"], n)
+    encoder = encoder_from_config(tables["sensor"], plant)
+    check_delay(sim, encoder)
     controller = controller_from_config(
         tables["controller"],
         plant,
@@ -192,9 +194,8 @@ def scenario_from_dict(data: Mapping[str, Any], *, name: str = "scenario", base_
         trajectory=trajectory,
         duration=sim.duration,
         base_dir=base_dir,
+        sensor=encoder,
     )
-    encoder = encoder_from_config(tables["sensor"], plant)
-    check_delay(sim, encoder)
     faults = faults_from_config(tables["faults"], n, plant=plant) if tables["faults"] else ()
     if "variants" in data:
         _check_variants(data, name, base_dir)

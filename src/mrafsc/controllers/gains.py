@@ -1,30 +1,68 @@
-r"""Gains of the MRAFSC derived from the plant: the loop-gain rule and the rule-count rescaling.
+r"""Gains of the MRAFSC derived from the whole loop: the arm, the drive, the sensor, the rate.
 
 The MRAFSC needs no model of the arm, but its gains are stated in normalized units (the fuzzy
-inputs are :math:`x_j = \mathrm{clip}(s_j / S_j, -1, 1)`), and the normalization S that makes
-them carry over from one arm to another depends on the arm. :func:`derive_gains` computes, for
-every gain the user did not set:
+inputs are :math:`x_j = \mathrm{clip}(s_j / S_j, -1, 1)`), and the numbers that make them carry
+over from one arm to another depend on the arm, on the sensor the controller reads, on the
+control period and on the motion. :func:`derive_gains` computes every gain the user did not
+set, by one of two designs (``[controller] design``):
 
-``output_gain`` K_j (command units per unit of fuzzy output)
-    :math:`K_j = V_{max,j} / \theta_{max,j}`: a rule base pinned at :math:`\pm\theta_{max}`
-    commands the full drive range, no more. V_max is the controller's command limit (volts for a
-    voltage drive, N m for a torque-driven plant, whose output gain is then in N m per unit).
-    For the PUMA 560 (10 V, theta_max = 2) this is the hand-set 5 V.
+``design = "loop"`` (default), the loop design
+    Per joint j, from the drive gain and M(q) sampled along the desired motion, the sensor's
+    resolution, noise and delay, and the period T. The assumptions and the calibration are in
+    ``docs/own-arm.md`` ("How the defaults are derived"); every input and derived value is in
+    the report (``derived_gains`` of ``metrics.json``):
 
-``scale`` S_j (rad/s), the loop-gain rule
-    .. math::
+    1. ``output_gain`` :math:`K_j = V_{max,j} / \theta_{max,j}` (a rule base pinned at
+       :math:`\pm\theta_{max}` commands the full drive range), and the largest joint
+       acceleration a saturated rule base commands, :math:`A_j = K_j \theta_{max,j} k_{t,j}
+       \max_q (M^{-1})_{jj}` (k_t = torque per command unit).
+    2. The loop's crossover :math:`\omega_j` (rad/s; the fuzzy interpolant's slope g' = 0.85 at
+       the centre times :math:`A_j / S_j`), the largest that meets both bounds:
 
-        S_j = \frac{T \, K_j \, \theta_{max,j} \, k_{t,j} \, \max_{q \in \text{trajectory}} (M(q)^{-1})_{jj}}{\rho}
+       * *stability*: the fastest mode of the coupled arm moves the normalized sliding
+         variable by at most :math:`\rho` per period, :math:`\lambda_{hi}\,\omega_j\,T\,(1 + d)
+         \le \rho\,g'`, with :math:`\lambda_{hi}` the largest eigenvalue over the motion of
+         :math:`D^{-1/2} M(q)^{-1} D^{-1/2}`, :math:`D = \mathrm{diag}(\max_q (M^{-1})_{jj})`,
+         and d the sensor's delay in samples;
+       * *sensor noise*: the part of the sensor's noise that the velocity estimate passes above
+         20 Hz, times the loop gain, is at most :math:`\nu` times the command the motion needs
+         (the RMS of the AC part of the inverse-dynamics torque along the motion, over k_t).
+         The noise is :math:`\sigma_q^2 = \Delta^2/12 + \sigma_n^2` (quantization step
+         :math:`\Delta`, white noise :math:`\sigma_n`), propagated through the estimate's
+         exact discrete-time response (:func:`derivative_noise`, :func:`observer_noise`). In
+         the MIMO form every input reaches every output, so the quietest output bounds the
+         noise allowed on all inputs (within :attr:`LoopConstants.cross`).
+    3. The velocity estimate, designed for the sensor: the backward difference when the loop
+       is not noise-bound (the ideal sensor), else the better of the difference through a
+       first-order filter at :attr:`~LoopConstants.filter_ratio` times the crossover and the
+       velocity observer of :mod:`mrafsc.controllers.observer` at
+       :attr:`~LoopConstants.observer_ratio` times the crossover (its b from k_t and the mean
+       of (M^-1)_jj along the motion).
+    4. ``scale`` :math:`S_j = g' A_j / \omega_j`.
+    5. ``beta`` and ``eta``: the two zeros of the loop (the sliding surface's beta and the
+       adaptive law's integral action, :math:`z = \eta c / (\Phi \theta_{max} g')`) at
+       :attr:`~LoopConstants.beta_ratio` and :attr:`~LoopConstants.zero_ratio` times the
+       slowest mode's crossover :math:`\omega_j \lambda_{lo} / \lambda_{ref}`
+       (:math:`\lambda_{lo}`: the smallest eigenvalue above), beta at most
+       :attr:`~LoopConstants.beta_max`, eta at most the rule-count-rescaled reference below.
+       A slow loop (a low rate, a coarse sensor, a coupled arm) gets slow zeros, which keeps it
+       out of the slow limit cycle a conditionally stable loop falls into when its zeros sit
+       above its crossover.
+    6. ``mu``: the rule-count rescaling below times :attr:`~LoopConstants.mu_factor` (the
+       e-modification caps the slope the rule base learns, i.e. the loop's damping, at a level
+       proportional to |x| / mu; the smaller mu lets it reach the designed gain).
 
-    with T the control period, :math:`k_{t,j}` the plant's torque per command unit
-    (``torque_limit / voltage_limit``: N m/V for voltage drives, 1 for torque input), M the
-    joint-space mass matrix (armature included) sampled along the desired motion. The numerator
-    is the change of joint j's velocity in one control period when the command swings over the
-    full range :math:`K\theta_{max}`; dividing by S turns it into the change of the normalized
-    sliding variable x_j = s_j / S_j per period: rho is the loop gain per sample of the saturated
-    rule base.
+    The loop design runs when ``scale`` is not given; with ``scale`` given, the other gains
+    follow the ``inertia`` design (so the shipped PUMA 560 and UR5 cases keep their numbers).
 
-``eta`` and ``mu``, the rule-count rescaling
+``design = "inertia"``, the earlier rule (the current behaviour before the loop design)
+    ``output_gain`` as above; ``scale`` by the loop-gain rule
+    :math:`S_j = T K_j \theta_{max,j} k_{t,j} \max_q (M^{-1})_{jj} / \rho` with rho = 0.8 per
+    joint (the sensor, the coupling and the motion's command are not read); ``eta`` and ``mu``
+    by the rule-count rescaling; beta, the filter and the observer at their MRAFSCParams
+    defaults (10, none, none).
+
+The rule-count rescaling (both designs)
     In the MIMO form each of the L**n rules fires less: at the centre of the grid the sum of the
     squared basis values is :math:`c = c_1^n` (:math:`c_1 = \sum_l \mu_l(0)^2`, 0.4217 for the
     paper's labels and sigma = 1); in the SISO-based form :math:`c = c_1` whatever n. The rate
@@ -32,35 +70,26 @@ every gain the user did not set:
     :math:`\mathrm{sat}(x/\Phi)`, and the bound the e-modification puts on it,
     :math:`\propto c / \mu`, both scale with c. They are held at the values of the reference
     tuning (eta = 300 1/s, mu = 0.02 for the 3-joint MIMO PUMA 560, ``docs/adaptive-law.md``):
+    :math:`\eta = \eta_{ref} c_{ref} / c`, :math:`\mu = \mu_{ref} c / c_{ref}`,
+    :math:`c_{ref} = c_1^3`.
 
-    .. math::
-
-        \eta = \eta_{ref} \, c_{ref} / c, \qquad \mu = \mu_{ref} \, c / c_{ref},
-        \qquad c_{ref} = c_1^3.
-
-Stability margin
-----------------
-A saturated rule base moves the normalized sliding variable of joint j by up to rho per
-control period (times the slope g' of the fuzzy interpolant, 0.85 at the centre for the paper's
-labels and sigma = 1). The sampled loop has one period of delay (zero-order hold, backward
-difference of the sampled error); a proportional loop with one period of delay,
-:math:`x_{k+1} = x_k - a\, x_{k-1}`, is stable only for :math:`a < 1`: rho is bounded at order
-one, whatever the arm, which is why the rule is stated in rho. Above the bound the loop
-oscillates at the sampling rate: the command chatters (almost all its power above 20 Hz).
-Measured with :func:`mrafsc.tune.chattering_margin` (12 s sines, 4000-count encoders,
-``examples/any_arm.py``): the share above 20 Hz jumps from under 3 % to over 98 % between
-rho = 1.7 and 2.5 on the UR5 (3 joints), the Panda and the Z1, MIMO and SISO-based. The
-default :data:`DEFAULT_RHO` = 0.8 keeps a factor of at least 2.1 below that onset, which
-covers an arm 30 % lighter than its model ((M^-1)_jj up to 1.43 times the nominal), and tracks
-those arms at 0.01-0.07 deg RMS; the tracking error falls roughly as 1/rho, so ``mrafsc tune``
-searches rho and reports the margin it leaves.
+Stability margin (the ``inertia`` design's rho)
+    A saturated rule base moves the normalized sliding variable of joint j by up to rho per
+    control period (times g'). The sampled loop has one period of delay; a proportional loop
+    with one period of delay, :math:`x_{k+1} = x_k - a\, x_{k-1}`, is stable only for
+    :math:`a < 1`: rho is bounded at order one. Measured with :func:`mrafsc.tune.chattering_margin`
+    (12 s sines, 4000-count motor encoders, ``examples/any_arm.py``): the share above 20 Hz
+    jumps from under 3 % to over 98 % between rho = 1.7 and 2.5 on the UR5 (3 joints), the Panda
+    and the Z1, MIMO and SISO-based, with rho per joint; the fastest mode of those arms has
+    :math:`\lambda_{hi}` = 1.6 to 1.9 times that, so the loop design's 1.5 on the fastest mode
+    sits where the ``inertia`` design's 0.8 did.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, fields
+from dataclasses import asdict, dataclass, fields
 from typing import Any
 
 import numpy as np
@@ -71,47 +100,132 @@ from .mrafsc import FORMS, MRAFSCParams
 
 __all__ = [
     "DEFAULT_RHO",
+    "INERTIA_RHO",
+    "DEFAULT_NOISE",
+    "DESIGNS",
     "REFERENCE_TUNING",
+    "LoopConstants",
+    "LOOP_CONSTANTS",
     "GainRule",
     "DERIVED_KEYS",
     "rule_energy",
     "max_inverse_inertia",
+    "inertia_along",
+    "sensor_noise",
+    "derivative_noise",
+    "observer_noise",
     "command_gain",
     "derive_gains",
 ]
 
-#: Loop gain per control period of the saturated rule base (see the module's Notes on the margin).
-DEFAULT_RHO = 0.8
+#: Loop gain per control period of the saturated rule base on the fastest mode (``design = "loop"``).
+DEFAULT_RHO = 1.5
+
+#: The ``inertia`` design's rho (per joint, the coupling not read).
+INERTIA_RHO = 0.8
+
+#: Allowed ratio of the sensor noise above 20 Hz in the command to the command the motion needs.
+DEFAULT_NOISE = 0.16
+
+#: The gain designs of :func:`derive_gains`.
+DESIGNS = ("loop", "inertia")
 
 #: The tuning the rule-count rescaling starts from: the 3-joint MIMO controller on the PUMA 560.
 REFERENCE_TUNING = {"eta": 300.0, "mu": 0.02, "n_inputs": 3}
 
 #: Parameters of :class:`~mrafsc.controllers.mrafsc.MRAFSCParams` the rule fills when not given.
-DERIVED_KEYS = ("output_gain", "scale", "eta", "mu")
+DERIVED_KEYS = (
+    "output_gain",
+    "scale",
+    "eta",
+    "mu",
+    "beta",
+    "derivative_filter",
+    "observer_bandwidth",
+    "observer_gain",
+)
+
+
+@dataclass(frozen=True, kw_only=True)
+class LoopConstants:
+    """The constants of the loop design (see the module docstring), calibrated on
+    ``examples/defaults_table.py`` (UR5, Panda, Z1 and xArm7 with joints 1-3 and the two-link arm,
+    ideal, 2^14- and 4000-count joint encoders, 1e-4 rad noise, 50 Hz to 1 kHz, speed x3).
+
+    Parameters
+    ----------
+    beta_ratio : float
+        beta over the slowest mode's crossover.
+    zero_ratio : float
+        The adaptive law's integral zero over the slowest mode's crossover.
+    lam_ref : float
+        The slowest mode's eigenvalue lambda_lo of the arms the ratios were calibrated on
+        (0.16-0.24 for the 3-joint arms): the zeros are placed relative to
+        omega_j lambda_lo / lam_ref, so those arms keep the ratios.
+    beta_max : float
+        Largest beta (1/s).
+    mu_factor : float
+        Factor on the rule-count-rescaled e-modification rate.
+    filter_ratio : float
+        Corner of the derivative filter over the crossover.
+    observer_ratio : float
+        Bandwidth of the velocity observer over the crossover (0: no observer).
+    cross : float
+        MIMO form: the noise allowed on an input is at most this times the quietest output's.
+    """
+
+    beta_ratio: float = 0.15
+    zero_ratio: float = 0.3
+    lam_ref: float = 0.2
+    beta_max: float = 20.0
+    mu_factor: float = 0.03
+    filter_ratio: float = 3.0
+    observer_ratio: float = 1.0
+    cross: float = 3.0
+
+
+#: The constants :func:`derive_gains` uses unless given others.
+LOOP_CONSTANTS = LoopConstants()
 
 
 @dataclass(frozen=True, kw_only=True)
 class GainRule:
     """Whether and how :func:`derive_gains` fills the gains not given (the ``[controller]`` keys
-    ``derive`` and ``rho``).
+    ``derive``, ``design``, ``rho`` and ``noise``).
 
     Parameters
     ----------
     derive : bool
-        Derive the gains not given from the plant (default). False keeps the fixed defaults of
+        Derive the gains not given (default). False keeps the fixed defaults of
         :class:`~mrafsc.controllers.mrafsc.MRAFSCParams` (tuned for the PUMA 560).
-    rho : float
-        Loop gain per control period of the saturated rule base, > 0 (default
-        :data:`DEFAULT_RHO`; above about 1 the sampled loop chatters).
+    design : {'loop', 'inertia'}
+        ``loop`` (default): from the whole loop (arm, drive, sensor, rate, coupling, the
+        motion's command; :mod:`mrafsc.controllers.gains`). ``inertia``: the earlier rule,
+        from T, the drive gain and the diagonal of M(q)^-1 only.
+    rho : float, optional
+        Loop gain per control period of the saturated rule base, > 0: on the fastest mode of the
+        coupled arm with ``design = "loop"`` (default :data:`DEFAULT_RHO` = 1.5), per joint with
+        ``design = "inertia"`` (default :data:`INERTIA_RHO` = 0.8). Above about 2 (loop) the
+        sampled loop chatters.
+    noise : float
+        ``design = "loop"``: allowed ratio of the sensor noise that reaches the command above
+        20 Hz to the command the motion needs, > 0 (default :data:`DEFAULT_NOISE`).
     """
 
     derive: bool = True
-    rho: float = DEFAULT_RHO
+    design: str = "loop"
+    rho: float | None = None
+    noise: float = DEFAULT_NOISE
 
     def __post_init__(self) -> None:
         if not isinstance(self.derive, bool):
             raise TypeError(f"The 'derive' parameter of GainRule must be a bool. Got {self.derive!r} instead.")
-        object.__setattr__(self, "rho", check_scalar(self.rho, "rho", owner="GainRule", low=0.0, low_inclusive=False))
+        check_choice(self.design, "design", DESIGNS, owner="GainRule")
+        rho = (DEFAULT_RHO if self.design == "loop" else INERTIA_RHO) if self.rho is None else self.rho
+        object.__setattr__(self, "rho", check_scalar(rho, "rho", owner="GainRule", low=0.0, low_inclusive=False))
+        object.__setattr__(
+            self, "noise", check_scalar(self.noise, "noise", owner="GainRule", low=0.0, low_inclusive=False)
+        )
 
 
 def rule_energy(form: str, n_joints: int, labels: Any = (-1.0, 0.0, 1.0), sigma: float = 1.0) -> float:
@@ -142,27 +256,63 @@ def max_inverse_inertia(plant: Any, trajectory: Any, *, horizon: float = 10.0, n
     The motion is sampled at ``n_samples`` instants evenly spread over ``[0, horizon]`` s; with
     ``trajectory=None`` the joint ranges are sampled instead (a coarser, more conservative bound).
     """
+    return inertia_along(plant, trajectory, horizon=horizon, n_samples=n_samples, command=False)["minv"]
+
+
+def inertia_along(
+    plant: Any, trajectory: Any, *, horizon: float = 10.0, n_samples: int = 200, command: bool = True
+) -> dict[str, Any]:
+    """The inertia of the arm along the desired motion, and the command the motion needs.
+
+    The motion is sampled at ``n_samples`` instants evenly spread over ``[0, horizon]`` s; with
+    ``trajectory=None`` the joint ranges are sampled instead, at rest.
+
+    Returns
+    -------
+    dict
+        ``minv`` and ``minv_mean`` (n,): the largest and the mean (M^-1)_jj (1/(kg m^2));
+        ``lam_hi``, ``lam_lo``: the largest and the smallest eigenvalue over the samples of
+        D^-1/2 M(q)^-1 D^-1/2, D = diag(minv) (1 for a decoupled arm; the fastest and the slowest
+        mode of a loop whose gains follow minv); with ``command``, ``command_rms`` (n,): the RMS
+        over the samples of the AC part of the torque the motion needs (N m), the plant's
+        ``inverse_dynamics`` if it has one, else M(q) qdd.
+    """
     n = plant.n_joints
-    horizon = check_scalar(horizon, "horizon", owner="max_inverse_inertia", low=0.0, low_inclusive=False)
-    k = int(check_scalar(n_samples, "n_samples", owner="max_inverse_inertia", low=1, integer=True))
+    horizon = check_scalar(horizon, "horizon", owner="inertia_along", low=0.0, low_inclusive=False)
+    k = int(check_scalar(n_samples, "n_samples", owner="inertia_along", low=1, integer=True))
     if trajectory is not None:
-        Q = np.asarray(trajectory.sample_many(np.linspace(0.0, horizon, k))[0], dtype=float).reshape(k, n)
+        smp = trajectory.sample_many(np.linspace(0.0, horizon, k))
+        Q, Qd, Qdd = (np.asarray(a, dtype=float).reshape(k, n) for a in smp[:3])
     else:
         lo = np.maximum(np.asarray(plant.q_lower, dtype=float), -np.pi)
         hi = np.minimum(np.asarray(plant.q_upper, dtype=float), np.pi)
         Q = np.random.default_rng(0).uniform(lo, hi, size=(k, n))
-    worst = np.zeros(n)
-    for q in Q:
-        M = np.asarray(plant.mass_matrix(q), dtype=float)
-        if M.shape != (n, n) or not np.all(np.isfinite(M)):
+        Qd = Qdd = np.zeros((k, n))
+    M = np.empty((k, n, n))
+    for i, q in enumerate(Q):
+        Mi = np.asarray(plant.mass_matrix(q), dtype=float)
+        if Mi.shape != (n, n) or not np.all(np.isfinite(Mi)):
             raise ValueError(
                 f"The plant's mass_matrix(q) must be a finite ({n}, {n}) array. "
-                f"Got shape {M.shape} at q = {q.tolist()}."
+                f"Got shape {Mi.shape} at q = {q.tolist()}."
             )
-        worst = np.maximum(worst, np.diag(np.linalg.inv(M)))
-    if not np.all(worst > 0.0):
-        raise ValueError(f"The plant's mass matrix has a non-positive inverse diagonal {worst.tolist()}.")
-    return worst
+        M[i] = Mi
+    Minv = np.linalg.inv(M)
+    diag = np.einsum("kii->ki", Minv)
+    minv = np.max(diag, axis=0)
+    if not np.all(minv > 0.0):
+        raise ValueError(f"The plant's mass matrix has a non-positive inverse diagonal {minv.tolist()}.")
+    d = 1.0 / np.sqrt(minv)
+    ev = np.linalg.eigvalsh(Minv * d[None, :, None] * d[None, None, :])
+    out = {"minv": minv, "minv_mean": np.mean(diag, axis=0), "lam_hi": float(ev[:, -1].max())}
+    out["lam_lo"] = float(ev[:, 0].min())
+    if command:
+        if hasattr(plant, "inverse_dynamics"):
+            tau = np.array([np.asarray(plant.inverse_dynamics(*x), dtype=float) for x in zip(Q, Qd, Qdd, strict=True)])
+        else:
+            tau = np.einsum("kij,kj->ki", M, Qdd)
+        out["command_rms"] = np.sqrt(np.mean((tau - tau.mean(axis=0)) ** 2, axis=0))
+    return out
 
 
 def command_gain(plant: Any) -> FloatArray:
@@ -190,6 +340,159 @@ def command_gain(plant: Any) -> FloatArray:
 
 _PARAM_NAMES = tuple(f.name for f in fields(MRAFSCParams))
 
+#: Slope of the fuzzy interpolant at the centre of the grid for the paper's labels and sigma = 1.
+INTERPOLANT_SLOPE = 0.85
+#: Lower edge of the band the chattering metric reads (Hz).
+HF_CUTOFF_HZ = 20.0
+
+
+def sensor_noise(sensor: Any, n: int) -> tuple[FloatArray, int]:
+    """The angle noise std per joint of a sensor (rad) and its delay (samples).
+
+    sigma_q = sqrt(res^2 / 12 + noise_std^2): the quantization error taken as uniform over one
+    count (true when the joint moves several counts per period; slower, it is correlated and
+    smaller above 20 Hz) plus the white noise. None (the true angles): zeros and no delay.
+    """
+    if sensor is None:
+        return np.zeros(n), 0
+    res = np.asarray(sensor.resolution, dtype=float)
+    sd = np.asarray(sensor.noise_std, dtype=float)
+    return np.sqrt(res**2 / 12.0 + sd**2), int(sensor.delay_samples)
+
+
+def observer_noise(sigma_q: FloatArray, dt: float, bandwidth: float, cutoff_hz: float = HF_CUTOFF_HZ) -> FloatArray:
+    """Std (rad/s) above ``cutoff_hz`` of the observer's velocity estimate driven by white angle noise
+    of std ``sigma_q`` (rad), from its exact discrete-time response
+    (:func:`mrafsc.controllers.observer.velocity_response`)."""
+    from .observer import velocity_response
+
+    th0 = min(2.0 * math.pi * cutoff_hz * dt, math.pi)
+    th = np.linspace(th0, math.pi, 129)
+    h2 = velocity_response(bandwidth, dt, th) ** 2
+    band = float(np.trapezoid(h2, th)) / math.pi
+    return np.asarray(sigma_q, dtype=float) * math.sqrt(band)
+
+
+def derivative_noise(sigma_q: FloatArray, dt: float, tau_f: float, cutoff_hz: float = HF_CUTOFF_HZ) -> FloatArray:
+    """Std (rad/s) above ``cutoff_hz`` of the filtered backward difference of white angle noise sigma_q."""
+    alpha = 0.0 if tau_f == 0.0 else math.exp(-dt / tau_f)
+    th0 = min(2.0 * math.pi * cutoff_hz * dt, math.pi)
+    th = np.linspace(th0, math.pi, 257)
+    z = np.exp(-1j * th)
+    h2 = np.abs((1.0 - z) / dt * (1.0 - alpha) / (1.0 - alpha * z)) ** 2
+    band = float(np.trapezoid(h2, th)) / math.pi
+    return np.asarray(sigma_q, dtype=float) * math.sqrt(band)
+
+
+def _largest_crossover(bound: Any, lo: float, hi: float) -> float:
+    """The largest w in [lo, hi] with w <= bound(w) (bound falls as w falls; bisection on log w)."""
+    if bound(hi) >= hi:
+        return hi
+    for _ in range(50):
+        mid = math.sqrt(lo * hi)
+        if bound(mid) >= mid:
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+def _design_loop(
+    plant: Any,
+    trajectory: Any,
+    dt: float,
+    base: MRAFSCParams,
+    K: FloatArray,
+    kw: Mapping[str, Any],
+    rule: GainRule,
+    sensor: Any,
+    horizon: float,
+    n_samples: int,
+    const: LoopConstants,
+) -> dict[str, Any]:
+    """Steps 1-5 of the loop design (module docstring): the derived gains and the report's inputs."""
+    n = base.n_joints
+    tmax = base.theta_max
+    g1 = INTERPOLANT_SLOPE
+    inert = inertia_along(plant, trajectory, horizon=horizon, n_samples=n_samples)
+    lam_hi, lam_lo = inert["lam_hi"], inert["lam_lo"]
+    k_t = command_gain(plant)
+    minv = inert["minv"]
+    A = K * tmax * k_t * minv  # step 1: largest joint acceleration of a saturated rule base (rad/s^2)
+    sigma_q, delay = sensor_noise(sensor, n)
+    u_sig = np.maximum(inert["command_rms"] / k_t, 1e-12)  # the command the motion needs (RMS, AC)
+    w_stab = rule.rho * g1 / (lam_hi * dt * (1 + delay))  # step 2, stability
+    # step 2, noise: the share of it allowed on each fuzzy input (normalized units) from its own
+    # output's command; in the MIMO form every input reaches every output
+    x_allow = rule.noise * u_sig / (K * tmax * g1)
+    if base.form == "mimo":
+        x_allow = np.minimum(x_allow, const.cross * x_allow.min())
+    allow = x_allow * g1 * A  # rad/s^2: the joint acceleration that noise may command above 20 Hz
+    given_tau = kw.get("derivative_filter")
+    w = np.empty(n)
+    tau = np.zeros(n)
+    w_obs = np.zeros(n)
+    for j in range(n):
+        sq = sigma_q[j : j + 1]
+
+        def by_difference(tf: float, j: int = j, sq: FloatArray = sq) -> float:
+            dn = derivative_noise(sq, dt, tf)[0]
+            return w_stab if dn == 0.0 else min(w_stab, allow[j] / dn)
+
+        if given_tau is not None:
+            tau[j] = float(base.derivative_filter[j])
+            w[j] = by_difference(tau[j])
+            continue
+        w[j] = by_difference(0.0)  # step 3: the backward difference
+        if w[j] >= w_stab or sigma_q[j] == 0.0:
+            continue
+        w_f = _largest_crossover(lambda wc: by_difference(1.0 / (const.filter_ratio * wc)), w[j], w_stab)
+        if w_f > w[j]:
+            w[j], tau[j] = w_f, 1.0 / (const.filter_ratio * w_f)
+        if const.observer_ratio > 0.0:
+
+            def by_observer(wc: float, j: int = j, sq: FloatArray = sq) -> float:
+                dn = observer_noise(sq, dt, const.observer_ratio * wc)[0]
+                return w_stab if dn == 0.0 else min(w_stab, allow[j] / dn)
+
+            w_o = _largest_crossover(by_observer, w[j], w_stab)
+            if w_o > w[j] * (1.0 + 1e-9):
+                w[j], tau[j], w_obs[j] = w_o, 0.0, const.observer_ratio * w_o
+    S = g1 * A / w  # step 4
+    c = rule_energy(base.form, n, base.labels, base.sigma)
+    derived: dict[str, Any] = {"scale": S.tolist()}
+    if given_tau is None:
+        derived["derivative_filter"] = tau.tolist()
+    if np.any(w_obs > 0.0) and "observer_bandwidth" not in kw:
+        derived["observer_bandwidth"] = w_obs.tolist()
+        derived["observer_gain"] = np.where(w_obs > 0.0, k_t * inert["minv_mean"], 0.0).tolist()
+    w_lo = w * lam_lo / const.lam_ref  # step 5: the zeros follow the slowest mode
+    if "beta" not in kw:
+        derived["beta"] = np.minimum(const.beta_max, const.beta_ratio * w_lo).tolist()
+    if "eta" not in kw:
+        derived["eta"] = (const.zero_ratio * w_lo * base.Phi * tmax * g1 / c).tolist()
+    return {
+        "derived": derived,
+        "max_inverse_inertia_diag": minv.tolist(),
+        "mean_inverse_inertia_diag": inert["minv_mean"].tolist(),
+        "lambda_hi": lam_hi,
+        "lambda_lo": lam_lo,
+        "torque_per_command": k_t.tolist(),
+        "max_acceleration": A.tolist(),
+        "command_rms": u_sig.tolist(),
+        "sensor_noise_rad": sigma_q.tolist(),
+        "sensor_delay_samples": delay,
+        "noise": rule.noise,
+        "crossover_stability": w_stab,
+        "crossover": w.tolist(),
+        "velocity_estimate": [
+            "observer" if w_obs[j] > 0 else ("filtered difference" if tau[j] > 0 else "difference") for j in range(n)
+        ],
+        "constants": asdict(const),
+        "samples": int(n_samples) if trajectory is not None else "joint ranges",
+        "horizon": float(horizon),
+    }
+
 
 def derive_gains(
     plant: Any,
@@ -200,32 +503,46 @@ def derive_gains(
     rule: GainRule | None = None,
     horizon: float = 10.0,
     n_samples: int = 200,
+    sensor: Any = None,
+    constants: LoopConstants = LOOP_CONSTANTS,
 ) -> tuple[MRAFSCParams, dict[str, Any]]:
-    """Fill the MRAFSC gains not in ``given`` from the plant and the trajectory.
+    """Fill the MRAFSC gains not in ``given`` from the plant, the trajectory, the sensor and the period.
 
     Parameters
     ----------
     plant : Plant
-        Needs ``n_joints``, ``mass_matrix(q)``, ``torque_limit`` and ``voltage_limit``.
+        Needs ``n_joints``, ``mass_matrix(q)``, ``torque_limit`` and ``voltage_limit``; the loop
+        design also uses ``inverse_dynamics`` if the plant has it (else M(q) qdd).
     trajectory : Trajectory or None
-        Desired motion, sampled for M(q) (None: the joint ranges are sampled).
+        Desired motion, sampled for M(q) and the command it needs (None: the joint ranges are
+        sampled, at rest).
     dt : float
         Control period T (s).
     given : mapping, optional
         Keyword arguments of :class:`~mrafsc.controllers.mrafsc.MRAFSCParams` the user set
         (``n_joints`` is taken from the plant); they are kept as given.
     rule : GainRule, optional
-        ``derive=False`` keeps the fixed defaults; ``rho`` is the loop gain (default 0.8).
+        ``derive=False`` keeps the fixed defaults; ``design`` picks the loop design (default) or
+        the earlier ``inertia`` rule; ``rho`` the loop gain, ``noise`` the sensor-noise bound.
     horizon, n_samples
-        Sampling of the trajectory for max (M^-1)_jj: ``n_samples`` instants over ``[0, horizon]`` s.
+        Sampling of the trajectory: ``n_samples`` instants over ``[0, horizon]`` s.
+    sensor : Encoder, optional
+        The joint-angle sensor the controller reads (its ``resolution``, ``noise_std`` and
+        ``delay_samples``); None: the true angles.
+    constants : LoopConstants
+        The loop design's constants (default :data:`LOOP_CONSTANTS`).
 
     Returns
     -------
     params : MRAFSCParams
     report : dict
-        JSON-able: ``enabled``, ``rho``, ``derived`` (name -> value), ``given`` (names kept),
-        ``inputs`` (what they were derived from: max (M^-1)_jj, k_t, T, theta_max, command limit,
-        form, rule count, c and c_ref).
+        JSON-able: ``enabled``, ``design``, ``rho``, ``derived`` (name -> value), ``given``
+        (names kept), ``inputs`` (what they were derived from: T, theta_max, the command limit,
+        the form and rule count, c and c_ref; for the loop design also max and mean (M^-1)_jj,
+        lambda_hi and lambda_lo, k_t, the largest acceleration, the motion's command, the
+        sensor's noise and delay, the stability-bound and the chosen crossover per joint, the
+        velocity estimate per joint and the constants; for the inertia design max (M^-1)_jj
+        and k_t).
 
     Examples
     --------
@@ -235,7 +552,7 @@ def derive_gains(
     >>> traj = Sinusoid(amplitude=[0.4, 0.4], omega=[2.0, 2.0], offset=[-1.0, 1.0])
     >>> params, report = derive_gains(plant, traj, 0.005, {"form": "siso"})
     >>> sorted(report["derived"])
-    ['eta', 'mu', 'output_gain', 'scale']
+    ['beta', 'derivative_filter', 'eta', 'mu', 'output_gain', 'scale']
     """
     rule = GainRule() if rule is None else rule
     if not isinstance(rule, GainRule):
@@ -248,7 +565,7 @@ def derive_gains(
     kw["n_joints"] = plant.n_joints
     kw.setdefault("voltage_limit", np.asarray(plant.voltage_limit, dtype=float).tolist())
     given_keys = sorted(k for k in DERIVED_KEYS if k in kw)
-    report: dict[str, Any] = {"enabled": rule.derive, "rho": rule.rho, "given": given_keys}
+    report: dict[str, Any] = {"enabled": rule.derive, "design": rule.design, "rho": rule.rho, "given": given_keys}
     if not rule.derive:
         report["derived"] = {}
         return MRAFSCParams(**kw), report
@@ -266,7 +583,12 @@ def derive_gains(
         "form": base.form,
         "n_rules": len(base.labels) ** (n if base.form == "mimo" else 1),
     }
-    if "scale" not in kw:
+    loop = "scale" not in kw and rule.design == "loop"
+    if loop:
+        out = _design_loop(plant, trajectory, dt, base, K, kw, rule, sensor, horizon, n_samples, constants)
+        derived.update(out.pop("derived"))
+        inputs.update(out)
+    elif "scale" not in kw:
         minv = max_inverse_inertia(plant, trajectory, horizon=horizon, n_samples=n_samples)
         k_t = command_gain(plant)
         S = dt * K * tmax * k_t * minv / rule.rho
@@ -279,10 +601,12 @@ def derive_gains(
         )
     c = rule_energy(base.form, n, base.labels, base.sigma)
     c_ref = rule_energy("mimo", REFERENCE_TUNING["n_inputs"], base.labels, base.sigma)
-    if "eta" not in kw:
+    if "eta" not in kw and "eta" in derived:
+        derived["eta"] = np.minimum(derived["eta"], REFERENCE_TUNING["eta"] * c_ref / c).tolist()
+    elif "eta" not in kw:
         derived["eta"] = REFERENCE_TUNING["eta"] * c_ref / c
     if "mu" not in kw:
-        derived["mu"] = REFERENCE_TUNING["mu"] * c / c_ref
+        derived["mu"] = REFERENCE_TUNING["mu"] * c / c_ref * (constants.mu_factor if loop else 1.0)
     if "eta" not in kw or "mu" not in kw:
         inputs.update(rule_energy=c, rule_energy_ref=c_ref, reference=dict(REFERENCE_TUNING))
     for name, v in derived.items():

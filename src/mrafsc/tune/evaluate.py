@@ -23,7 +23,16 @@ import numpy as np
 
 from ..config import plant_from_config, scenario_from_dict
 
-__all__ = ["Variation", "DEFAULT_VARIATIONS", "Evaluator", "scaled_urdf"]
+__all__ = ["Variation", "DEFAULT_VARIATIONS", "Evaluator", "scaled_urdf", "roughness"]
+
+
+def roughness(hf: float, osc: float) -> float:
+    """max(hf / HF_LIMIT, osc / OSCILLATION_LIMIT): below 1, the command does not chatter (share of
+    its power above 20 Hz) and the error does not oscillate (:func:`mrafsc.metrics.oscillation`)."""
+    from ..metrics import OSCILLATION_LIMIT
+    from .margin import HF_LIMIT
+
+    return max(float(hf) / HF_LIMIT, float(osc) / OSCILLATION_LIMIT)
 
 
 @dataclass(frozen=True)
@@ -139,10 +148,11 @@ class Evaluator:
             trajectory=sc.trajectory,
             duration=sc.simulation.duration,
             base_dir=self.base_dir,
+            sensor=sc.encoder,
         )
 
     def run(self, controller: Any, plant: Any) -> dict[str, Any]:
-        """One run; a run that diverges counts as 1000 deg RMS and 100 % above 20 Hz."""
+        """One run; a run that diverges counts as 1000 deg RMS, 100 % above 20 Hz and 100 % oscillation."""
         from ..simulation import simulate
 
         sc = self.scenario
@@ -150,19 +160,26 @@ class Evaluator:
             res = simulate(plant, controller, sc.trajectory, sc.simulation, encoder=sc.encoder, faults=sc.faults)
         except FloatingPointError:
             n = self.n_joints
-            return {"rms_error_deg": [1e3] * n, "chattering_hf_fraction": [1.0] * n, "diverged": True}
-        m = res.metrics(["rms_error_deg", "chattering_hf_fraction", "max_error_deg"])
+            return {
+                "rms_error_deg": [1e3] * n,
+                "chattering_hf_fraction": [1.0] * n,
+                "oscillation_fraction": [1.0] * n,
+                "diverged": True,
+            }
+        m = res.metrics(["rms_error_deg", "chattering_hf_fraction", "oscillation_fraction"])
         rms = [float(x) if np.isfinite(x) else 1e3 for x in m["rms_error_deg"]]
         hf = [float(x) if np.isfinite(x) else 1.0 for x in m["chattering_hf_fraction"]]
-        return {"rms_error_deg": rms, "chattering_hf_fraction": hf, "diverged": False}
+        osc = [float(x) if np.isfinite(x) else 1.0 for x in m["oscillation_fraction"]]
+        return {"rms_error_deg": rms, "chattering_hf_fraction": hf, "oscillation_fraction": osc, "diverged": False}
 
     def evaluate(self, table: Mapping[str, Any], *, variations: bool = True) -> dict[str, Any]:
-        """Worst case over the variations of the largest per-joint RMS error and HF share.
+        """Worst case over the variations of the largest per-joint RMS error, HF share and oscillation.
 
         Returns
         -------
         dict
-            ``rms`` (deg) and ``hf`` (fraction): the worst over variations and joints;
+            ``rms`` (deg), ``hf`` and ``osc`` (fractions): the worst over variations and joints;
+            ``rough``: :func:`roughness` of those two shares (< 1: neither chatters nor oscillates);
             ``runs``: per variation its label and the per-joint figures.
         """
         ctrl = self.controller(table)
@@ -171,9 +188,13 @@ class Evaluator:
             r = self.run(ctrl, plant)
             r["variation"] = v.label
             runs.append(r)
+        hf = max(max(r["chattering_hf_fraction"]) for r in runs)
+        osc = max(max(r["oscillation_fraction"]) for r in runs)
         return {
             "rms": max(max(r["rms_error_deg"]) for r in runs),
-            "hf": max(max(r["chattering_hf_fraction"]) for r in runs),
+            "hf": hf,
+            "osc": osc,
+            "rough": roughness(hf, osc),
             "runs": runs,
             "derived_gains": ctrl.info.get("derived_gains"),
         }

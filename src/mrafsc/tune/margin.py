@@ -1,4 +1,5 @@
-"""The chattering margin of a set of gains: how far the loop gain can grow before the command chatters."""
+"""The chattering margin of a set of gains: how far the loop gain can grow before the command chatters
+or the error oscillates."""
 
 from __future__ import annotations
 
@@ -6,6 +7,8 @@ from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
+
+from ..metrics import OSCILLATION_LIMIT
 
 __all__ = ["HF_LIMIT", "chattering_margin"]
 
@@ -20,36 +23,43 @@ def chattering_margin(
     k_max: float = 8.0,
     steps: int = 6,
     hf_limit: float = HF_LIMIT,
+    osc_limit: float = OSCILLATION_LIMIT,
 ) -> dict[str, Any]:
     """Largest factor k on the loop gain rho (the normalization S divided by k) that keeps the
-    worst high-frequency share below ``hf_limit``, by bisection on log k.
+    worst high-frequency share below ``hf_limit`` and the worst oscillation share below
+    ``osc_limit``, by bisection on log k.
 
     Parameters
     ----------
     evaluate : callable
-        ``evaluate(table) -> {"hf": worst share, "rms": worst RMS (deg), ...}``
-        (:meth:`mrafsc.tune.evaluate.Evaluator.evaluate`).
+        ``evaluate(table) -> {"hf": worst share, "rms": worst RMS (deg), ...}``, optionally with
+        ``"osc"``, the worst oscillation share (:meth:`mrafsc.tune.evaluate.Evaluator.evaluate`).
     table : mapping
         A ``[controller]`` table with an explicit ``scale`` (rad/s, scalar or per joint).
     k_max : float
         Upper end of the search; a margin of ``>= k_max`` is reported as such.
     steps : int
         Bisection steps (the bracket shrinks by a factor 2 in log k each step).
+    hf_limit, osc_limit : float
+        The command chatters at a share of its power above 20 Hz of ``hf_limit`` or more; the
+        error oscillates at an oscillation share of ``osc_limit`` or more.
 
     Returns
     -------
     dict
         ``factor`` (the largest k found not to chatter, 1.0 if the point itself chatters then
         ``chatters_at_1`` is True), ``first_chattering`` (smallest k found to chatter, or None),
-        ``hf_limit``, ``evaluations`` (k, worst hf, worst RMS) in the order run.
+        ``hf_limit``, ``osc_limit``, ``evaluations`` (k, worst hf, worst oscillation, worst RMS) in
+        the order run.
     """
     scale = np.asarray(table["scale"], dtype=float)
     evals: list[dict[str, float]] = []
 
     def chatters(k: float) -> bool:
         r = evaluate({**table, "scale": (scale / k).tolist()})
-        evals.append({"factor": k, "hf": float(r["hf"]), "rms": float(r["rms"])})
-        return r["hf"] >= hf_limit
+        osc = float(r.get("osc", 0.0))
+        evals.append({"factor": k, "hf": float(r["hf"]), "osc": osc, "rms": float(r["rms"])})
+        return r["hf"] >= hf_limit or osc >= osc_limit
 
     if chatters(1.0):
         return {
@@ -57,6 +67,7 @@ def chattering_margin(
             "first_chattering": 1.0,
             "chatters_at_1": True,
             "hf_limit": hf_limit,
+            "osc_limit": osc_limit,
             "evaluations": evals,
         }
     if not chatters(k_max):
@@ -65,6 +76,7 @@ def chattering_margin(
             "first_chattering": None,
             "chatters_at_1": False,
             "hf_limit": hf_limit,
+            "osc_limit": osc_limit,
             "evaluations": evals,
             "note": f"no chattering up to {k_max:g} x rho",
         }
@@ -75,4 +87,11 @@ def chattering_margin(
             hi = mid
         else:
             lo = mid
-    return {"factor": lo, "first_chattering": hi, "chatters_at_1": False, "hf_limit": hf_limit, "evaluations": evals}
+    return {
+        "factor": lo,
+        "first_chattering": hi,
+        "chatters_at_1": False,
+        "hf_limit": hf_limit,
+        "osc_limit": osc_limit,
+        "evaluations": evals,
+    }

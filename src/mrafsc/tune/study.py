@@ -4,7 +4,9 @@ Objectives (both minimized, the worst case over :data:`~.evaluate.DEFAULT_VARIAT
 nominal plant and link masses and friction scaled by -30 %/+30 %):
 
 1. ``tracking``: the largest per-joint RMS error (deg) after the transient;
-2. ``chattering``: the largest per-joint share of the command power above 20 Hz.
+2. ``roughness``: :func:`~.evaluate.roughness` of the largest per-joint share of the command
+   power above 20 Hz (chattering) and of the tracking error's power in a slow oscillation
+   (:func:`mrafsc.metrics.oscillation`), each over its limit: below 1, neither.
 
 Search space (the derived defaults of :func:`mrafsc.controllers.gains.derive_gains` are the
 centre; the first trial of a new study is that centre):
@@ -21,9 +23,9 @@ interrupted tune resumes: ``--trials N`` is the number of finished trials the st
 hold, and a rerun only adds the missing ones. Worker processes share the study.
 
 Choice of the point: on the Pareto front, the smallest tracking error among the points whose
-worst chattering share is below half the 10 % limit and that stay below the limit with rho
-multiplied by :data:`MIN_MARGIN` = 1.5 (the search pushes rho to the edge of chattering; the
-margin keeps the chosen gains off it), else the least chattering point. ``tune.json`` then gives
+roughness is below 1/2 and that stay below 1 with rho multiplied by :data:`MIN_MARGIN` = 1.5
+(the search pushes rho to the edge of chattering; the margin keeps the chosen gains off it),
+else the least rough point. ``tune.json`` then gives
 the chattering margin of the chosen point by bisection (:func:`~.margin.chattering_margin`).
 """
 
@@ -43,7 +45,7 @@ import numpy as np
 
 from ..controllers.gains import GainRule, derive_gains
 from .evaluate import Evaluator
-from .margin import HF_LIMIT, chattering_margin
+from .margin import chattering_margin
 
 __all__ = ["TuneSettings", "run_tune", "trial_table", "STUDY_NAME"]
 
@@ -101,7 +103,13 @@ def _centre(ev: Evaluator, base: Mapping[str, Any]) -> dict[str, Any]:
     if "labels" in given:
         given["labels"] = tuple(given["labels"])
     _, rep = derive_gains(
-        sc.plant, sc.trajectory, sc.simulation.dt, given, rule=GainRule(rho=1.0), horizon=sc.simulation.duration
+        sc.plant,
+        sc.trajectory,
+        sc.simulation.dt,
+        given,
+        rule=GainRule(rho=1.0),
+        horizon=sc.simulation.duration,
+        sensor=sc.encoder,
     )
     return rep["derived"]
 
@@ -116,10 +124,12 @@ def trial_table(params: Mapping[str, Any], base: Mapping[str, Any], centre: Mapp
         **base,
         "scale": [round(float(x), 6) for x in scale],
         "output_gain": [round(float(x) * kf, 6) for x in centre["output_gain"]],
-        "eta": round(float(centre["eta"]) * params.get("eta_factor", 1.0), 6),
-        "mu": round(float(centre["mu"]) * params.get("mu_factor", 1.0), 8),
+        "eta": [round(float(x) * params.get("eta_factor", 1.0), 6) for x in np.broadcast_to(centre["eta"], (n,))],
+        "mu": [round(float(x) * params.get("mu_factor", 1.0), 8) for x in np.broadcast_to(centre["mu"], (n,))],
         "Phi": round(float(params.get("Phi", 0.3)), 6),
         "beta": round(float(params.get("beta", 10.0)), 6),
+        # the velocity estimate the gain rule designed for the scenario's sensor stays
+        **{k: centre[k] for k in ("derivative_filter", "observer_bandwidth", "observer_gain") if k in centre},
     }
 
 
@@ -197,7 +207,7 @@ def _worker(settings: TuneSettings, worker: int) -> None:
         def objective(trial: Any) -> tuple[float, float]:
             r = ev.evaluate(trial_table(_suggest(trial, n), base, centre))
             trial.set_user_attr("runs", r["runs"])
-            return r["rms"], r["hf"]
+            return r["rms"], r["rough"]
 
         remaining = settings.trials - _n_complete(study)
         if remaining > 0:
@@ -215,14 +225,13 @@ MIN_MARGIN = 1.5
 
 
 def _choose(front: list[Any], check: Any) -> tuple[Any, list[dict[str, Any]]]:
-    """The most accurate Pareto point below half the chattering limit that keeps
-    :data:`MIN_MARGIN` on rho (``check(trial) -> worst hf at rho x MIN_MARGIN``), else the least
-    chattering point."""
+    """The most accurate Pareto point of roughness below 1/2 that keeps :data:`MIN_MARGIN` on rho
+    (``check(trial) -> roughness at rho x MIN_MARGIN``), else the least rough point."""
     tried = []
-    for t in sorted((t for t in front if t.values[1] < HF_LIMIT / 2), key=lambda t: t.values[0]):
-        hf = float(check(t))
-        tried.append({"trial": t.number, "hf_at_min_margin": hf})
-        if hf < HF_LIMIT:
+    for t in sorted((t for t in front if t.values[1] < 0.5), key=lambda t: t.values[0]):
+        rough = float(check(t))
+        tried.append({"trial": t.number, "roughness_at_min_margin": rough})
+        if rough < 1.0:
             return t, tried
     return min(front, key=lambda t: t.values[1]), tried
 
@@ -249,20 +258,20 @@ def _pareto_png(path: Path, trials: list[Any], front: list[Any], chosen: Any, de
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(6.4, 4.4), dpi=120)
-    x = [t.values[1] * 100 for t in trials]
+    x = [t.values[1] for t in trials]
     y = [t.values[0] for t in trials]
     ax.scatter(x, y, s=14, c="0.6", label="trials")
     fr = sorted(front, key=lambda t: t.values[1])
-    ax.plot([t.values[1] * 100 for t in fr], [t.values[0] for t in fr], "o-", c="tab:blue", ms=5, label="Pareto front")
+    ax.plot([t.values[1] for t in fr], [t.values[0] for t in fr], "o-", c="tab:blue", ms=5, label="Pareto front")
     ax.scatter(
-        [defaults["hf"] * 100], [defaults["rms"]], marker="s", s=60, c="tab:orange", label="derived defaults", zorder=3
+        [defaults["rough"]], [defaults["rms"]], marker="s", s=60, c="tab:orange", label="derived defaults", zorder=3
     )
-    ax.scatter([chosen.values[1] * 100], [chosen.values[0]], marker="*", s=180, c="tab:red", label="chosen", zorder=4)
-    ax.axvline(HF_LIMIT * 100, ls="--", c="k", lw=0.8)
-    ax.set_xscale("symlog", linthresh=1.0)
+    ax.scatter([chosen.values[1]], [chosen.values[0]], marker="*", s=180, c="tab:red", label="chosen", zorder=4)
+    ax.axvline(1.0, ls="--", c="k", lw=0.8)
+    ax.set_xscale("symlog", linthresh=0.1)
     ax.set_xlim(left=0.0)
     ax.set_yscale("log")
-    ax.set_xlabel("worst share of command power above 20 Hz (%)")
+    ax.set_xlabel("roughness: max(HF share / 10 %, oscillation share / 50 %)")
     ax.set_ylabel("worst per-joint RMS error (deg)")
     ax.set_title("mrafsc tune: worst case over the plant variations")
     ax.legend(fontsize=8)
@@ -327,7 +336,7 @@ def run_tune(settings: TuneSettings, *, progress: bool = True) -> dict[str, Any]
 
     def at_min_margin(t: Any) -> float:
         tb = trial_table(t.params, base, centre)
-        return ev.evaluate({**tb, "scale": (np.asarray(tb["scale"]) / MIN_MARGIN).tolist()})["hf"]
+        return ev.evaluate({**tb, "scale": (np.asarray(tb["scale"]) / MIN_MARGIN).tolist()})["rough"]
 
     chosen, screened = _choose(front, at_min_margin)
     table = trial_table(chosen.params, base, centre)
@@ -337,9 +346,11 @@ def run_tune(settings: TuneSettings, *, progress: bool = True) -> dict[str, Any]
     header = (
         f"mrafsc tune of {settings.config.name}: trial {chosen.number} of {len(complete)} (Pareto front {len(front)})\n"
         f"worst case over {len(ev.variations)} plant variations (link masses and friction -30 %/+30 %):\n"
-        f"  RMS error <= {chosen_eval['rms']:.4f} deg, share above 20 Hz <= {100 * chosen_eval['hf']:.2f} %\n"
-        f"  (derived defaults: {defaults_eval['rms']:.4f} deg, {100 * defaults_eval['hf']:.2f} %)\n"
-        f"chattering margin: rho can grow x{margin['factor']:.2f} before the command chatters\n"
+        f"  RMS error <= {chosen_eval['rms']:.4f} deg, share above 20 Hz <= {100 * chosen_eval['hf']:.2f} %, "
+        f"oscillation share <= {100 * chosen_eval['osc']:.1f} %\n"
+        f"  (derived defaults: {defaults_eval['rms']:.4f} deg, {100 * defaults_eval['hf']:.2f} %, "
+        f"{100 * defaults_eval['osc']:.1f} %)\n"
+        f"chattering margin: rho can grow x{margin['factor']:.2f} before the command chatters or the error oscillates\n"
         f"search point: rho = {chosen.params['rho']:.4g}"
     )
     (out / "best_controller.toml").write_text(_controller_toml(table, header), encoding="utf-8")
@@ -352,7 +363,10 @@ def run_tune(settings: TuneSettings, *, progress: bool = True) -> dict[str, Any]
         "workers": settings.workers,
         "duration_s": ev.scenario.simulation.duration,
         "variations": [{"mass": v.mass, "friction": v.friction} for v in ev.variations],
-        "objectives": ["worst per-joint RMS error (deg)", "worst share of command power above 20 Hz"],
+        "objectives": [
+            "worst per-joint RMS error (deg)",
+            "roughness: max(worst share of command power above 20 Hz / 0.1, worst oscillation share / 0.5)",
+        ],
         "search_space": {
             "rho": [0.2, 3.0],
             "rho_j": [0.6, 1.6],
