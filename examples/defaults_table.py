@@ -14,7 +14,8 @@ otherwise):
 * ``100hz``, ``50hz``, ``1khz``: the control rate (the plant integrated at 1 kHz throughout);
 * ``speed3``: every omega x 3, 200 Hz.
 
-Targets: RMS <= 0.1 deg, HF < 10 % and no oscillation for ``ideal`` and ``enc14``; HF < 10 % and
+Targets: RMS <= 0.1 deg, HF < 10 % and no oscillation (``oscillation_fraction`` < 0.5 on every
+joint, or that oscillation's RMS below 0.01 deg) for ``ideal`` and ``enc14``; HF < 10 % and
 <= 0.15 deg for ``enc4000`` and ``noise``; <= 0.15 deg at 100 Hz, <= 0.5 deg at 50 Hz,
 <= 0.12 deg at speed x3.
 
@@ -26,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import re
 import sys
@@ -168,6 +170,11 @@ CONDITIONS: dict[str, tuple[dict[str, Any], float, float]] = {
     "speed3i": ({"enabled": False}, 200.0, 3.0),
 }
 
+#: An oscillation counts when it holds OSCILLATION_LIMIT of the error's power and its own RMS (about
+#: sqrt(share) x the RMS error) is at least a tenth of the 0.1 deg target: a 0.005 deg ringing is no
+#: slow oscillation of the arm.
+OSC_FLOOR_DEG = 0.01
+
 #: condition -> (RMS limit (deg), whether HF < 10 % is required, whether no oscillation is required)
 TARGETS: dict[str, tuple[float, bool, bool]] = {
     "ideal": (0.1, True, True),
@@ -266,7 +273,10 @@ def verdict(row: dict[str, Any]) -> str:
         miss.append("rms")
     if need_hf and max(row["hf"]) >= 0.10:
         miss.append("hf")
-    if need_osc and max(row["osc"]) >= OSCILLATION_LIMIT:
+    if need_osc and any(
+        o >= OSCILLATION_LIMIT and math.sqrt(o) * r >= OSC_FLOOR_DEG
+        for o, r in zip(row["osc"], row["rms_deg"], strict=True)
+    ):
         miss.append("osc")
     return "ok" if not miss else "MISS " + ",".join(miss)
 
@@ -281,7 +291,20 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--json", default=None, help="write every row to this file")
     ap.add_argument("--set", nargs="*", default=[], help="[controller] keys as key=json-value")
+    ap.add_argument(
+        "--constant",
+        nargs="*",
+        default=[],
+        help="a constant of the loop design as name=value (mrafsc.controllers.gains.LoopConstants), for ablations",
+    )
     args = ap.parse_args(argv)
+    if args.constant:
+        import dataclasses
+
+        from mrafsc.controllers import gains
+
+        over = {k: float(v) for k, v in (c.split("=", 1) for c in args.constant)}
+        gains.LOOP_CONSTANTS = dataclasses.replace(gains.LOOP_CONSTANTS, **over)  # the workers fork after this
     controller = {k: json.loads(v) for k, v in (s.split("=", 1) for s in args.set)}
     jobs = [(a, c, f, args.duration, controller) for a in args.arms for c in args.conditions for f in args.forms]
     t0 = time.perf_counter()

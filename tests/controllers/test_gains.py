@@ -102,7 +102,7 @@ def test_loop_design_with_the_true_angles(form, rate):
     assert rep["inputs"]["lambda_lo"] == pytest.approx(lam_lo, rel=1e-10)
     # S = g' A / w with A = K theta_max k_t max (M^-1)_jj = tau_max max (M^-1)_jj
     np.testing.assert_allclose(params.scale, 0.85 * plant.torque_limit * dmax / w, rtol=1e-10)
-    w_lo = w * lam_lo / k.lam_ref
+    w_lo = w * min(1.0, lam_lo / k.lam_ref)
     np.testing.assert_allclose(params.beta, min(k.beta_max, k.beta_ratio * w_lo), rtol=1e-10)
     c = C1**2 if form == "mimo" else C1
     eta = min(k.zero_ratio * w_lo * 0.3 * 2.0 * 0.85 / c, 300.0 * C1**3 / c)

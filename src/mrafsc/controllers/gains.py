@@ -42,7 +42,7 @@ set, by one of two designs (``[controller] design``):
     5. ``beta`` and ``eta``: the two zeros of the loop (the sliding surface's beta and the
        adaptive law's integral action, :math:`z = \eta c / (\Phi \theta_{max} g')`) at
        :attr:`~LoopConstants.beta_ratio` and :attr:`~LoopConstants.zero_ratio` times the
-       slowest mode's crossover :math:`\omega_j \lambda_{lo} / \lambda_{ref}`
+       slowest mode's crossover :math:`\omega_j \min(1, \lambda_{lo} / \lambda_{ref})`
        (:math:`\lambda_{lo}`: the smallest eigenvalue above), beta at most
        :attr:`~LoopConstants.beta_max`, eta at most the rule-count-rescaled reference below.
        A slow loop (a low rate, a coarse sensor, a coupled arm) gets slow zeros, which keeps it
@@ -161,7 +161,8 @@ class LoopConstants:
     lam_ref : float
         The slowest mode's eigenvalue lambda_lo of the arms the ratios were calibrated on
         (0.16-0.24 for the 3-joint arms): the zeros are placed relative to
-        omega_j lambda_lo / lam_ref, so those arms keep the ratios.
+        omega_j min(1, lambda_lo / lam_ref), so those arms keep the ratios and a more coupled
+        arm gets slower zeros.
     beta_max : float
         Largest beta (1/s).
     mu_factor : float
@@ -466,7 +467,7 @@ def _design_loop(
     if np.any(w_obs > 0.0) and "observer_bandwidth" not in kw:
         derived["observer_bandwidth"] = w_obs.tolist()
         derived["observer_gain"] = np.where(w_obs > 0.0, k_t * inert["minv_mean"], 0.0).tolist()
-    w_lo = w * lam_lo / const.lam_ref  # step 5: the zeros follow the slowest mode
+    w_lo = w * min(1.0, lam_lo / const.lam_ref)  # step 5: the zeros follow the slowest mode
     if "beta" not in kw:
         derived["beta"] = np.minimum(const.beta_max, const.beta_ratio * w_lo).tolist()
     if "eta" not in kw:
@@ -504,7 +505,7 @@ def derive_gains(
     horizon: float = 10.0,
     n_samples: int = 200,
     sensor: Any = None,
-    constants: LoopConstants = LOOP_CONSTANTS,
+    constants: LoopConstants | None = None,
 ) -> tuple[MRAFSCParams, dict[str, Any]]:
     """Fill the MRAFSC gains not in ``given`` from the plant, the trajectory, the sensor and the period.
 
@@ -529,8 +530,8 @@ def derive_gains(
     sensor : Encoder, optional
         The joint-angle sensor the controller reads (its ``resolution``, ``noise_std`` and
         ``delay_samples``); None: the true angles.
-    constants : LoopConstants
-        The loop design's constants (default :data:`LOOP_CONSTANTS`).
+    constants : LoopConstants, optional
+        The loop design's constants (default: :data:`LOOP_CONSTANTS`, read at the call).
 
     Returns
     -------
@@ -555,6 +556,7 @@ def derive_gains(
     ['beta', 'derivative_filter', 'eta', 'mu', 'output_gain', 'scale']
     """
     rule = GainRule() if rule is None else rule
+    constants = LOOP_CONSTANTS if constants is None else constants
     if not isinstance(rule, GainRule):
         raise TypeError(f"The 'rule' parameter of derive_gains must be a GainRule. Got {rule!r} instead.")
     dt = check_scalar(dt, "dt", owner="derive_gains", low=0.0, low_inclusive=False)
