@@ -2,10 +2,11 @@
 
 Every arm runs a 12 s sine (0.4 rad about a working pose, 1.5-3 rad/s per joint) at 200 Hz with
 4000-count encoders on the motor shafts, under the MIMO and the SISO-based MRAFSC with *no gain
-set*: ``[controller]`` holds only ``kind`` and ``form``, so ``scale``, ``output_gain``, ``eta``
-and ``mu`` come from :func:`mrafsc.controllers.gains.derive_gains` (the loop-gain rule with
-rho = 0.5 and the rule-count rescaling). The targets: RMS error <= 0.1 deg per joint (after a
-2 s transient) and < 10 % of the command power above 20 Hz.
+set*: ``[controller]`` holds only ``kind`` and ``form``, so every gain comes from
+:func:`mrafsc.controllers.gains.derive_gains` (the loop design: the drive, M(q) along the motion,
+the encoder, the rate). The targets: RMS error <= 0.1 deg per joint (after a 2 s transient),
+< 10 % of the command power above 20 Hz and no slow oscillation (``oscillation_fraction``).
+``examples/defaults_table.py`` runs many more arms, sensors and rates.
 
 Arms (URDF from ``example-robot-data``; the drive values are round figures chosen for the example,
 not datasheet values; URDFs carry no gears, rotors or friction):
@@ -155,7 +156,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.controller:
         with open(args.controller, "rb") as fh:
             extra = tomllib.load(fh).get("controller", {})
-    print(f"{'arm':16s} {'form':5s} {'rules':>6s}  {'RMS error per joint (deg)':44s} {'HF share max':>12s}  target")
+    print(
+        f"{'arm':16s} {'form':5s} {'rules':>6s}  {'RMS error per joint (deg)':44s} {'HF share max':>12s} "
+        f"{'osc max':>8s}  target"
+    )
     ok_all = True
     for name in args.arms:
         for form in args.forms:
@@ -163,14 +167,15 @@ def main(argv: list[str] | None = None) -> int:
             m = res.metrics()
             rms = np.asarray(m["rms_error_deg"])
             hf = float(np.max(m["chattering_hf_fraction"]))
-            ok = bool(np.all(rms <= 0.1) and hf < 0.10)
+            osc = float(np.max(m["oscillation_fraction"]))
+            ok = bool(np.all(rms <= 0.1) and hf < 0.10 and osc < 0.5)
             ok_all &= ok
             d = res.meta.get("derived_gains", {}).get("derived", {})
             n = len(rms)
             rules = 3**n if form == "mimo" else 3
             print(
                 f"{name:16s} {form:5s} {rules:6d}  {' '.join(f'{v:.3f}' for v in rms):44s} "
-                f"{100 * hf:11.2f}%  {'ok' if ok else 'MISSED'}"
+                f"{100 * hf:11.2f}% {100 * osc:7.1f}%  {'ok' if ok else 'MISSED'}"
                 + (f"   S = {np.round(d['scale'], 3).tolist()}" if "scale" in d else "")
             )
     return 0 if ok_all else 1

@@ -281,6 +281,41 @@ def verdict(row: dict[str, Any]) -> str:
     return "ok" if not miss else "MISS " + ",".join(miss)
 
 
+SENSORS = {
+    "ideal": "true angles",
+    "enc14": "2^14 counts",
+    "enc4000": "4000 counts",
+    "noise": "2^14 + 1e-4 rad",
+    "100hz": "2^14 counts",
+    "50hz": "2^14 counts",
+    "1khz": "2^14 counts",
+    "speed3": "2^14 counts",
+    "speed3i": "true angles",
+}
+
+
+def markdown(rows: list[dict[str, Any]]) -> str:
+    """The rows as a Markdown table: arm, joints, sensor, rate, speed, form, the largest per-joint
+    RMS error, HF share and oscillation share (with its frequency), and the verdict."""
+    out = [
+        "| arm | joints | sensor | rate (Hz) | speed | form | RMS max (deg) | HF max | oscillation max (Hz) | target |",
+        "|---|---:|---|---:|---:|---|---:|---:|---:|---|",
+    ]
+    for r in rows:
+        _, rate, speed = CONDITIONS[r["cond"]]
+        head = f"| {r['arm']} | {r.get('joints', '')} | {SENSORS[r['cond']]} | {rate:g} | x{speed:g} | {r['form']} |"
+        if "diverged" in r:
+            out.append(f"{head} diverged | | | DIVERGED |")
+            continue
+        jo = int(np.argmax(r["osc"]))
+        v = verdict(r).replace("MISS ", "missed: ")
+        out.append(
+            f"{head} {max(r['rms_deg']):.3f} | {100 * max(r['hf']):.1f} % | "
+            f"{100 * r['osc'][jo]:.0f} % ({r['osc_hz'][jo]:.1f}) | {v} |"
+        )
+    return "\n".join(out) + "\n"
+
+
 def main(argv: list[str] | None = None) -> int:
     names = list(arms())
     ap = argparse.ArgumentParser(description="The derived defaults on many arms and conditions.")
@@ -290,6 +325,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--duration", type=float, default=12.0)
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--json", default=None, help="write every row to this file")
+    ap.add_argument("--markdown", default=None, help="write the table as Markdown to this file")
+    ap.add_argument(
+        "--from-json", default=None, help="print (and write) the rows of an earlier --json instead of running"
+    )
     ap.add_argument("--set", nargs="*", default=[], help="[controller] keys as key=json-value")
     ap.add_argument(
         "--constant",
@@ -308,7 +347,10 @@ def main(argv: list[str] | None = None) -> int:
     controller = {k: json.loads(v) for k, v in (s.split("=", 1) for s in args.set)}
     jobs = [(a, c, f, args.duration, controller) for a in args.arms for c in args.conditions for f in args.forms]
     t0 = time.perf_counter()
-    if args.workers > 1:
+    if args.from_json:
+        with open(args.from_json, encoding="utf-8") as fh:
+            rows = json.load(fh)["rows"]
+    elif args.workers > 1:
         with ProcessPoolExecutor(args.workers) as ex:
             rows = list(ex.map(run_row, *zip(*jobs, strict=True)))
     else:
@@ -336,10 +378,14 @@ def main(argv: list[str] | None = None) -> int:
         f"{len(rows)} rows, {n_miss} missed; {time.perf_counter() - t0:.0f} s wall, "
         f"load {load[0]:.1f} {load[1]:.1f} {load[2]:.1f}"
     )
-    if args.json:
+    if args.json and not args.from_json:
         from mrafsc.io import atomic_write_json
 
         atomic_write_json(args.json, {"rows": rows, "load": load, "controller": controller})
+    if args.markdown:
+        from mrafsc.io import atomic_write_text
+
+        atomic_write_text(args.markdown, markdown(rows))
     return 0 if n_miss == 0 else 1
 
 
