@@ -90,7 +90,7 @@ def _modes_closed_form(plant, traj, horizon=10.0, k=200):
 @pytest.mark.parametrize("rate", [50.0, 200.0, 1000.0])
 def test_loop_design_with_the_true_angles(form, rate):
     # no sensor noise: the crossover is the stability bound rho g' / (lambda_hi T), the zeros follow
-    # the slowest mode, the velocity is the backward difference
+    # it, the velocity is the backward difference
     plant, traj = _two_link_case("torque")
     dt = 1.0 / rate
     params, rep = derive_gains(plant, traj, dt, {"form": form})
@@ -102,10 +102,9 @@ def test_loop_design_with_the_true_angles(form, rate):
     assert rep["inputs"]["lambda_lo"] == pytest.approx(lam_lo, rel=1e-10)
     # S = g' A / w with A = K theta_max k_t max (M^-1)_jj = tau_max max (M^-1)_jj
     np.testing.assert_allclose(params.scale, 0.85 * plant.torque_limit * dmax / w, rtol=1e-10)
-    w_lo = w * min(1.0, lam_lo / k.lam_ref)
-    np.testing.assert_allclose(params.beta, min(k.beta_max, k.beta_ratio * w_lo), rtol=1e-10)
+    np.testing.assert_allclose(params.beta, min(k.beta_max, k.beta_ratio * w), rtol=1e-10)
     c = C1**2 if form == "mimo" else C1
-    eta = min(k.zero_ratio * w_lo * 0.3 * 2.0 * 0.85 / c, 300.0 * C1**3 / c)
+    eta = min(k.zero_ratio * w * 0.3 * 2.0 * 0.85 / c, 300.0 * C1**3 / c)
     np.testing.assert_allclose(params.eta, eta, rtol=1e-10)
     assert params.mu[0] == pytest.approx(0.02 * c / C1**3 * k.mu_factor, rel=1e-12)
     assert not np.any(params.derivative_filter) and not np.any(params.observer_bandwidth)

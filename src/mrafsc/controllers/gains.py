@@ -42,12 +42,12 @@ set, by one of two designs (``[controller] design``):
     5. ``beta`` and ``eta``: the two zeros of the loop (the sliding surface's beta and the
        adaptive law's integral action, :math:`z = \eta c / (\Phi \theta_{max} g')`) at
        :attr:`~LoopConstants.beta_ratio` and :attr:`~LoopConstants.zero_ratio` times the
-       slowest mode's crossover :math:`\omega_j \min(1, \lambda_{lo} / \lambda_{ref})`
-       (:math:`\lambda_{lo}`: the smallest eigenvalue above), beta at most
-       :attr:`~LoopConstants.beta_max`, eta at most the rule-count-rescaled reference below.
-       A slow loop (a low rate, a coarse sensor, a coupled arm) gets slow zeros, which keeps it
-       out of the slow limit cycle a conditionally stable loop falls into when its zeros sit
-       above its crossover.
+       crossover, beta at most :attr:`~LoopConstants.beta_max`, eta at most the
+       rule-count-rescaled reference below. A slow loop (a low rate, a coarse sensor) gets slow
+       zeros, which keeps it out of the slow limit cycle a conditionally stable loop falls into
+       when its zeros sit above its crossover. (Placing them on the slowest mode of a coupled
+       arm instead, omega_j lambda_lo / 0.2, was measured and dropped: on the xArm7 and the
+       Kinova it turns an oscillation of 9-20 deg into a lag of 64-105 deg.)
     6. ``mu``: the rule-count rescaling below times :attr:`~LoopConstants.mu_factor` (the
        e-modification caps the slope the rule base learns, i.e. the loop's damping, at a level
        proportional to |x| / mu; the smaller mu lets it reach the designed gain).
@@ -155,14 +155,9 @@ class LoopConstants:
     Parameters
     ----------
     beta_ratio : float
-        beta over the slowest mode's crossover.
+        beta over the crossover.
     zero_ratio : float
-        The adaptive law's integral zero over the slowest mode's crossover.
-    lam_ref : float
-        The slowest mode's eigenvalue lambda_lo of the arms the ratios were calibrated on
-        (0.16-0.24 for the 3-joint arms): the zeros are placed relative to
-        omega_j min(1, lambda_lo / lam_ref), so those arms keep the ratios and a more coupled
-        arm gets slower zeros.
+        The adaptive law's integral zero over the crossover.
     beta_max : float
         Largest beta (1/s).
     mu_factor : float
@@ -177,7 +172,6 @@ class LoopConstants:
 
     beta_ratio: float = 0.15
     zero_ratio: float = 0.3
-    lam_ref: float = 0.2
     beta_max: float = 20.0
     mu_factor: float = 0.03
     filter_ratio: float = 3.0
@@ -467,11 +461,10 @@ def _design_loop(
     if np.any(w_obs > 0.0) and "observer_bandwidth" not in kw:
         derived["observer_bandwidth"] = w_obs.tolist()
         derived["observer_gain"] = np.where(w_obs > 0.0, k_t * inert["minv_mean"], 0.0).tolist()
-    w_lo = w * min(1.0, lam_lo / const.lam_ref)  # step 5: the zeros follow the slowest mode
-    if "beta" not in kw:
-        derived["beta"] = np.minimum(const.beta_max, const.beta_ratio * w_lo).tolist()
+    if "beta" not in kw:  # step 5: the zeros follow the crossover
+        derived["beta"] = np.minimum(const.beta_max, const.beta_ratio * w).tolist()
     if "eta" not in kw:
-        derived["eta"] = (const.zero_ratio * w_lo * base.Phi * tmax * g1 / c).tolist()
+        derived["eta"] = (const.zero_ratio * w * base.Phi * tmax * g1 / c).tolist()
     return {
         "derived": derived,
         "max_inverse_inertia_diag": minv.tolist(),
