@@ -11,7 +11,8 @@ nominal plant and link masses and friction scaled by -30 %/+30 %):
 Search space (the derived defaults of :func:`mrafsc.controllers.gains.derive_gains` are the
 centre; the first trial of a new study is that centre):
 
-* ``rho`` in [0.2, 3] (log): the loop gain of the normalization rule, S_j = S_j(rho = 1) / rho;
+* ``rho`` in [0.2, 3] (log): the loop gain of the normalization rule, S_j = S_j,defaults
+  DEFAULT_RHO / rho (the derived defaults' normalization at rho = DEFAULT_RHO);
 * ``rho_j`` in [0.6, 1.6] (log), per joint: S_j is further divided by it;
 * ``output_gain_factor`` in [0.5, 1.5]: K = factor * V_max / theta_max (S follows K, so rho
   is unchanged; K sets the authority of the rule base);
@@ -95,7 +96,8 @@ def _base_table(data: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def _centre(ev: Evaluator, base: Mapping[str, Any]) -> dict[str, Any]:
-    """The derived gains at rho = 1 and output_gain_factor = 1 (the tuner's reference point)."""
+    """The derived defaults (the tuner's reference point: rho = DEFAULT_RHO and every factor 1
+    give them back, see :func:`trial_table`)."""
     sc = ev.scenario
     given = {k: v for k, v in base.items() if k not in ("kind", "theta0")}
     if base.get("kind") == "siso":
@@ -107,7 +109,7 @@ def _centre(ev: Evaluator, base: Mapping[str, Any]) -> dict[str, Any]:
         sc.trajectory,
         sc.simulation.dt,
         given,
-        rule=GainRule(rho=1.0),
+        rule=GainRule(),
         horizon=sc.simulation.duration,
         sensor=sc.encoder,
     )
@@ -115,11 +117,14 @@ def _centre(ev: Evaluator, base: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def trial_table(params: Mapping[str, Any], base: Mapping[str, Any], centre: Mapping[str, Any]) -> dict[str, Any]:
-    """The explicit ``[controller]`` table of a point of the search space."""
+    """The explicit ``[controller]`` table of a point of the search space (rho relative to the
+    derived defaults' DEFAULT_RHO: S = S_defaults DEFAULT_RHO / (rho rho_j))."""
+    from ..controllers.gains import DEFAULT_RHO
+
     n = len(centre["scale"])
     rj = np.array([params.get(f"rho_{j + 1}", 1.0) for j in range(n)])
     kf = params.get("output_gain_factor", 1.0)
-    scale = np.asarray(centre["scale"]) * kf / (params["rho"] * rj)
+    scale = np.asarray(centre["scale"]) * kf * DEFAULT_RHO / (params["rho"] * rj)
     return {
         **base,
         "scale": [round(float(x), 6) for x in scale],
@@ -127,7 +132,7 @@ def trial_table(params: Mapping[str, Any], base: Mapping[str, Any], centre: Mapp
         "eta": [round(float(x) * params.get("eta_factor", 1.0), 6) for x in np.broadcast_to(centre["eta"], (n,))],
         "mu": [round(float(x) * params.get("mu_factor", 1.0), 8) for x in np.broadcast_to(centre["mu"], (n,))],
         "Phi": round(float(params.get("Phi", 0.3)), 6),
-        "beta": round(float(params.get("beta", 10.0)), 6),
+        "beta": [round(float(x), 6) for x in np.broadcast_to(params.get("beta", centre.get("beta", 10.0)), (n,))],
         # the velocity estimate the gain rule designed for the scenario's sensor stays
         **{k: centre[k] for k in ("derivative_filter", "observer_bandwidth", "observer_gain") if k in centre},
     }
@@ -146,7 +151,9 @@ def _suggest(trial: Any, n: int) -> dict[str, Any]:
 
 
 def default_point(n: int) -> dict[str, float]:
-    """The search-space point of the derived defaults (rho = DEFAULT_RHO, every factor 1)."""
+    """The search-space point at the derived defaults' normalization (rho = DEFAULT_RHO, every factor 1;
+    beta and Phi at 10 and 0.3, the search's own values; the derived defaults themselves are
+    evaluated as given, ``tune.json``'s ``defaults``)."""
     from ..controllers.gains import DEFAULT_RHO
 
     return {
@@ -302,7 +309,7 @@ def run_tune(settings: TuneSettings, *, progress: bool = True) -> dict[str, Any]
     if len(study.trials) == 0:
         study.enqueue_trial(default_point(n))
     done0 = _n_complete(study)
-    defaults_eval = ev.evaluate(trial_table(default_point(n), base, centre))  # also compiles before the fork
+    defaults_eval = ev.evaluate(base)  # the derived defaults themselves; also compiles before the fork
     ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
     procs = [ctx.Process(target=_worker, args=(settings, w), daemon=True) for w in range(settings.workers)]
     bar = None
