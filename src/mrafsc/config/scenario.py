@@ -195,6 +195,9 @@ def scenario_from_dict(data: Mapping[str, Any], *, name: str = "scenario", base_
     n = int(plant.n_joints)
     check_run_size(sim, n)
     trajectory = trajectory_from_config(tables["trajectory"], n)
+    check_plant_steps(sim, plant)
+    encoder = encoder_from_config(tables["sensor"], plant, tables["plant"])
+    check_delay(sim, encoder)
     controller = controller_from_config(
         tables["controller"],
         plant,
@@ -203,10 +206,8 @@ def scenario_from_dict(data: Mapping[str, Any], *, name: str = "scenario", base_
         trajectory=trajectory,
         duration=sim.duration,
         base_dir=base_dir,
+        sensor=encoder,
     )
-    check_plant_steps(sim, plant)
-    encoder = encoder_from_config(tables["sensor"], plant, tables["plant"])
-    check_delay(sim, encoder)
     faults = faults_from_config(tables["faults"], n, plant=plant) if tables["faults"] else ()
     hardware = hardware_from_config(tables["hardware"]) if "hardware" in data else None
     if "variants" in data:

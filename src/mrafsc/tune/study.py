@@ -4,13 +4,16 @@ Objectives (both minimized, the worst case over :data:`~.evaluate.DEFAULT_VARIAT
 nominal plant and link masses and friction scaled by -30 %/+30 %):
 
 1. ``tracking``: the largest per-joint RMS error (deg) after the transient;
-2. ``chattering``: the largest per-joint share of the command power above 20 Hz.
+2. ``roughness``: :func:`~.evaluate.roughness` of the largest per-joint share of the command
+   power above 20 Hz (chattering) and of the tracking error's power in a slow oscillation
+   (:func:`mrafsc.metrics.oscillation`), each over its limit: below 1, neither.
 
 Search space (:data:`SEARCH_SPACE`; the derived defaults of
 :func:`mrafsc.controllers.gains.derive_gains` are the centre, and the first trial of a new study
 is the defaults' point):
 
-* ``rho`` in [0.2, 3] (log): the loop gain of the normalization rule, S_j = S_j(rho = 1) / rho;
+* ``rho`` in [0.2, 3] (log): the loop gain of the normalization rule, S_j = S_j,defaults
+  DEFAULT_RHO / rho (the derived defaults' normalization at rho = DEFAULT_RHO);
 * ``rho_j`` in [0.6, 1.6] (log), per joint: S_j is further divided by it;
 * ``output_gain_factor`` in [0.5, 1.5]: K = factor * V_max / theta_max (S follows K, so rho
   is unchanged; K sets the authority of the rule base);
@@ -29,12 +32,11 @@ point is drawn by a sampler seeded from ``--seed`` and the number of finished an
 trials, so a resumed serial study draws the points an uninterrupted one draws.
 
 Choice of the point: on the Pareto front, the smallest tracking error among the points whose
-worst chattering share is below half the 10 % limit and that stay below the limit with rho
-multiplied by :data:`MIN_MARGIN` = 1.5 (the search pushes rho to the edge of chattering; the
-margin keeps the chosen gains off it), else the least chattering point. ``tune.json`` then gives
-the chattering margin of the chosen point by bisection (:func:`~.margin.chattering_margin`) and
-the chosen point and the derived defaults on a reference the search never ran
-(:func:`~.evaluate.held_out_trajectory`).
+roughness is below 1/2 and that stay below 1 with rho multiplied by :data:`MIN_MARGIN` = 1.5
+(the search pushes rho to the edge of chattering; the margin keeps the chosen gains off it),
+else the least rough point. ``tune.json`` then gives the chattering margin of the chosen point by
+bisection (:func:`~.margin.chattering_margin`) and the chosen point and the derived defaults on a
+reference the search never ran (:func:`~.evaluate.held_out_trajectory`).
 """
 
 from __future__ import annotations
@@ -55,7 +57,7 @@ from ..controllers.gains import GainRule, derive_gains
 from ..errors import InputError, InputTypeError
 from ..simulation.kernels import first_use_stage
 from .evaluate import HELD_OUT, Evaluator
-from .margin import HF_LIMIT, chattering_margin
+from .margin import chattering_margin
 
 __all__ = [
     "TuneSettings",
@@ -77,7 +79,7 @@ STUDY_NAME = "mrafsc-tune"
 STUDY_FILE = "study.jsonl"
 #: ``--trials`` at most.
 MAX_TRIALS = 100_000
-_FORMAT = "mrafsc-tune/2"
+_FORMAT = "mrafsc-tune/3"
 _SEARCHED = ("scale", "output_gain", "eta", "mu", "Phi", "beta", "rho", "derive")
 
 #: name -> (low, high, log scale); ``rho_j`` stands for one parameter per joint (rho_1, rho_2, ...).
@@ -197,7 +199,8 @@ def _base_table(data: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def _centre(ev: Evaluator, base: Mapping[str, Any]) -> dict[str, Any]:
-    """The derived gains at rho = 1 and output_gain_factor = 1 (the tuner's reference point)."""
+    """The derived defaults (the tuner's reference point: rho = DEFAULT_RHO and every factor 1
+    give them back, see :func:`trial_table`)."""
     sc = ev.scenario
     given = {k: v for k, v in base.items() if k not in ("kind", "theta0")}
     if base.get("kind") == "siso":
@@ -205,25 +208,36 @@ def _centre(ev: Evaluator, base: Mapping[str, Any]) -> dict[str, Any]:
     if "labels" in given:
         given["labels"] = tuple(given["labels"])
     _, rep = derive_gains(
-        sc.plant, sc.trajectory, sc.simulation.dt, given, rule=GainRule(rho=1.0), horizon=sc.simulation.duration
+        sc.plant,
+        sc.trajectory,
+        sc.simulation.dt,
+        given,
+        rule=GainRule(),
+        horizon=sc.simulation.duration,
+        sensor=sc.encoder,
     )
     return rep["derived"]
 
 
 def trial_table(params: Mapping[str, Any], base: Mapping[str, Any], centre: Mapping[str, Any]) -> dict[str, Any]:
-    """The explicit ``[controller]`` table of a point of the search space."""
+    """The explicit ``[controller]`` table of a point of the search space (rho relative to the
+    derived defaults' DEFAULT_RHO: S = S_defaults DEFAULT_RHO / (rho rho_j))."""
+    from ..controllers.gains import DEFAULT_RHO
+
     n = len(centre["scale"])
     rj = np.array([params.get(f"rho_{j + 1}", 1.0) for j in range(n)])
     kf = params.get("output_gain_factor", 1.0)
-    scale = np.asarray(centre["scale"]) * kf / (params["rho"] * rj)
+    scale = np.asarray(centre["scale"]) * kf * DEFAULT_RHO / (params["rho"] * rj)
     return {
         **base,
         "scale": [round(float(x), 6) for x in scale],
         "output_gain": [round(float(x) * kf, 6) for x in centre["output_gain"]],
-        "eta": round(float(centre["eta"]) * params.get("eta_factor", 1.0), 6),
-        "mu": round(float(centre["mu"]) * params.get("mu_factor", 1.0), 8),
+        "eta": [round(float(x) * params.get("eta_factor", 1.0), 6) for x in np.broadcast_to(centre["eta"], (n,))],
+        "mu": [round(float(x) * params.get("mu_factor", 1.0), 8) for x in np.broadcast_to(centre["mu"], (n,))],
         "Phi": round(float(params.get("Phi", 0.3)), 6),
-        "beta": round(float(params.get("beta", 10.0)), 6),
+        "beta": [round(float(x), 6) for x in np.broadcast_to(params.get("beta", centre.get("beta", 10.0)), (n,))],
+        # the velocity estimate the gain rule designed for the scenario's sensor stays
+        **{k: centre[k] for k in ("derivative_filter", "observer_bandwidth", "observer_gain") if k in centre},
     }
 
 
@@ -236,7 +250,9 @@ def _suggest(trial: Any, n: int) -> dict[str, float]:
 
 
 def default_point(n: int) -> dict[str, float]:
-    """The search-space point of the derived defaults (rho = DEFAULT_RHO, every factor 1)."""
+    """The search-space point at the derived defaults' normalization (rho = DEFAULT_RHO, every factor 1;
+    beta and Phi at 10 and 0.3, the search's own values; the derived defaults themselves are
+    evaluated as given, ``tune.json``'s ``defaults``)."""
     from ..controllers.gains import DEFAULT_RHO
 
     return {
@@ -279,11 +295,18 @@ def _evaluator(setup: Mapping[str, Any]) -> tuple[Evaluator, dict[str, Any], dic
 def evaluate_point(setup: Mapping[str, Any], params: Mapping[str, float]) -> dict[str, Any]:
     """The objectives of one point of the search space (runs in a worker, or in this process).
 
-    Returns ``{"rms": worst RMS error (deg), "hf": worst share above 20 Hz, "runs": per variation}``.
+    Returns ``{"rms": worst RMS error (deg), "hf": worst share above 20 Hz, "osc": worst
+    oscillation share, "rough": their roughness (:func:`~.evaluate.roughness`), "runs": per variation}``.
     """
     ev, base, centre = _evaluator(setup)
     r = ev.evaluate(trial_table(params, base, centre))
-    return {"rms": float(r["rms"]), "hf": float(r["hf"]), "runs": r["runs"]}
+    return {
+        "rms": float(r["rms"]),
+        "hf": float(r["hf"]),
+        "osc": float(r["osc"]),
+        "rough": float(r["rough"]),
+        "runs": r["runs"],
+    }
 
 
 def warm_worker(setup: Mapping[str, Any]) -> str:
@@ -595,7 +618,7 @@ def _search(study: Any, target: int, seed: int, n: int, ex: Any, tick: Callable[
             with Deferred():  # told whole: its result and its state
                 t = running[number]
                 t.set_user_attr("runs", r["runs"])
-                study.tell(t, (r["rms"], r["hf"]))
+                study.tell(t, (r["rms"], r["rough"]))
                 del running[number]
             tick()
     except BaseException as exc:
@@ -617,14 +640,13 @@ MIN_MARGIN = 1.5
 
 
 def _choose(front: list[Any], check: Any) -> tuple[Any, list[dict[str, Any]]]:
-    """The most accurate Pareto point below half the chattering limit that keeps
-    :data:`MIN_MARGIN` on rho (``check(trial) -> worst hf at rho x MIN_MARGIN``), else the least
-    chattering point."""
+    """The most accurate Pareto point of roughness below 1/2 that keeps :data:`MIN_MARGIN` on rho
+    (``check(trial) -> roughness at rho x MIN_MARGIN``), else the least rough point."""
     tried = []
-    for t in sorted((t for t in front if t.values[1] < HF_LIMIT / 2), key=lambda t: (t.values[0], t.number)):
-        hf = float(check(t))
-        tried.append({"trial": t.number, "hf_at_min_margin": hf})
-        if hf < HF_LIMIT:
+    for t in sorted((t for t in front if t.values[1] < 0.5), key=lambda t: (t.values[0], t.number)):
+        rough = float(check(t))
+        tried.append({"trial": t.number, "roughness_at_min_margin": rough})
+        if rough < 1.0:
             return t, tried
     return min(front, key=lambda t: (t.values[1], t.number)), tried
 
@@ -649,20 +671,20 @@ def _pareto_png(trials: list[Any], front: list[Any], chosen: Any, defaults: dict
 
     fig = Figure(figsize=(6.4, 4.4), dpi=120)
     ax = fig.subplots()
-    x = [t.values[1] * 100 for t in trials]
+    x = [t.values[1] for t in trials]
     y = [t.values[0] for t in trials]
     ax.scatter(x, y, s=14, c="0.6", label="trials")
     fr = sorted(front, key=lambda t: t.values[1])
-    ax.plot([t.values[1] * 100 for t in fr], [t.values[0] for t in fr], "o-", c="tab:blue", ms=5, label="Pareto front")
+    ax.plot([t.values[1] for t in fr], [t.values[0] for t in fr], "o-", c="tab:blue", ms=5, label="Pareto front")
     ax.scatter(
-        [defaults["hf"] * 100], [defaults["rms"]], marker="s", s=60, c="tab:orange", label="derived defaults", zorder=3
+        [defaults["rough"]], [defaults["rms"]], marker="s", s=60, c="tab:orange", label="derived defaults", zorder=3
     )
-    ax.scatter([chosen.values[1] * 100], [chosen.values[0]], marker="*", s=180, c="tab:red", label="chosen", zorder=4)
-    ax.axvline(HF_LIMIT * 100, ls="--", c="k", lw=0.8)
-    ax.set_xscale("symlog", linthresh=1.0)
+    ax.scatter([chosen.values[1]], [chosen.values[0]], marker="*", s=180, c="tab:red", label="chosen", zorder=4)
+    ax.axvline(1.0, ls="--", c="k", lw=0.8)
+    ax.set_xscale("symlog", linthresh=0.1)
     ax.set_xlim(left=0.0)
     ax.set_yscale("log")
-    ax.set_xlabel("worst share of command power above 20 Hz (%)")
+    ax.set_xlabel("roughness: max(HF share / 10 %, oscillation share / 50 %)")
     ax.set_ylabel("worst per-joint RMS error (deg)")
     ax.set_title("mrafsc tune: worst case over the plant variations")
     ax.legend(fontsize=8)
@@ -748,7 +770,7 @@ def _run_tune(settings: TuneSettings, progress: bool, note: Callable[[str], None
         # also compiles the kernels, once: the first-use stage, shown when the cache is cold
         defaults_eval: dict[str, Any] = {}
         first_use_stage(
-            lambda: defaults_eval.update(ev.evaluate(trial_table(default_point(n), base, centre))),
+            lambda: defaults_eval.update(ev.evaluate(base)),  # the derived defaults themselves
             what="mrafsc tune",
             show=progress,
         )
@@ -788,7 +810,7 @@ def _run_tune(settings: TuneSettings, progress: bool, note: Callable[[str], None
 
     def at_min_margin(t: Any) -> float:
         tb = trial_table(t.params, base, centre)
-        return ev.evaluate({**tb, "scale": (np.asarray(tb["scale"]) / MIN_MARGIN).tolist()})["hf"]
+        return ev.evaluate({**tb, "scale": (np.asarray(tb["scale"]) / MIN_MARGIN).tolist()})["rough"]
 
     chosen, screened = _choose(front, at_min_margin)
     table = trial_table(chosen.params, base, centre)
@@ -799,18 +821,20 @@ def _run_tune(settings: TuneSettings, progress: bool, note: Callable[[str], None
     held_eval = {
         "reference": held.data["trajectory"],
         "chosen": held.evaluate(table),
-        "defaults": held.evaluate(trial_table(default_point(n), held_base, _centre(held, held_base))),
+        "defaults": held.evaluate(held_base),
     }
     total = time.perf_counter() - start
     header = (
         f"mrafsc tune of {settings.config.name}: trial {chosen.number} of {len(complete)} (Pareto front {len(front)})\n"
         f"worst case over {len(ev.variations)} plant variations (link masses and friction -30 %/+30 %):\n"
-        f"  RMS error <= {chosen_eval['rms']:.4f} deg, share above 20 Hz <= {100 * chosen_eval['hf']:.2f} %\n"
-        f"  (derived defaults: {defaults_eval['rms']:.4f} deg, {100 * defaults_eval['hf']:.2f} %)\n"
+        f"  RMS error <= {chosen_eval['rms']:.4f} deg, share above 20 Hz <= {100 * chosen_eval['hf']:.2f} %, "
+        f"oscillation share <= {100 * chosen_eval['osc']:.1f} %\n"
+        f"  (derived defaults: {defaults_eval['rms']:.4f} deg, {100 * defaults_eval['hf']:.2f} %, "
+        f"{100 * defaults_eval['osc']:.1f} %)\n"
         f"on a reference the search never ran ({held_out_label()}):\n"
         f"  RMS error <= {held_eval['chosen']['rms']:.4f} deg, above 20 Hz <= {100 * held_eval['chosen']['hf']:.2f} %"
         f" (derived defaults: {held_eval['defaults']['rms']:.4f} deg, {100 * held_eval['defaults']['hf']:.2f} %)\n"
-        f"chattering margin: rho can grow x{margin['factor']:.2f} before the command chatters\n"
+        f"chattering margin: rho can grow x{margin['factor']:.2f} before the command chatters or the error oscillates\n"
         f"search point: rho = {chosen.params['rho']:.4g}"
     )
     atomic_write_text(out / "best_controller.toml", _controller_toml(table, header))
@@ -827,7 +851,10 @@ def _run_tune(settings: TuneSettings, progress: bool, note: Callable[[str], None
         "seed": settings.seed,
         "duration_s": ev.scenario.simulation.duration,
         "variations": [{"mass": v.mass, "friction": v.friction} for v in ev.variations],
-        "objectives": ["worst per-joint RMS error (deg)", "worst share of command power above 20 Hz"],
+        "objectives": [
+            "worst per-joint RMS error (deg)",
+            "roughness: max(worst share of command power above 20 Hz / 0.1, worst oscillation share / 0.5)",
+        ],
         "search_space": {k: [lo, hi] for k, (lo, hi, _) in SEARCH_SPACE.items()},
         "centre": centre,
         "chosen": {
