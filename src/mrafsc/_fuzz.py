@@ -75,8 +75,21 @@ CLASSES = (
     "long_string",
     "broken_syntax",
     "bad_path",
+    "out_of_range",
+    "bad_choice",
 )
-MUST_REFUSE = {"wrong_type", "nan_inf", "huge", "ragged", "deep_nesting", "unknown_key", "broken_syntax", "bad_path"}
+MUST_REFUSE = {
+    "wrong_type",
+    "nan_inf",
+    "huge",
+    "ragged",
+    "deep_nesting",
+    "unknown_key",
+    "broken_syntax",
+    "bad_path",
+    "out_of_range",
+    "bad_choice",
+}
 #: Tables whose content is free-form (mutations there may be accepted).
 _FREE = ("meta",)
 
@@ -314,7 +327,47 @@ def _mutate(data: dict[str, Any], text: str, cls: str, rng: random.Random) -> tu
             ),
         )
         return dumps(d), dotted(p[0]), True
+    if cls in ("out_of_range", "bad_choice"):
+        return _spec_mutation(d, cls, rng)
     raise ValueError(cls)  # pragma: no cover
+
+
+def _spec_mutation(d: dict[str, Any], cls: str, rng: random.Random) -> tuple[str, str, bool] | None:
+    """A value just outside a key's declared bounds, or a string outside its choices
+    (:mod:`mrafsc.specs`, read through :func:`mrafsc.config.tables.key_at`)."""
+    from .config.tables import key_at
+
+    def spec(p: tuple[Any, ...]) -> Any:
+        key = key_at(d, p)
+        return None if key is None else key.spec
+
+    if cls == "bad_choice":
+        cands = [(p, s) for p, v in _leaves(d, lambda p, v: isinstance(v, str)) if (s := spec(p)) and s.choices]
+        if not cands:
+            return None
+        path, s = cands[rng.randrange(len(cands))]
+        new: Any = rng.choice([s.choices[0] + "x", s.choices[-1].upper(), "none", ""])
+        _get_parent(d, path)[path[-1]] = new
+        return dumps(d), ".".join(str(x) for x in path), True
+    numeric = _leaves(d, lambda p, v: _is_num(v) or (isinstance(v, list) and v and all(_is_num(x) for x in v)))
+    cands = [(p, v, s) for p, v in numeric if (s := spec(p)) and (s.low is not None or s.high is not None)]
+    if not cands:
+        return None
+    path, v, s = cands[rng.randrange(len(cands))]
+    step = 1 if s.kind == "int" else rng.choice([1e-3, 0.5, 10.0])
+    edges = []
+    if s.low is not None:
+        edges += [s.low - step] + ([] if s.low_inclusive else [s.low])
+    if s.high is not None:
+        edges += [s.high + step] + ([] if s.high_inclusive else [s.high])
+    bad = rng.choice(edges)
+    bad = int(bad) if s.kind == "int" else float(bad)
+    if isinstance(v, list):
+        v = list(v)
+        v[rng.randrange(len(v))] = bad
+        bad = v
+    _get_parent(d, path)[path[-1]] = bad
+    return dumps(d), ".".join(str(x) for x in path), True
 
 
 def mutants(n: int, seed: int) -> list[Mutant]:

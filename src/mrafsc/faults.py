@@ -60,6 +60,7 @@ from typing import Any
 import numpy as np
 
 from ._validation import FloatArray, as_vector, check_choice, check_scalar, fmt_value
+from .specs import Spec, declare
 
 __all__ = [
     "EncoderFreeze",
@@ -71,6 +72,13 @@ __all__ = [
     "FAULT_KINDS",
     "FAULT_CLASSES",
 ]
+
+#: Signs of the spikes of :class:`Spikes`.
+SPIKE_SIGNS = ("positive", "negative", "random")
+#: What a failed drive of :class:`DriveDropout` does.
+DROPOUT_MODES = ("zero", "saturate")
+#: What a faulty measurement of :class:`NaNMeasurement` reads.
+NAN_VALUES = ("nan", "inf", "-inf")
 
 _EPS_T = 1e-9  # s: tolerance when comparing k T with a fault time
 
@@ -157,6 +165,11 @@ class _Fault:
         return f"{type(self).__name__}({args})"
 
 
+@declare(
+    start=Spec("real", "Time the encoder stops updating (s, >= 0)", unit="s", low=0.0),
+    samples=Spec("int", "Number of frozen control periods, >= 1", low=1),
+    joint_indices=Spec("int_list", "0-based joints"),
+)
 class EncoderFreeze(_Fault):
     """The encoder stops updating: from ``start`` on, for ``samples`` control periods, the
     controller sees the last reading taken before ``start`` on the faulty joints.
@@ -199,6 +212,21 @@ class EncoderFreeze(_Fault):
         return out
 
 
+@declare(
+    times=Spec("vector", "Spike times (s, >= 0)", unit="s", low=0.0),
+    rate=Spec(
+        "real",
+        "Alternatively, spikes at random times, a Poisson process of rate spikes per second (> 0) between start "
+        "and stop, drawn from the run's rng",
+        low=0.0,
+        low_inclusive=False,
+    ),
+    magnitude=Spec("real", "Size of each spike (rad, > 0)", unit="rad", low=0.0, low_inclusive=False),
+    sign=Spec("choice", "Sign of each spike", choices=SPIKE_SIGNS),
+    start=Spec("real", "Window of the random spikes (s)", unit="s", low=0.0),
+    stop=Spec("real", "Window of the random spikes (s)", unit="s"),
+    joint_indices=Spec("int_list", "0-based joints"),
+)
 class Spikes(_Fault):
     """One-sample outliers of ``magnitude`` rad added to the measured angle.
 
@@ -239,7 +267,7 @@ class Spikes(_Fault):
         self.times = None if times is None else _times(times, "times", o)
         self.rate = None if rate is None else check_scalar(rate, "rate", owner=o, low=0.0, low_inclusive=False)
         self.magnitude = check_scalar(magnitude, "magnitude", owner=o, low=0.0, low_inclusive=False)
-        self.sign = check_choice(sign, "sign", ("positive", "negative", "random"), owner=o)
+        self.sign = check_choice(sign, "sign", SPIKE_SIGNS, owner=o)
         self.start = check_scalar(start, "start", owner=o, low=0.0)
         self.stop = None if stop is None else check_scalar(stop, "stop", owner=o, low=self.start, low_inclusive=False)
         if self.times is not None and (start != 0.0 or stop is not None):
@@ -277,6 +305,12 @@ class Spikes(_Fault):
         return q
 
 
+@declare(
+    start=Spec("real", "Start (s, >= 0) and length (s, > 0) of the failure", unit="s", low=0.0),
+    duration=Spec("real", "Start (s, >= 0) and length (s, > 0) of the failure", unit="s", low=0.0),
+    mode=Spec("choice", '"zero": the amplifier is off, "saturate": stuck at full output', choices=DROPOUT_MODES),
+    joint_indices=Spec("int_list", "0-based joints"),
+)
 class DriveDropout(_Fault):
     """The drives of some joints fail for ``duration`` s from ``start``.
 
@@ -302,7 +336,7 @@ class DriveDropout(_Fault):
         o = self._owner()
         self.start = check_scalar(start, "start", owner=o, low=0.0)
         self.duration = check_scalar(duration, "duration", owner=o, low=0.0, low_inclusive=False)
-        self.mode = check_choice(mode, "mode", ("zero", "saturate"), owner=o)
+        self.mode = check_choice(mode, "mode", DROPOUT_MODES, owner=o)
         self.joint_indices = _check_indices(joint_indices, o)
         self._vlim: FloatArray | None = None
         self.reset()
@@ -338,6 +372,23 @@ class DriveDropout(_Fault):
         return out
 
 
+@declare(
+    time=Spec(
+        "real",
+        "Time the payload leaves the arm (s, > the plant's payload attach time)",
+        unit="s",
+        low=0.0,
+        low_inclusive=False,
+    ),
+    mass=Spec(
+        "real",
+        "kg, > 0: the payload carried until time (at the plant's payload offset, e.g. 0.1 m beyond the PUMA's "
+        "wrist centre)",
+        unit="kg",
+        low=0.0,
+        low_inclusive=False,
+    ),
+)
 class PayloadDrop(_Fault):
     """The payload leaves the arm at ``time`` (s), mid-motion.
 
@@ -390,6 +441,12 @@ class PayloadDrop(_Fault):
         pass
 
 
+@declare(
+    times=Spec("vector", "s, >= 0, at least width apart", unit="s", low=0.0),
+    torque=Spec("real_or_vector", "N m, finite: one value for every listed joint, or one per listed joint", unit="N m"),
+    width=Spec("real", "Length of each pulse (s, > 0)", unit="s", low=0.0, low_inclusive=False),
+    joint_indices=Spec("int_list", "0-based joints"),
+)
 class Impulse(_Fault):
     """Rectangular pulses of disturbance torque, the tau_d of Eq. (8).
 
@@ -483,6 +540,12 @@ class Impulse(_Fault):
         pass
 
 
+@declare(
+    start=Spec("real", "First faulty measurement (s, >= 0)", unit="s", low=0.0),
+    samples=Spec("int", "Number of faulty control periods, >= 1", low=1),
+    value=Spec("choice", "What the measurement reads on the faulty joints", choices=NAN_VALUES),
+    joint_indices=Spec("int_list", "0-based joints"),
+)
 class NaNMeasurement(_Fault):
     """The measurement is not a number for ``samples`` control periods from ``start``
     (a broken encoder cable, a driver returning garbage). The MRAFSC holds its last command
@@ -508,7 +571,7 @@ class NaNMeasurement(_Fault):
         o = self._owner()
         self.start = check_scalar(start, "start", owner=o, low=0.0)
         self.samples = int(check_scalar(samples, "samples", owner=o, low=1, integer=True))
-        self.value = check_choice(value, "value", ("nan", "inf", "-inf"), owner=o)
+        self.value = check_choice(value, "value", NAN_VALUES, owner=o)
         self.joint_indices = _check_indices(joint_indices, o)
         self.reset()
 

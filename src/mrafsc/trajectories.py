@@ -33,6 +33,7 @@ from numpy.typing import ArrayLike
 from ._jit import kernel
 from ._validation import FloatArray, as_vector, check_choice, check_scalar
 from .controllers.base import ReferenceSample
+from .specs import Spec, declare, param
 
 __all__ = [
     "Trajectory",
@@ -210,10 +211,10 @@ class Sinusoid(_TrajectoryBase):
     64 rad/s^2. All four arrays must have the same length; nothing is broadcast.
     """
 
-    amplitude: FloatArray
-    omega: FloatArray
-    phase: FloatArray | None = None
-    offset: FloatArray | None = None
+    amplitude: FloatArray = param(kind="vector", doc="Amplitudes (rad), >= 0", unit="rad", shape="n", low=0.0)
+    omega: FloatArray = param(kind="vector", doc="Angular frequencies (rad/s), >= 0", unit="rad/s", shape="n", low=0.0)
+    phase: FloatArray | None = param(None, "vector", "Phases (rad)", unit="rad", shape="n")
+    offset: FloatArray | None = param(None, "vector", "Constant offsets (rad)", unit="rad", shape="n")
 
     def __post_init__(self) -> None:
         owner = "Sinusoid"
@@ -228,6 +229,11 @@ class Sinusoid(_TrajectoryBase):
         object.__setattr__(self, "offset", _readonly(np.array(off)))
 
     @classmethod
+    @declare(
+        omega=Spec("real", "Angular frequency w (rad/s), >= 0", unit="rad/s", low=0.0),
+        amplitude=Spec("real_or_vector", "Amplitude (rad), >= 0", unit="rad", shape=3, low=0.0),
+        offset=Spec("vector", "Joint offsets (rad), e.g. a home pose inside the joint limits", unit="rad", shape=3),
+    )
     def paper(
         cls,
         omega: float = 8.0,
@@ -311,9 +317,13 @@ class SpeedSchedule(_TrajectoryBase):
     """
 
     base: Sinusoid
-    switch_time: float
-    factor: float
-    mode: str = "continuous"
+    switch_time: float = param(kind="real", doc="t_s (s), >= 0", unit="s", low=0.0)
+    factor: float = param(
+        kind="real", doc="Frequency multiplier after the switch, > 0 (2 in case 3A)", low=0.0, low_inclusive=False
+    )
+    mode: str = param(
+        "continuous", "choice", "How the second phase is joined to the first (see above)", choices=_SCHEDULE_MODES
+    )
 
     def __post_init__(self) -> None:
         owner = "SpeedSchedule"
@@ -382,10 +392,10 @@ class Quintic(_TrajectoryBase):
     at tau = 1/2 -+ sqrt(3)/6, with T = t1 - t0. The jerk is discontinuous at t0 and t1.
     """
 
-    q0: FloatArray
-    q1: FloatArray
-    t0: float
-    t1: float
+    q0: FloatArray = param(kind="vector", doc="Start and end angles (rad)", unit="rad", shape="n")
+    q1: FloatArray = param(kind="vector", doc="Start and end angles (rad)", unit="rad", shape="n")
+    t0: float = param(kind="real", doc="Start and end times (s), t1 > t0", unit="s")
+    t1: float = param(kind="real", doc="Start and end times (s), t1 > t0", unit="s")
 
     def __post_init__(self) -> None:
         owner = "Quintic"
@@ -425,7 +435,7 @@ class Constant(_TrajectoryBase):
         Set point (rad).
     """
 
-    q: FloatArray
+    q: FloatArray = param(kind="vector", doc="Set point (rad)", unit="rad", shape="n")
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "q", as_vector(self.q, "q", owner="Constant"))
@@ -467,8 +477,10 @@ class TimeScaled(_TrajectoryBase):
     """
 
     traj: Trajectory
-    factor: float
-    t_offset: float = 0.0
+    factor: float = param(kind="real", doc="Speed factor (dimensionless), > 0", unit="-", low=0.0, low_inclusive=False)
+    t_offset: float = param(
+        0.0, "real", "Time (s, on the new clock) at which the base trajectory's t = 0 occurs", unit="s"
+    )
 
     def __post_init__(self) -> None:
         owner = "TimeScaled"
@@ -516,7 +528,12 @@ class Shifted(_TrajectoryBase):
     """
 
     traj: Trajectory
-    offset: FloatArray
+    offset: FloatArray = param(
+        kind="vector",
+        doc="Constant joint offset (rad), e.g. a home pose inside the joint limits",
+        unit="rad",
+        shape="n",
+    )
 
     def __post_init__(self) -> None:
         n = _check_traj(self.traj, "traj", "Shifted")
@@ -559,8 +576,8 @@ class FadeIn(_TrajectoryBase):
     """
 
     base: Trajectory
-    start: FloatArray
-    duration: float
+    start: FloatArray = param(kind="vector", doc="Start pose (rad)", unit="rad", shape="n")
+    duration: float = param(kind="real", doc="Length of the fade-in (s), >= 0", unit="s", low=0.0)
 
     def __post_init__(self) -> None:
         owner = "FadeIn"

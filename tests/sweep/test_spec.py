@@ -95,7 +95,7 @@ def _param(key, value):
         (_param("plant.payload_mass", {"gamma": [1, 2]}), r"'plant\.payload_mass': unknown distribution 'gamma'"),
         (_param("plant.payload_mass", {"unifrom": [1, 2]}), r"'plant\.payload_mass'.*did you mean 'uniform'"),
         (_param("plant.payload_mass", {"uniform": [2, 1]}), r"'plant\.payload_mass'.*lo < hi"),
-        (_param("plant.payload_mass", {"uniform": [-1, 1]}), r"'plant\.payload_mass'.*\[0, 50\]"),
+        (_param("plant.payload_mass", {"uniform": [-1, 1]}), r"'plant\.payload_mass'.*\[0, 1e\+12\]"),
         (_param("plant.payload_mass", {"uniform": [0, float("nan")]}), r"'plant\.payload_mass'.*finite"),
         (_param("plant.payload_mass", {"uniform": [0]}), r"'plant\.payload_mass'.*list of 2 numbers"),
         (_param("plant.payload_mass", {"uniform": [0, 1], "choice": [1]}), r"'plant\.payload_mass'.*exactly one"),
@@ -145,9 +145,9 @@ def test_bad_sections_and_grid_values_raise():
     def grid(params):
         return lambda d: (d["sweep"].pop("n"), d.update({"parameters": params}))
 
-    with pytest.raises(ValueError, match=r"'plant\.payload_mass': grid value must be in \[0, 50\]"):
+    with pytest.raises(ValueError, match=r"'plant\.payload_mass': grid value must be in \[0, 1e\+12\]"):
         spec_from(grid({"plant.payload_mass": [1.0, -2.0]}), mode="grid")
-    with pytest.raises(ValueError, match=r"'controller\.Phi': grid value must be in \(0, 10\]"):
+    with pytest.raises(ValueError, match=r"'controller\.Phi': grid value must be in \(0, 1e\+12\]"):
         spec_from(grid({"controller.Phi": [0.0, 0.3]}), mode="grid")
     with pytest.raises(ValueError, match=r"Unknown key 'uniform' in \[parameters\.'controller\.mu' "):
         spec_from(grid({"controller.mu": {"uniform": [0.0, 0.1]}}), mode="grid")

@@ -2,8 +2,9 @@
 
 A scenario file (:func:`load_scenario`) describes one closed-loop run; a sweep file
 (:mod:`mrafsc.sweep`) varies a scenario's keys. The keys of each table come from the parameter
-objects the table builds (:mod:`mrafsc.config.schema`); every value is read strictly
-(:mod:`mrafsc.config.values`) and the cost of a run is bounded (:mod:`mrafsc.config.limits`).
+objects the table builds, their declared specs (:mod:`mrafsc.specs`, :mod:`mrafsc.config.schema`);
+every value is read strictly (:mod:`mrafsc.config.values`) and the cost of a run is bounded
+(:mod:`mrafsc.config.limits`).
 ``docs/config.md``, the reference of every table and key, is generated from the same source
 (``python -m mrafsc.config.reference --write docs/config.md``).
 

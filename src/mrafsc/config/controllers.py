@@ -18,9 +18,10 @@ from typing import Any
 
 import numpy as np
 
+from ..specs import param
 from .plants import keyed
 from .schema import Described, Table, keys_of, own
-from .values import Bool, Choice, Real, Str, short, where
+from .values import Bool, Choice, Real, short, where
 
 __all__ = ["ControllerKind", "CONTROLLER_KINDS", "controller_from_config", "controller_table", "baselines_from_config"]
 
@@ -52,7 +53,12 @@ class ControllerSetup:
         ``mrafsc run``) whose final consequents become theta(0); relative to the scenario file.
     """
 
-    theta0: str | None = None
+    theta0: str | None = param(
+        None,
+        "str",
+        "Warm start: a controller state (MRAFSC.save_state) or a result (result.npz of mrafsc run) whose final "
+        "consequents become theta(0)",
+    )
 
 
 def _mrafsc_table(siso: bool = False) -> Table:
@@ -70,7 +76,7 @@ def _mrafsc_table(siso: bool = False) -> Table:
         },
     )
     rule = keys_of(GainRule, defaults={"rho": Described("1.5 with design = 'loop', 0.8 with design = 'inertia'")})
-    setup = keys_of(ControllerSetup, types={"theta0": Str()}, defaults={"theta0": Described("none (theta = 0)")})
+    setup = keys_of(ControllerSetup, defaults={"theta0": Described("none (theta = 0)")})
     return Table(
         "controller",
         {"kind": _kind_key(), **keys, **rule, **setup},
@@ -193,7 +199,6 @@ def _pd_table() -> Table:
         PDParams.from_bandwidth,
         exclude=("n_joints", "inertia", "torque_constant", "voltage_limit", "velocity_filter"),
         defaults={"bandwidth": 20.0},
-        docs_from=(PDParams,),
     )
     grav = own(
         "gravity_compensation", Bool(), False, "Feed the plant's gravity torques g(q) forward (PD's gravity_model)"

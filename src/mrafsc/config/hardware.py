@@ -18,6 +18,7 @@ import numpy as np
 
 from .._validation import as_vector, check_choice, check_scalar
 from ..errors import InputError
+from ..specs import param
 from .plants import keyed
 from .schema import Described, Table, keys_of
 
@@ -78,19 +79,103 @@ class HardwareSettings:
         CAP_SYS_NICE or an rtprio limit); otherwise, and with 0, the thread keeps its scheduling.
     """
 
-    kind: str
-    host: str = "127.0.0.1"
-    port: int = DEFAULT_LOOPBACK_PORT
-    joints: tuple[str, ...] | None = None
-    rate: float | None = None
-    approach: float = 1.0
-    hold_bandwidth: float = 20.0
-    stale_periods: int = 10
-    position_margin: float = 0.05
-    velocity_limit: Any = None
-    command_rate_limit: Any = None
-    signal_timeout: float = 0.05
-    thread_priority: int = 50
+    kind: str = param(
+        kind="choice",
+        doc="The robot: franka, a Franka FR3 through franky-control (a real arm by its address, or the "
+        "franky-sim server), or loopback, an mrafsc plant served by mrafsc serve over UDP",
+        choices=HARDWARE_KINDS,
+    )
+    host: str = param(
+        "127.0.0.1",
+        "str",
+        "The robot's address (the FR3's FCI address, or the loopback server's), default \"127.0.0.1\"",
+    )
+    port: int = param(
+        DEFAULT_LOOPBACK_PORT, "int", "UDP port of a loopback server (1 to 65535, default 47810)", low=1, high=65535
+    )
+    joints: tuple[str, ...] | None = param(
+        None,
+        "str_list",
+        "The joints the controller drives, in the hardware's order, every other joint of the hardware held at its "
+        "start pose",
+    )
+    rate: float | None = param(
+        None,
+        "real",
+        "Control rate (Hz), > 0, at most the hardware's own rate (FR3: 1000 Hz)",
+        unit="Hz",
+        low=0.0,
+        low_inclusive=False,
+    )
+    approach: float = param(
+        1.0,
+        "real",
+        "Time (s, >= 0) over which the motion fades in from the measured start pose: the reference is q_start + "
+        "s(t / approach) (q_traj(t) - q_traj(0)) with the quintic s(x) = 10 x^3 - 15 x^4 + 6 x^5, at rest at t = 0",
+        unit="s",
+        low=0.0,
+    )
+    hold_bandwidth: float = param(
+        20.0,
+        "real",
+        "Natural frequency (rad/s, > 0) of the critically damped PD that holds the joints not driven, its gains "
+        "placed on the diagonal of M(q) at the start pose",
+        unit="rad/s",
+        low=0.0,
+        low_inclusive=False,
+    )
+    stale_periods: int = param(
+        10,
+        "int",
+        "Control periods without a fresh state from the hardware after which the runtime stops the robot (>= 1, "
+        "default 10)",
+        low=1,
+    )
+    position_margin: float = param(
+        0.05,
+        "real",
+        "Margin (rad, >= 0, default 0.05) by which the position envelope lies inside the hardware's joint range, "
+        "leaving it stops the robot",
+        unit="rad",
+        low=0.0,
+    )
+    velocity_limit: Any = param(
+        None,
+        "real_or_vector",
+        "Joint speed envelope (rad/s, > 0), one value or one per hardware joint, exceeding it stops the robot",
+        unit="rad/s",
+        shape="n",
+        low=0.0,
+        low_inclusive=False,
+    )
+    command_rate_limit: Any = param(
+        None,
+        "real_or_vector",
+        "Largest change of the command per second (N m/s, or V/s, > 0), one value or one per hardware joint, "
+        "faster changes limited to it",
+        unit="N m/s",
+        shape="n",
+        low=0.0,
+        low_inclusive=False,
+    )
+    signal_timeout: float = param(
+        0.05,
+        "real",
+        "Time (s, > 0, default 0.05) without a command after which the FR3 stops by itself (franky's "
+        "SimpleTorqueMotion watchdog)",
+        unit="s",
+        low=0.0,
+        low_inclusive=False,
+    )
+    thread_priority: int = param(
+        50,
+        "int",
+        "SCHED_FIFO priority (0 to 98, default 50, ros2_control's controller manager's) of the runtime's loop "
+        "thread while the robot is in command mode, where the system grants it (root, CAP_SYS_NICE or an rtprio "
+        "limit)",
+        low=0,
+        high=98,
+    )
 
     def __post_init__(self) -> None:
         o = _OWNER

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from .schema import Described, Key, Nested, Table, keys_of, own
-from .values import Bool, Choice, Real, RealOrVector, Str
+from .values import Bool, Choice, Real, RealOrVector
 
 __all__ = [
     "PlantModel",
@@ -128,7 +128,7 @@ def _file_arm_table(
     from ..plants import Drives
     from ..plants.arm import DRIVE_FIELDS
 
-    arm = keys_of(loader, exclude=exclude, docs_from=(docs_cls,), types={"path": Str()}, defaults=defaults)
+    arm = keys_of(loader, exclude=exclude, defaults=defaults)
     drive = keys_of(Drives, exclude=("enabled_friction",), defaults=defaults)
     keys = {
         "model": _model_key(model),

@@ -11,6 +11,7 @@ such a table again, so result metadata rebuilds the exact reference.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -75,7 +76,7 @@ def _schedule_keys() -> dict[str, Key]:
     from ..trajectories import SpeedSchedule
 
     flat = {
-        k: Key(v.name, v.type, Described("with base: none"), v.unit, v.doc, v.param, v.owner) if v.required else v
+        k: dataclasses.replace(v, default=Described("with base: none")) if v.required else v
         for k, v in _sine_keys().items()
     }
     return {**keys_of(SpeedSchedule, exclude=("base",)), "base": _base_key(), **flat}

@@ -33,6 +33,7 @@ from .._jit import kernel
 from .._validation import FloatArray, check_scalar
 from ..plants.actuators import Drives, friction_into
 from ..plants.dynamics import rnea, rnea_inline
+from ..specs import param
 from .pd import (
     _check_n_joints,
     _f64,
@@ -227,15 +228,52 @@ class ComputedTorqueParams:
     """
 
     n_joints: int
-    kp: Any
-    kd: Any
+    kp: Any = param(
+        kind="real_or_vector",
+        doc="Position gain K_p (1/s^2), > 0: the error's natural frequency is sqrt(K_p)",
+        unit="1/s^2",
+        shape="n",
+        low=0.0,
+        low_inclusive=False,
+    )
+    kd: Any = param(
+        kind="real_or_vector",
+        doc="Velocity gain K_d (1/s), > 0: 2 zeta sqrt(K_p)",
+        unit="1/s",
+        shape="n",
+        low=0.0,
+        low_inclusive=False,
+    )
     torque_constant: Any
-    voltage_limit: Any = 10.0
-    velocity_filter: float = 0.0
-    ki: Any = 0.0
-    viscous_friction: Any = 0.0
-    coulomb_friction: Any = 0.0
-    friction_smoothing: float = 0.01
+    voltage_limit: Any = param(
+        10.0, "real_or_vector", "Largest command |V| (V), > 0", unit="V", shape="n", low=0.0, low_inclusive=False
+    )
+    velocity_filter: float = param(
+        0.0, "real", "Time constant (s) of the first-order filter on the differenced angle", unit="s", low=0.0
+    )
+    ki: Any = param(
+        0.0,
+        "real_or_vector",
+        "Integral gain K_i (1/s^3), >= 0, on the integral of e = q_d - q",
+        unit="1/s^3",
+        shape="n",
+        low=0.0,
+    )
+    viscous_friction: Any = param(
+        0.0, "real_or_vector", "Assumed viscous friction b (N m s/rad), >= 0", unit="N m s/rad", shape="n", low=0.0
+    )
+    coulomb_friction: Any = param(
+        0.0, "real_or_vector", "Assumed Coulomb friction f_c (N m), >= 0", unit="N m", shape="n", low=0.0
+    )
+    friction_smoothing: float = param(
+        0.01,
+        "real",
+        "Velocity (rad/s), > 0, below which the Coulomb term is faded in linearly: f_c sat(qd_d / "
+        "friction_smoothing), so the compensation does not switch at rest",
+        unit="rad/s",
+        low=0.0,
+        low_inclusive=False,
+    )
 
     def __post_init__(self) -> None:
         o = "ComputedTorqueParams"

@@ -97,6 +97,7 @@ import numpy as np
 
 from .._validation import FloatArray, as_vector, check_choice, check_scalar
 from ..fuzzy import RuleGrid
+from ..specs import param
 from .mrafsc import FORMS, MRAFSCParams
 
 __all__ = [
@@ -208,10 +209,31 @@ class GainRule:
         20 Hz to the command the motion needs, > 0 (default :data:`DEFAULT_NOISE`).
     """
 
-    derive: bool = True
-    design: str = "loop"
-    rho: float | None = None
-    noise: float = DEFAULT_NOISE
+    derive: bool = param(True, "bool", "Derive the gains not given (default)")
+    design: str = param(
+        "loop",
+        "choice",
+        "How the gains are derived: loop from the whole loop (arm, drive, sensor, rate, coupling, the motion's "
+        "command), inertia from T, the drive gain and the diagonal of M(q)^-1 only",
+        choices=DESIGNS,
+    )
+    rho: float | None = param(
+        None,
+        "real",
+        "Loop gain per control period of the saturated rule base, > 0: on the fastest mode of the coupled arm with "
+        'design = "loop" (default DEFAULT_RHO = 1.5), per joint with design = "inertia" (default INERTIA_RHO = 0.8)',
+        low=0.0,
+        low_inclusive=False,
+        search=(0.2, 3.0, True),
+    )
+    noise: float = param(
+        DEFAULT_NOISE,
+        "real",
+        'design = "loop": allowed ratio of the sensor noise that reaches the command above 20 Hz to the command '
+        "the motion needs, > 0 (default DEFAULT_NOISE)",
+        low=0.0,
+        low_inclusive=False,
+    )
 
     def __post_init__(self) -> None:
         if not isinstance(self.derive, bool):

@@ -44,7 +44,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from .._jit import kernel
-from .._validation import FloatArray, as_vector, check_choice, check_scalar
+from .._validation import FloatArray, as_vector, check_scalar
 from ..adaptation import LAW_CODES, LAWS, adapt_column
 from ..fuzzy import LABEL_MAX, SIGMA_MAX, SIGMA_MIN, BasisParams, RuleGrid, memberships_into, rule_products_into
 from ..reference import (
@@ -54,25 +54,15 @@ from ..reference import (
     reference_initial_into,
     reference_output_into,
 )
+from ..specs import check_value, param, specs_of, validate
 from .base import CompiledForm, ReferenceSample
 from .observer import observer_gains, observer_update
 
 __all__ = ["MRAFSCParams", "MRAFSC", "FORMS", "KernelParams", "KernelState", "mrafsc_step", "mrafsc_form_step"]
 
 FORMS = ("mimo", "siso")
-_PER_JOINT = (
-    "beta",
-    "scale",
-    "eta",
-    "mu",
-    "Phi",
-    "theta_max",
-    "output_gain",
-    "voltage_limit",
-    "derivative_filter",
-    "observer_bandwidth",
-    "observer_gain",
-)
+_POSITIVE = {"shape": "n", "low": 0.0, "low_inclusive": False}
+_NONNEGATIVE = {"shape": "n", "low": 0.0}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -140,51 +130,86 @@ class MRAFSCParams:
     eta = 300 1/s was chosen on the simulated PUMA 560 (``docs/adaptive-law.md``).
     """
 
-    n_joints: int = 3
-    form: str = "mimo"
-    law: str = "saturated"
-    e_modification: bool = True
-    projection: bool = True
-    beta: Any = 10.0
-    scale: Any = 0.3
-    eta: Any = 300.0
-    mu: Any = 0.02
-    Phi: Any = 0.3
-    theta_max: Any = 2.0
-    output_gain: Any = 5.0
-    voltage_limit: Any = 10.0
-    labels: tuple[float, ...] = (-1.0, 0.0, 1.0)
-    sigma: float = 1.0
-    ref_a1: Any = 400.0
-    ref_a2: Any = 40.0
-    reference_mode: str = "feedforward"
-    derivative_filter: Any = 0.0
-    observer_bandwidth: Any = 0.0
-    observer_gain: Any = 0.0
+    n_joints: int = param(3, "int", "Number of controlled joints n", low=1, high=12)
+    form: str = param("mimo", "choice", "The paper's MIMO controller or the SISO-based one", choices=FORMS)
+    law: str = param("saturated", "choice", "Adaptive law, see mrafsc.adaptation", choices=LAWS)
+    e_modification: bool = param(True, "bool", "Apply the e-modification term -mu eta |s| theta (Eq. 27)")
+    projection: bool = param(True, "bool", "Project theta onto |theta_kj| <= theta_max after every update")
+    beta: Any = param(
+        10.0,
+        "real_or_vector",
+        "Sliding-surface slope, s = de/dt + beta e",
+        unit="1/s",
+        search=(4.0, 25.0, True),
+        **_POSITIVE,
+    )
+    scale: Any = param(
+        0.3, "real_or_vector", "Normalization S: the fuzzy inputs are clip(s / S, -1, 1)", unit="rad/s", **_POSITIVE
+    )
+    eta: Any = param(300.0, "real_or_vector", "Learning rate in normalized units", unit="1/s", **_POSITIVE)
+    mu: Any = param(0.02, "real_or_vector", "e-modification rate in normalized units", unit="-", **_NONNEGATIVE)
+    Phi: Any = param(
+        0.3,
+        "real_or_vector",
+        "Boundary-layer width in normalized units (the layer is |s| < Phi S)",
+        unit="-",
+        search=(0.05, 0.8, False),
+        **_POSITIVE,
+    )
+    theta_max: Any = param(2.0, "real_or_vector", "Consequent bound (paper: 2)", unit="-", **_POSITIVE)
+    output_gain: Any = param(5.0, "real_or_vector", "Command per unit of fuzzy output, K_j", unit="V", **_POSITIVE)
+    voltage_limit: Any = param(10.0, "real_or_vector", "Largest command |V|", unit="V", **_POSITIVE)
+    labels: tuple[float, ...] = param(
+        (-1.0, 0.0, 1.0),
+        "vector",
+        "Label centres on each normalized input (paper: N, Z, P = -1, 0, 1)",
+        unit="-",
+        low=-LABEL_MAX,
+        high=LABEL_MAX,
+    )
+    sigma: float = param(
+        1.0, "real", "Gaussian width of the labels (paper: 1)", unit="-", low=SIGMA_MIN, high=SIGMA_MAX
+    )
+    ref_a1: Any = param(
+        400.0,
+        "real_or_vector",
+        "Reference model D(l) = l^2 + a2 l + a1: a1 (paper Eq. 34: 400)",
+        unit="1/s^2",
+        **_POSITIVE,
+    )
+    ref_a2: Any = param(
+        40.0, "real_or_vector", "Reference model D(l) = l^2 + a2 l + a1: a2 (paper Eq. 34: 40)", unit="1/s", **_POSITIVE
+    )
+    reference_mode: str = param("feedforward", "choice", "See mrafsc.reference", choices=REFERENCE_MODES)
+    derivative_filter: Any = param(
+        0.0,
+        "real_or_vector",
+        "Time constant of a first-order filter on the error's rate; 0 = none",
+        unit="s",
+        **_NONNEGATIVE,
+    )
+    observer_bandwidth: Any = param(
+        0.0,
+        "real_or_vector",
+        "Bandwidth of the velocity observer of mrafsc.controllers.observer; 0 = none",
+        unit="rad/s",
+        **_NONNEGATIVE,
+    )
+    observer_gain: Any = param(
+        0.0,
+        "real_or_vector",
+        "The observer's b: joint acceleration per command unit, > 0 where it observes",
+        unit="rad/s^2 per V or N m",
+        **_NONNEGATIVE,
+    )
 
     def __post_init__(self) -> None:
         owner = "MRAFSCParams"
-        n = int(check_scalar(self.n_joints, "n_joints", owner=owner, low=1, high=12, integer=True))
+        spec = specs_of(MRAFSCParams)["n_joints"]
+        n = check_value(spec, self.n_joints, "n_joints", owner=owner)
         object.__setattr__(self, "n_joints", n)
-        check_choice(self.form, "form", FORMS, owner=owner)
-        check_choice(self.law, "law", LAWS, owner=owner)
-        for flag in ("e_modification", "projection"):
-            if not isinstance(getattr(self, flag), bool):
-                raise TypeError(
-                    f"The {flag!r} parameter of {owner} must be a bool. Got {getattr(self, flag)!r} instead."
-                )
-        positive = {"beta", "scale", "eta", "Phi", "theta_max", "output_gain", "voltage_limit"}
-        for name in _PER_JOINT:
-            low_incl = name not in positive
-            arr = as_vector(getattr(self, name), name, n, owner=owner, broadcast=True, low=0.0, low_inclusive=low_incl)
-            object.__setattr__(self, name, arr)
-        for name in ("ref_a1", "ref_a2"):
-            object.__setattr__(
-                self,
-                name,
-                as_vector(getattr(self, name), name, n, owner=owner, broadcast=True, low=0.0, low_inclusive=False),
-            )
-        check_choice(self.reference_mode, "reference_mode", REFERENCE_MODES, owner=owner)
+        validate(self, n=n)
+        object.__setattr__(self, "labels", tuple(self.labels.tolist()))
         if np.any((self.observer_bandwidth > 0.0) & ~(self.observer_gain > 0.0)):
             raise ValueError(
                 f"The 'observer_gain' parameter of {owner} must be > 0 on every joint whose observer_bandwidth "
@@ -199,9 +224,6 @@ class MRAFSCParams:
                 f"to [-1, 1], so a dead zone of width {self.Phi[j]!r} on joint {j + 1} would never adapt). "
                 f"Got {self.Phi.tolist()} instead."
             )
-        object.__setattr__(self, "sigma", check_scalar(self.sigma, "sigma", owner=owner, low=SIGMA_MIN, high=SIGMA_MAX))
-        labels = as_vector(self.labels, "labels", owner=owner, low=-LABEL_MAX, high=LABEL_MAX)
-        object.__setattr__(self, "labels", tuple(labels.tolist()))
         if self.form == "mimo" and len(self.labels) ** n > 200_000:
             raise ValueError(
                 f"The MIMO rule base of {owner} would have {len(self.labels)}**{n} = {len(self.labels) ** n} rules; "

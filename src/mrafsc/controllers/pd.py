@@ -30,6 +30,7 @@ import numpy as np
 from .._jit import kernel
 from .._validation import FloatArray, as_vector, check_scalar
 from ..plants.dynamics import rnea_inline, work_shape
+from ..specs import Spec, declare, param
 from .base import CompiledForm, NoCompiledForm, ReferenceSample
 
 __all__ = ["PDParams", "PD", "PDKernelParams", "pd_step", "BaselineState"]
@@ -441,10 +442,23 @@ class PDParams:
     """
 
     n_joints: int
-    kp: Any
-    kd: Any
-    voltage_limit: Any = 10.0
-    velocity_filter: float = 0.0
+    kp: Any = param(
+        kind="real_or_vector",
+        doc="Proportional gain K_p (V/rad), > 0",
+        unit="V/rad",
+        shape="n",
+        low=0.0,
+        low_inclusive=False,
+    )
+    kd: Any = param(
+        kind="real_or_vector", doc="Derivative gain K_d (V s/rad), >= 0", unit="V s/rad", shape="n", low=0.0
+    )
+    voltage_limit: Any = param(
+        10.0, "real_or_vector", "Largest command |V| (V), > 0", unit="V", shape="n", low=0.0, low_inclusive=False
+    )
+    velocity_filter: float = param(
+        0.0, "real", "Time constant (s) of the first-order filter on the differenced angle", unit="s", low=0.0
+    )
     torque_constant: Any = None
 
     def __post_init__(self) -> None:
@@ -462,6 +476,20 @@ class PDParams:
             object.__setattr__(self, "torque_constant", k)
 
     @classmethod
+    @declare(
+        bandwidth=Spec(
+            "real_or_vector",
+            "Closed-loop natural frequency \\omega_n (rad/s), > 0",
+            unit="rad/s",
+            shape="n",
+            low=0.0,
+            low_inclusive=False,
+        ),
+        damping_ratio=Spec("real_or_vector", "\\zeta, > 0", shape="n", low=0.0, low_inclusive=False),
+        damping=Spec(
+            "real_or_vector", "Assumed viscous friction b (N m s/rad), >= 0", unit="N m s/rad", shape="n", low=0.0
+        ),
+    )
     def from_bandwidth(
         cls,
         *,

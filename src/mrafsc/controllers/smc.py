@@ -29,6 +29,7 @@ import numpy as np
 from .._jit import kernel
 from .._validation import FloatArray, check_scalar
 from ..plants.dynamics import rnea, rnea_inline
+from ..specs import param
 from .computed_torque import _check_model, _inverse_dynamics
 from .pd import (
     _check_n_joints,
@@ -156,12 +157,32 @@ class SlidingModeParams:
     """
 
     n_joints: int
-    lam: Any
-    k_s: Any
-    phi: Any
-    kd: Any = 0.0
-    voltage_limit: Any = 10.0
-    velocity_filter: float = 0.0
+    lam: Any = param(
+        kind="real_or_vector",
+        doc="Sliding-surface slope \\lambda (1/s), > 0 (the paper's beta)",
+        unit="1/s",
+        shape="n",
+        low=0.0,
+        low_inclusive=False,
+    )
+    k_s: Any = param(
+        kind="real_or_vector", doc="Switching gain K_s (V), > 0", unit="V", shape="n", low=0.0, low_inclusive=False
+    )
+    phi: Any = param(
+        kind="real_or_vector",
+        doc="Boundary-layer thickness \\phi (rad/s), > 0",
+        unit="rad/s",
+        shape="n",
+        low=0.0,
+        low_inclusive=False,
+    )
+    kd: Any = param(0.0, "real_or_vector", "Linear gain on s (V s/rad), >= 0", unit="V s/rad", shape="n", low=0.0)
+    voltage_limit: Any = param(
+        10.0, "real_or_vector", "Largest command |V| (V), > 0", unit="V", shape="n", low=0.0, low_inclusive=False
+    )
+    velocity_filter: float = param(
+        0.0, "real", "Time constant (s) of the first-order filter on the differenced angle", unit="s", low=0.0
+    )
     torque_constant: Any = None
 
     def __post_init__(self) -> None:

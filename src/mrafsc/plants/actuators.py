@@ -27,10 +27,12 @@ import numpy as np
 
 from .._jit import kernel
 from .._validation import FloatArray, as_matrix, as_vector, check_choice, check_scalar, fmt_value
+from ..specs import param
 
 __all__ = [
     "Drives",
     "INPUTS",
+    "COULOMB_SIGNS",
     "DEFAULT_COULOMB_VELOCITY",
     "BACKLASH_CLOSING_TIME",
     "RK4_REAL_STABILITY_LIMIT",
@@ -55,6 +57,8 @@ _OWNER = "Drives"
 
 #: What a drive's command is: volts into a torque-mode amplifier, or the joint torque (N m).
 INPUTS = ("voltage", "torque")
+#: Which velocity selects the Coulomb friction Tc+ or Tc-: the joint's or the motor's.
+COULOMB_SIGNS = ("joint", "motor")
 
 
 @kernel
@@ -194,18 +198,68 @@ class Drives:
     The model has no memory: it does not reproduce the lost motion itself.
     """
 
-    gear_ratio: FloatArray
-    motor_inertia: FloatArray
-    torque_limit: FloatArray
-    voltage_limit: Any = None
-    viscous: Any = 0.0
-    coulomb_pos: Any = 0.0
-    coulomb_neg: Any = 0.0
-    coulomb_velocity: Any = DEFAULT_COULOMB_VELOCITY
-    backlash: Any = 0.0
+    gear_ratio: FloatArray = param(
+        kind="vector", doc="Gear ratio G = motor angle / joint angle (signed, nonzero)", shape="n"
+    )
+    motor_inertia: FloatArray = param(
+        kind="vector", doc="Rotor inertia J_m (kg m^2, motor side, >= 0)", unit="kg m^2", shape="n", low=0.0
+    )
+    torque_limit: FloatArray = param(
+        kind="vector",
+        doc="Joint-side torque at full command (N m, > 0)",
+        unit="N m",
+        shape="n",
+        low=0.0,
+        low_inclusive=False,
+    )
+    voltage_limit: Any = param(
+        None,
+        "real_or_vector",
+        'Command saturation V_max (> 0), in the command\'s units: volts for input="voltage" (default 10 V)',
+        unit="V or N m",
+        shape="n",
+        low=0.0,
+        low_inclusive=False,
+    )
+    viscous: Any = param(
+        0.0,
+        "real_or_vector",
+        "Motor-side viscous friction B (N m s/rad, >= 0), default 0",
+        unit="N m s/rad",
+        shape="n",
+        low=0.0,
+    )
+    coulomb_pos: Any = param(
+        0.0,
+        "real_or_vector",
+        "Motor-side Coulomb friction Tc+ >= 0 and Tc- <= 0 (N m), as Robotics Toolbox stores Link.Tc = [Tc+, Tc-]",
+        unit="N m",
+        shape="n",
+        low=0.0,
+    )
+    coulomb_neg: Any = param(
+        0.0,
+        "real_or_vector",
+        "Motor-side Coulomb friction Tc+ >= 0 and Tc- <= 0 (N m), as Robotics Toolbox stores Link.Tc = [Tc+, Tc-]",
+        unit="N m",
+        shape="n",
+        high=0.0,
+    )
+    coulomb_velocity: Any = param(
+        DEFAULT_COULOMB_VELOCITY,
+        "real_or_vector",
+        "Joint-side width v (rad/s, > 0) of the Coulomb smoothing, default DEFAULT_COULOMB_VELOCITY",
+        unit="rad/s",
+        shape="n",
+        low=0.0,
+        low_inclusive=False,
+    )
+    backlash: Any = param(
+        0.0, "real_or_vector", "Gear backlash b (joint-side rad, >= 0), default 0 (off)", unit="rad", shape="n", low=0.0
+    )
     enabled_friction: bool = True
-    coulomb_sign: str = "joint"
-    input: str = "voltage"
+    coulomb_sign: str = param("joint", "choice", "Which velocity selects Tc+ or Tc-", choices=COULOMB_SIGNS)
+    input: str = param("voltage", "choice", "What the command is", choices=INPUTS)
 
     def __post_init__(self) -> None:
         G = as_vector(self.gear_ratio, "gear_ratio", owner=_OWNER)
@@ -284,7 +338,7 @@ class Drives:
                 f"Got {fmt_value(self.enabled_friction)} instead."
             )
         put(self, "enabled_friction", bool(self.enabled_friction))
-        check_choice(self.coulomb_sign, "coulomb_sign", ("joint", "motor"), owner=_OWNER)
+        check_choice(self.coulomb_sign, "coulomb_sign", COULOMB_SIGNS, owner=_OWNER)
         self._derive()
 
     def _derive(self) -> None:

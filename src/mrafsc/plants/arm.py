@@ -24,6 +24,7 @@ import numpy as np
 from .._jit import kernel
 from .._validation import FloatArray, as_vector, check_scalar, fmt_value
 from ..errors import NoCompiledForm
+from ..specs import Spec, declare
 from .actuators import Drives, _net_drive_torque, drive_torque_into
 from .dynamics import (
     ChainData,
@@ -611,6 +612,36 @@ def build_urdf_rigid_body(
 DRIVE_FIELDS: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(Drives) if f.name != "enabled_friction")
 
 
+@declare(
+    path=Spec(
+        "str",
+        'URDF file, or a package path such as "example-robot-data:ur_description/urdf/ur5_robot.urdf" '
+        "(mrafsc.plants.robots.resolve_urdf_path)",
+    ),
+    joints=Spec("str_list", "The n controlled joints, in kinematic-tree order"),
+    locked_pose=Spec("real_map", "Angles (rad) of the locked joints", unit="rad"),
+    ee_frame=Spec("str", "End-effector frame for Arm.forward_kinematics"),
+    payload_mass=Spec("real", "Payload point mass (kg, >= 0)", unit="kg", low=0.0),
+    payload_offset=Spec(
+        "vector", "Position of the payload in payload_frame (m), default the frame's origin", unit="m", shape=3
+    ),
+    payload_frame=Spec("str", "Frame that carries the payload"),
+    payload_attach_time=Spec("real", "Time (s) from which the payload is carried, default 0", unit="s"),
+    gravity=Spec("vector", "m/s^2 in the base frame", unit="m/s^2", shape=3),
+    counts_per_rev=Spec("int", "Motor encoder counts per revolution (> 0), default 4000, as for Arm", low=1),
+    friction_scale=Spec(
+        "real",
+        "Factor (>= 0) on every friction coefficient of the arm, the drives' viscous and Coulomb terms and the "
+        "file's joint <dynamics> (a robustness knob",
+        low=0.0,
+    ),
+    mass_scale=Spec(
+        "real",
+        "Factor (> 0) on the mass and rotational inertia of every link of the file (a robustness knob), default 1",
+        low=0.0,
+        low_inclusive=False,
+    ),
+)
 def load_urdf_arm(
     path: str | Path,
     joints: Sequence[str],

@@ -28,6 +28,7 @@ import numpy as np
 from .._jit import kernel
 from .._validation import FloatArray, as_vector, check_choice, check_scalar, fmt_value
 from ..errors import InputError, NoCompiledForm
+from ..specs import Spec, declare
 from .actuators import Drives, drive_torque_into
 from .arm import DRIVE_FIELDS, ArmKernel, arm_rk4, rk4_finish, rk4_stage, scale_friction
 from .dynamics import ChainData, FrameData, work_shape
@@ -990,6 +991,35 @@ def _descends(model: Any, b: int, root: int) -> bool:
     return b == root
 
 
+@declare(
+    path=Spec("str", "MJCF file, or a URDF file that MuJoCo compiles"),
+    joints=Spec("str_list", "The n controlled joints (hinges), in the model's order"),
+    locked_pose=Spec("real_map", "Values (rad for hinges, m for slides) at which uncontrolled joints are welded"),
+    ee_site=Spec("str", "End effector for forward_kinematics: a site, or a body's origin (not both)"),
+    ee_body=Spec("str", "End effector for forward_kinematics: a site, or a body's origin (not both)"),
+    integrator=Spec(
+        "choice",
+        'How advance integrates (MJCF_INTEGRATORS), default "rk4": classical RK4 on MuJoCo\'s forward dynamics '
+        "with the command held, the drive torque and friction evaluated at every stage, as mrafsc's own loop does "
+        "with URDF arms",
+        choices=MJCF_INTEGRATORS,
+    ),
+    timestep=Spec("real", "Integration step (s)", unit="s", low=0.0, low_inclusive=False),
+    gravity=Spec("vector", "m/s^2 in the world frame", unit="m/s^2", shape=3),
+    counts_per_rev=Spec("int", "Motor encoder counts per revolution (make_encoder), default 4000", low=1),
+    friction_scale=Spec(
+        "real",
+        "Factor (>= 0) on every friction of the arm: the drives' viscous and Coulomb coefficients and the file's "
+        "joint damping and frictionloss",
+        low=0.0,
+    ),
+    mass_scale=Spec(
+        "real",
+        "Factor (> 0) on the mass and rotational inertia of every body of the file (a robustness knob), default 1",
+        low=0.0,
+        low_inclusive=False,
+    ),
+)
 def load_mjcf_arm(
     path: str | Path,
     joints: Sequence[str],

@@ -26,7 +26,8 @@ from typing import Any
 import numpy as np
 
 from .._validation import as_vector, check_scalar, fmt_value
-from .actuators import DEFAULT_COULOMB_VELOCITY, Drives
+from ..specs import Spec, declare
+from .actuators import COULOMB_SIGNS, DEFAULT_COULOMB_VELOCITY, Drives
 from .arm import Arm, Disturbance, build_urdf_rigid_body, scale_friction
 from .rigid_body import PointMass, urdf_effort_limits
 
@@ -118,6 +119,34 @@ def _puma560_drives(
     )
 
 
+@declare(
+    payload_mass=Spec("real", "Payload point mass (kg, >= 0)", unit="kg", low=0.0),
+    payload_offset=Spec(
+        "vector", "Position of the payload in the wrist_center frame (m), default (0, 0, 0.1)", unit="m", shape=3
+    ),
+    payload_attach_time=Spec("real", "Time (s) from which the payload is carried, default 0 (always)", unit="s"),
+    friction=Spec("bool", "Enable the gear friction (RTB's viscous + Coulomb data)"),
+    coulomb_velocity=Spec(
+        "real_or_vector", "Coulomb smoothing width (rad/s)", unit="rad/s", shape=3, low=0.0, low_inclusive=False
+    ),
+    backlash=Spec("real_or_vector", "Gear backlash (joint-side rad), default 0 (off)", unit="rad", shape=3, low=0.0),
+    locked_pose=Spec("vector", "Angles (rad) at which joints 4, 5, 6 are locked, default zeros", unit="rad", shape=3),
+    voltage_limit=Spec(
+        "real_or_vector", "Drive saturation (V), default 10", unit="V", shape=3, low=0.0, low_inclusive=False
+    ),
+    coulomb_sign=Spec("choice", 'Coulomb asymmetry convention, default "joint" (RTB\'s)', choices=COULOMB_SIGNS),
+    gravity=Spec("vector", "m/s^2, default (0, 0, -9.81) (RTB's)", unit="m/s^2", shape=3),
+    friction_scale=Spec(
+        "real", "Factor (>= 0) on the viscous and Coulomb coefficients (robustness studies), default 1", low=0.0
+    ),
+    mass_scale=Spec(
+        "real",
+        "Factor (> 0) on the mass and rotational inertia of every link, the locked wrist included (robustness "
+        "studies), default 1",
+        low=0.0,
+        low_inclusive=False,
+    ),
+)
 class Puma560(Arm):
     """PUMA 560, joints 1-3 voltage-driven, wrist joints 4-6 locked (masses carried).
 

@@ -12,6 +12,7 @@ import numpy as np
 
 from .._jit import kernel
 from .._validation import FloatArray, as_vector, check_scalar, fmt_value
+from ..specs import Spec, declare
 
 __all__ = ["Encoder", "EncoderModel", "encoder_sample", "ideal_encoder", "quantize_into"]
 
@@ -68,6 +69,22 @@ def encoder_measure(enc, k, q, noise, out):  # pragma: no cover - compiled
 _OWNER = "Encoder"
 
 
+@declare(
+    gear_ratio=Spec("vector", "Gear ratio G of each joint (motor angle / joint angle)", shape="n"),
+    counts_per_rev=Spec(
+        "int",
+        "Encoder counts per motor revolution (> 0), default 4000 (the paper's encoders)",
+        low=1,
+    ),
+    noise_std=Spec(
+        "real_or_vector",
+        "Standard deviation of Gaussian angle noise, joint side (rad, >= 0), default 0",
+        unit="rad",
+        shape="n",
+        low=0.0,
+    ),
+    delay_samples=Spec("int", "Length of the delay line (samples, >= 0), default 0", unit="samples", low=0),
+)
 class Encoder:
     """Quantized, optionally noisy and delayed, joint-angle measurement.
 

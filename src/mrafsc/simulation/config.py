@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .._validation import check_choice, check_scalar
+from ..specs import param, validate
 
 __all__ = ["SimulationConfig", "ENGINES"]
 
@@ -42,29 +42,35 @@ class SimulationConfig:
         every component has a compiled form and the Python loop otherwise.
     """
 
-    duration: float
-    control_rate: float = 200.0
-    substeps: int | None = None
-    integration_step: float | None = None
-    seed: int = 0
-    transient: float = 1.0
-    record_theta: bool = False
-    record_every: int = 1
-    engine: str = "auto"
+    duration: float = param(kind="real", doc="Simulated time", unit="s", low=0.0, low_inclusive=False)
+    control_rate: float = param(200.0, "real", "Controller frequency", unit="Hz", low=0.0, low_inclusive=False)
+    substeps: int | None = param(
+        None, "int", "RK4 plant steps per control period (default 5: a 1 kHz integrator at 200 Hz)", low=1
+    )
+    integration_step: float | None = param(
+        None, "real", "Alternatively, the RK4 step", unit="s", low=0.0, low_inclusive=False
+    )
+    seed: int = param(0, "int", "Seed of the run's one numpy.random.Generator (sensor noise, faults)", low=0)
+    transient: float = param(1.0, "real", "Leading time left out of the metrics", unit="s", low=0.0)
+    record_theta: bool = param(False, "bool", "Record the full consequent history theta(t) (shape (N, m, n))")
+    record_every: int = param(1, "int", "Record every k-th control step (long runs)", low=1)
+    engine: str = param(
+        "auto",
+        "choice",
+        "Which engine runs the loop (see simulate): auto runs the compiled loop whenever every component has a "
+        "compiled form and the Python loop otherwise",
+        choices=ENGINES,
+    )
 
     def __post_init__(self) -> None:
         o = "SimulationConfig"
-        check_choice(self.engine, "engine", ENGINES, owner=o)
-        object.__setattr__(
-            self, "duration", check_scalar(self.duration, "duration", owner=o, low=0.0, low_inclusive=False)
-        )
-        rate = check_scalar(self.control_rate, "control_rate", owner=o, low=0.0, low_inclusive=False)
-        object.__setattr__(self, "control_rate", rate)
+        validate(self)
+        rate = self.control_rate
         period = 1.0 / rate
         if self.substeps is not None and self.integration_step is not None:
             raise ValueError(f"Give either 'substeps' or 'integration_step' to {o}, not both.")
         if self.integration_step is not None:
-            h = check_scalar(self.integration_step, "integration_step", owner=o, low=0.0, low_inclusive=False)
+            h = self.integration_step
             ratio = period / h
             k = round(ratio)
             if k < 1 or abs(ratio - k) > 1e-9 * max(1.0, ratio):
@@ -75,15 +81,10 @@ class SimulationConfig:
             substeps = k
         else:
             substeps = 5 if self.substeps is None else self.substeps
-            substeps = int(check_scalar(substeps, "substeps", owner=o, low=1, integer=True))
         object.__setattr__(self, "substeps", substeps)
         object.__setattr__(self, "integration_step", period / substeps)
-        object.__setattr__(self, "seed", int(check_scalar(self.seed, "seed", owner=o, low=0, integer=True)))
-        if not isinstance(self.record_theta, bool):
-            raise TypeError(f"The 'record_theta' parameter of {o} must be a bool. Got {self.record_theta!r}.")
-        stride = int(check_scalar(self.record_every, "record_every", owner=o, low=1, integer=True))
-        object.__setattr__(self, "record_every", stride)
-        tr = check_scalar(self.transient, "transient", owner=o, low=0.0)
+        stride = self.record_every
+        tr = self.transient
         # the metrics need at least two recorded samples at or after the transient
         last_ok = ((self.n_steps - 1) // stride - 1) * stride / rate
         if tr >= self.duration or tr > last_ok + 1e-12:
@@ -92,7 +93,6 @@ class SimulationConfig:
                 f"two recorded samples after it (<= {max(last_ok, 0.0):g} s at control_rate = {rate:g} Hz, "
                 f"record_every = {stride}). Got {tr!r} instead."
             )
-        object.__setattr__(self, "transient", tr)
 
     @property
     def dt(self) -> float:

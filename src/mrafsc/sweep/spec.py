@@ -31,6 +31,7 @@ valid one suggested.
 from __future__ import annotations
 
 import copy
+import dataclasses
 import difflib
 import hashlib
 import itertools
@@ -47,8 +48,12 @@ import numpy as np
 
 from .._validation import is_file
 from ..config import merge, read_toml, reject_unknown, scenario_from_dict, short
+from ..config.tables import all_keys
+from ..config.values import MAX_INT, MAX_REAL
 from ..io import to_jsonable
 from ..simulation import ENGINES
+from ..specs import specs_of
+from ..trajectories import Sinusoid
 
 __all__ = [
     "FORMAT",
@@ -87,6 +92,7 @@ class ParameterInfo:
     unit: str
     doc: str
     low_inclusive: bool = True
+    high_inclusive: bool = True
     integer: bool = False
 
     def check(self, value: Any, what: str = "value") -> float | int:
@@ -102,10 +108,12 @@ class ParameterInfo:
         if self.integer and v != round(v):
             raise ValueError(f"Parameter {self.key!r}: {what} must be an integer. Got {value!r} instead.")
         lo_ok = v >= self.low if self.low_inclusive else v > self.low
-        if not lo_ok or v > self.high:
+        hi_ok = v <= self.high if self.high_inclusive else v < self.high
+        if not lo_ok or not hi_ok:
             lb = "[" if self.low_inclusive else "("
+            rb = "]" if self.high_inclusive else ")"
             raise ValueError(
-                f"Parameter {self.key!r}: {what} must be in {lb}{self.low:g}, {self.high:g}] "
+                f"Parameter {self.key!r}: {what} must be in {lb}{self.low:g}, {self.high:g}{rb} "
                 f"({self.unit}). Got {value!r} instead."
             )
         return int(round(v)) if self.integer else v
@@ -116,37 +124,55 @@ class ParameterInfo:
         return f"{self.key} ({self.unit})"
 
 
-def _p(key: str, low: float, high: float, unit: str, doc: str, **kw: Any) -> tuple[str, ParameterInfo]:
-    return key, ParameterInfo(key, low, high, unit, doc, **kw)
+#: The sections whose numeric keys can be swept (the value replaces the key of the base scenario).
+_SWEPT_SECTIONS = ("simulation", "plant", "sensor", "controller")
 
 
-PARAMETERS: dict[str, ParameterInfo] = dict(
-    [
-        _p("plant.payload_mass", 0.0, 50.0, "kg", "payload point mass carried by the wrist"),
-        _p("plant.payload_attach_time", 0.0, 1e6, "s", "time from which the payload is carried"),
-        _p("plant.friction_scale", 0.0, 10.0, "x nominal", "factor on the viscous and Coulomb gear friction"),
-        _p("controller.eta", 0.0, 1e6, "1/s", "learning rate (one value for every joint)", low_inclusive=False),
-        _p("controller.Phi", 0.0, 10.0, "normalized", "boundary-layer width, |s| < Phi S", low_inclusive=False),
-        _p("controller.mu", 0.0, 10.0, "-", "e-modification rate"),
-        _p("controller.beta", 0.0, 1e3, "1/s", "sliding-surface slope", low_inclusive=False),
-        _p("controller.scale", 0.0, 1e2, "rad/s", "normalization S of the sliding variable", low_inclusive=False),
-        _p("controller.theta_max", 0.0, 1e3, "-", "consequent bound", low_inclusive=False),
-        _p("controller.output_gain", 0.0, 1e2, "V", "volts per unit fuzzy output", low_inclusive=False),
-        _p("trajectory.omega", 0.0, 50.0, "rad/s", "sinusoid frequency (kinds paper, sine, flat schedule)"),
-        _p(
-            "trajectory_speed",
-            0.0,
-            10.0,
-            "x base speed",
-            "factor on the base trajectory's speed (omega for paper/sine, else time_scale)",
-            low_inclusive=False,
-        ),
-        _p("sensor.noise_std", 0.0, 0.1, "rad", "Gaussian encoder angle noise"),
-        _p("sensor.delay_samples", 0, 100, "samples", "measurement delay", integer=True),
-        _p("simulation.seed", 0, 2**63 - 1, "-", "seed of the run's Generator (sensor noise, faults)", integer=True),
-    ]
-)
-"""The sweepable keys. A scalar value applies to every joint for per-joint controller gains."""
+def _from_key(name: str, key: Any) -> ParameterInfo:
+    """The :class:`ParameterInfo` of a declared key: its spec's bounds (unbounded: the largest TOML
+    number), unit and description."""
+    s = key.spec
+    top = MAX_INT if s.kind == "int" else MAX_REAL
+    return ParameterInfo(
+        name,
+        -top if s.low is None else s.low,
+        top if s.high is None else s.high,
+        s.unit or "-",
+        s.doc,
+        low_inclusive=s.low_inclusive,
+        high_inclusive=s.high_inclusive,
+        integer=s.kind == "int",
+    )
+
+
+def _parameters() -> dict[str, ParameterInfo]:
+    out = {
+        name: _from_key(name, key)
+        for name, key in all_keys().items()
+        if name.split(".")[0] in _SWEPT_SECTIONS and key.spec.numeric
+    }
+    # The two keys of the sweep's own: they rewrite the trajectory instead of setting one key.
+    omega = all_keys()["trajectory.omega"]
+    paper_omega = specs_of(Sinusoid.paper)["omega"]
+    out["trajectory.omega"] = dataclasses.replace(
+        _from_key("trajectory.omega", dataclasses.replace(omega, spec=paper_omega)),
+        doc="sinusoid frequency (kinds paper, sine, flat schedule)",
+    )
+    out["trajectory_speed"] = ParameterInfo(
+        "trajectory_speed",
+        0.0,
+        MAX_REAL,
+        "x base speed",
+        "factor on the base trajectory's speed (omega for paper/sine, else time_scale)",
+        low_inclusive=False,
+    )
+    return out
+
+
+PARAMETERS: dict[str, ParameterInfo] = _parameters()
+"""The sweepable keys: every numeric key of ``[simulation]``, ``[plant]``, ``[sensor]`` and
+``[controller]`` (their declared specs, :mod:`mrafsc.specs`), and ``trajectory.omega`` and
+``trajectory_speed``. A scalar value applies to every joint for per-joint keys."""
 
 
 def _check_key(key: str) -> ParameterInfo:

@@ -12,13 +12,13 @@ Search space (:data:`SEARCH_SPACE`; the derived defaults of
 :func:`mrafsc.controllers.gains.derive_gains` are the centre, and the first trial of a new study
 is the defaults' point):
 
-* ``rho`` in [0.2, 3] (log): the loop gain of the normalization rule, S_j = S_j,defaults
+* ``rho`` (log): the loop gain of the normalization rule, S_j = S_j,defaults
   DEFAULT_RHO / rho (the derived defaults' normalization at rho = DEFAULT_RHO);
-* ``rho_j`` in [0.6, 1.6] (log), per joint: S_j is further divided by it;
-* ``output_gain_factor`` in [0.5, 1.5]: K = factor * V_max / theta_max (S follows K, so rho
+* ``rho_j`` (log), per joint: S_j is further divided by it;
+* ``output_gain_factor``: K = factor * V_max / theta_max (S follows K, so rho
   is unchanged; K sets the authority of the rule base);
-* ``eta_factor``, ``mu_factor`` in [0.25, 4] (log) on the rule-count-rescaled eta and mu;
-* ``Phi`` in [0.05, 0.8], ``beta`` in [4, 25] 1/s (log).
+* ``eta_factor``, ``mu_factor`` (log) on the rule-count-rescaled eta and mu;
+* ``Phi``, ``beta`` (1/s, log): the search ranges of their specs.
 
 The study. This process owns it: it asks Optuna for each trial's point, has the point evaluated
 (in this process, by local worker processes, or on a Dask cluster: ``--scheduler``) and tells
@@ -54,8 +54,10 @@ from typing import Any
 import numpy as np
 
 from ..controllers.gains import GainRule, derive_gains
+from ..controllers.mrafsc import MRAFSCParams
 from ..errors import InputError, InputTypeError
 from ..simulation.kernels import first_use_stage
+from ..specs import specs_of
 from .evaluate import HELD_OUT, Evaluator
 from .margin import chattering_margin
 
@@ -82,15 +84,26 @@ MAX_TRIALS = 100_000
 _FORMAT = "mrafsc-tune/3"
 _SEARCHED = ("scale", "output_gain", "eta", "mu", "Phi", "beta", "rho", "derive")
 
-#: name -> (low, high, log scale); ``rho_j`` stands for one parameter per joint (rho_1, rho_2, ...).
+
+def _searched(obj: Any, name: str) -> tuple[float, float, bool]:
+    search = specs_of(obj)[name].search
+    if search is None:  # pragma: no cover - a declaration error, caught at import
+        raise TypeError(f"{obj.__name__}.{name} declares no search range.")
+    return search
+
+
+#: name -> (low, high, log scale). ``rho``, ``Phi`` and ``beta`` are parameters: their ranges are the
+#: ``search`` of their declared specs (:class:`~mrafsc.controllers.gains.GainRule`,
+#: :class:`~mrafsc.controllers.mrafsc.MRAFSCParams`). The factors are the search's own: they scale the
+#: derived defaults; ``rho_j`` stands for one per joint (rho_1, rho_2, ...).
 SEARCH_SPACE: dict[str, tuple[float, float, bool]] = {
-    "rho": (0.2, 3.0, True),
+    "rho": _searched(GainRule, "rho"),
     "rho_j": (0.6, 1.6, True),
     "output_gain_factor": (0.5, 1.5, False),
     "eta_factor": (0.25, 4.0, True),
     "mu_factor": (0.25, 4.0, True),
-    "Phi": (0.05, 0.8, False),
-    "beta": (4.0, 25.0, True),
+    "Phi": _searched(MRAFSCParams, "Phi"),
+    "beta": _searched(MRAFSCParams, "beta"),
 }
 
 
