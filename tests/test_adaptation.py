@@ -296,3 +296,21 @@ def test_sign_fix_tends_to_the_gradient_law_as_phi_goes_to_zero():
                 fix = update("sign_fix", s3, W, theta, eta, mu, Phi, 0.005, bound)
                 grad = update("gradient", s3, W, theta, eta, mu, Phi, 0.005, bound)
                 np.testing.assert_allclose(fix, grad, rtol=1e-13, atol=1e-13)
+
+
+def test_every_law_has_its_own_branch_and_an_unknown_code_is_no_law():
+    """Each name of LAWS gives its own drive (no law falls through to another); a code outside
+    LAW_CODES gives NaN instead of silently running a law."""
+    import math
+
+    s, Phi = 0.2, 0.3  # a point inside the boundary layer (printed and sign_fix differ only for s < 0)
+    values = {name: law_drive(LAW_CODES[name], s, Phi) for name in LAWS}
+    expected = {
+        "gradient": 0.2,
+        "printed": 0.2 * (0.2 / 0.3),
+        "saturated": 0.2 / 0.3,
+        "deadzone": 0.0,
+        "sign_fix": 0.2 * (0.2 / 0.3),
+    }
+    assert values == pytest.approx(expected)
+    assert math.isnan(law_drive(len(LAWS), s, Phi)) and math.isnan(law_drive(-1, s, Phi))

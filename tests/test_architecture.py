@@ -11,7 +11,8 @@ its submodules is no cycle.
 
 Layers, lowest first. A module may import modules of its own layer or of lower layers:
 
-0. foundation: the package root ``mrafsc`` (``__version__``), ``errors``, ``_validation``, ``specs``, ``io``,
+0. foundation: the package root ``mrafsc`` (``__version__``), ``errors``, ``_validation``, ``specs``,
+   ``samples`` (the values the layers hand each other), ``io``,
    ``metrics``, ``interrupts`` (Ctrl-C and SIGTERM), ``locks`` (an output folder held by one command);
 1. equations: ``fuzzy``, ``reference``, ``adaptation``, ``theory`` (and ``theory._cli``, the
    argparse layer of ``mrafsc certify``, which needs nothing but the theory);
@@ -38,7 +39,10 @@ SRC = Path(__file__).resolve().parents[1] / "src"
 PACKAGE = "mrafsc"
 
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
-    ("foundation", (PACKAGE, "errors", "_validation", "specs", "_jit", "io", "metrics", "interrupts", "locks")),
+    (
+        "foundation",
+        (PACKAGE, "errors", "_validation", "specs", "samples", "_jit", "io", "metrics", "interrupts", "locks"),
+    ),
     ("equations", ("fuzzy", "reference", "adaptation", "theory")),
     ("components", ("plants", "controllers", "trajectories", "feasibility", "faults")),
     ("simulation", ("simulation",)),

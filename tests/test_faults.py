@@ -299,3 +299,43 @@ def test_arm_detach_time_is_validated_and_with_changes_leaves_the_arm_alone():
     new = arm.with_changes(disturbance=lambda t, x: np.ones(3))
     assert arm.disturbance is None and new.disturbance_torque(0.0, np.zeros(6)).tolist() == [1.0, 1.0, 1.0]
     assert arm.payload_detach_time == float("inf")
+
+
+def test_a_fault_of_ones_own_overrides_only_the_hook_it_needs():
+    """A subclass of the public Fault base: the other hooks are no-ops, and the simulator calls it."""
+    from mrafsc.simulation import simulate
+
+    class Offset(F.Fault):
+        """Adds 0.01 rad to joint 1's measurement from t = 0.5 s."""
+
+        def measurement(self, t, q, rng):
+            out = np.array(q, dtype=float)
+            if t >= 0.5:
+                out[0] += 0.01
+            return out
+
+    base = F.Fault()
+    q = np.array([0.1, 0.2, 0.3])
+    assert base.measurement(0.0, q, None) is q and base.command(0.0, q) is q
+    assert F.measurement_hooks([Offset()]) and not F.command_hooks([Offset()])
+    sc = scenario()
+    cfg = sc.simulation
+    short = type(cfg)(duration=1.0, transient=0.0, seed=0)
+    clean = simulate(sc.plant, sc.controller, sc.trajectory, short, encoder=sc.encoder)
+    hit = simulate(sc.plant, sc.controller, sc.trajectory, short, encoder=sc.encoder, faults=[Offset()])
+    before = hit.t < 0.5 - 1e-9
+    assert np.array_equal(hit.volts[before], clean.volts[before])
+    assert not np.array_equal(hit.volts[~before], clean.volts[~before])
+
+
+def test_a_fault_that_is_not_a_fault_object_is_refused_before_the_run():
+    from mrafsc.errors import InputTypeError
+    from mrafsc.simulation import simulate
+
+    class Duck:
+        def measurement(self, t, q, rng):
+            return q
+
+    sc = scenario()
+    with pytest.raises(InputTypeError, match=r"'faults' parameter of simulate must hold mrafsc\.faults\.Fault"):
+        simulate(sc.plant, sc.controller, sc.trajectory, sc.simulation, faults=[Duck()])

@@ -58,7 +58,11 @@ from ._validation import FloatArray
 
 __all__ = ["LAWS", "LAW_CODES", "sat", "law_drive", "adapt_column"]
 
+#: The adaptive laws, by name. A law's code in the compiled step is its position here, an internal
+#: detail: users name the law (``MRAFSCParams(law=...)``, ``[controller] law``), and a name not in
+#: this tuple is refused. To add a law, append its name and a branch of :func:`law_drive`.
 LAWS: Final = ("gradient", "printed", "saturated", "deadzone", "sign_fix")
+#: name -> code of :func:`law_drive`.
 LAW_CODES: Final = {name: code for code, name in enumerate(LAWS)}
 
 
@@ -74,7 +78,11 @@ def _sat(v):  # pragma: no cover - compiled
 
 @kernel(inline=True)
 def law_drive(law, s, Phi):  # pragma: no cover - compiled
-    r"""The factor of :math:`\eta w` in law ``law`` (a code of :data:`LAW_CODES`) for one joint's s."""
+    r"""The factor of :math:`\eta w` in law ``law`` (a code of :data:`LAW_CODES`) for one joint's s.
+
+    A code that names no law gives NaN (never another law's value): the controller then holds
+    its command and the loop reports the non-finite state.
+    """
     if law == 0:  # gradient, Eq. (26)
         return s
     if law == 1:  # Eq. (27) as printed: never negative
@@ -86,7 +94,9 @@ def law_drive(law, s, Phi):  # pragma: no cover - compiled
         if a < 0.0:
             a = 0.0
         return (1.0 if s > 0 else (-1.0 if s < 0 else 0.0)) * a
-    return abs(s) * _sat(s / Phi)  # sign_fix
+    if law == 4:  # sign_fix
+        return abs(s) * _sat(s / Phi)
+    return math.nan
 
 
 @kernel(inline=True)

@@ -40,7 +40,7 @@ take 0-based ``joint_indices`` instead (None = every joint). :mod:`mrafsc.config
 the tables: every key is validated and an unknown key is refused with the nearest valid one
 suggested.
 
-Each fault implements the hooks of :class:`mrafsc.simulation.Fault`: ``prepare(plant)``
+Each fault subclasses :class:`Fault` and overrides the hooks it needs: ``prepare(plant)``
 (called once by :func:`~mrafsc.simulation.simulate`, it may return a modified copy of the
 plant), ``reset()``, ``measurement(t, q_meas, rng)`` and/or ``command(t, volts)``. The
 hooks are called once per control period, so "samples" are control periods. Random faults
@@ -60,6 +60,7 @@ from typing import Any
 import numpy as np
 
 from ._validation import FloatArray, as_vector, check_choice, check_scalar, fmt_value
+from .errors import InputTypeError
 from .specs import Spec, declare
 
 __all__ = [
@@ -69,8 +70,15 @@ __all__ = [
     "PayloadDrop",
     "Impulse",
     "NaNMeasurement",
+    "Fault",
     "FAULT_KINDS",
     "FAULT_CLASSES",
+    "SPIKE_SIGNS",
+    "DROPOUT_MODES",
+    "NAN_VALUES",
+    "check_faults",
+    "measurement_hooks",
+    "command_hooks",
 ]
 
 #: Signs of the spikes of :class:`Spikes`.
@@ -117,11 +125,44 @@ def _times(value: Any, name: str, owner: str) -> FloatArray:
     return np.sort(arr)
 
 
-class _Fault:
-    """Common parts: the joints a fault acts on and the plant check."""
+class Fault:
+    """A fault injected into the closed loop: subclass it and override the hooks the fault needs.
+
+    Every hook's default is a no-op, so a fault overrides only what it changes. The simulator
+    (:func:`mrafsc.simulation.simulate`) and the runtime call them in this order:
+
+    * ``prepare(plant) -> plant`` once before the run: check the fault against the plant and
+      return the plant to simulate (the same one, or a modified copy: a dropped payload, an
+      impulsive tau_d). Default: check ``joint_indices`` against the joint count.
+    * ``reset()`` before the run: clear the fault's state. Default: nothing.
+    * ``measurement(t, q_meas, rng) -> q_meas`` every control period: what the controller sees.
+      Default: the measurement unchanged.
+    * ``command(t, volts) -> volts`` every control period: what reaches the drives. Default:
+      the command unchanged.
+
+    A fault that a scenario's ``[faults]`` table selects has a ``kind`` and an entry in
+    :data:`FAULT_CLASSES`; its constructor's parameters are declared with
+    :func:`mrafsc.specs.declare` (``docs/extending.md``).
+    """
 
     kind = "fault"
-    joint_indices: tuple[int, ...] | None
+    joint_indices: tuple[int, ...] | None = None
+
+    def prepare(self, plant: Any) -> Any:
+        """Check the joints against the plant; return the plant unchanged."""
+        self._mask(int(plant.n_joints))
+        return plant
+
+    def reset(self) -> None:
+        """Clear the fault's state before a run (default: no state)."""
+
+    def measurement(self, t: float, q: FloatArray, rng: np.random.Generator) -> FloatArray:
+        """The measured angles (rad) the controller sees at time ``t`` (s); default ``q`` itself."""
+        return q
+
+    def command(self, t: float, volts: FloatArray) -> FloatArray:
+        """The command that reaches the drives at time ``t`` (s); default ``volts`` itself."""
+        return volts
 
     def _owner(self) -> str:
         return type(self).__name__
@@ -138,14 +179,6 @@ class _Fault:
                 )
             m[list(self.joint_indices)] = True
         return m
-
-    def prepare(self, plant: Any) -> Any:
-        """Check the joints against the plant; return the plant unchanged."""
-        self._mask(int(plant.n_joints))
-        return plant
-
-    def reset(self) -> None:  # pragma: no cover - overridden where there is state
-        pass
 
     def to_dict(self) -> dict[str, Any]:
         """The fault as a ``[faults.<kind>]`` table (joints 1-based)."""
@@ -170,7 +203,7 @@ class _Fault:
     samples=Spec("int", "Number of frozen control periods, >= 1", low=1),
     joint_indices=Spec("int_list", "0-based joints"),
 )
-class EncoderFreeze(_Fault):
+class EncoderFreeze(Fault):
     """The encoder stops updating: from ``start`` on, for ``samples`` control periods, the
     controller sees the last reading taken before ``start`` on the faulty joints.
 
@@ -227,7 +260,7 @@ class EncoderFreeze(_Fault):
     stop=Spec("real", "Window of the random spikes (s)", unit="s"),
     joint_indices=Spec("int_list", "0-based joints"),
 )
-class Spikes(_Fault):
+class Spikes(Fault):
     """One-sample outliers of ``magnitude`` rad added to the measured angle.
 
     Parameters
@@ -311,7 +344,7 @@ class Spikes(_Fault):
     mode=Spec("choice", '"zero": the amplifier is off, "saturate": stuck at full output', choices=DROPOUT_MODES),
     joint_indices=Spec("int_list", "0-based joints"),
 )
-class DriveDropout(_Fault):
+class DriveDropout(Fault):
     """The drives of some joints fail for ``duration`` s from ``start``.
 
     ``mode = "zero"``: the amplifier is off, the command is 0 V (friction still acts).
@@ -389,7 +422,7 @@ class DriveDropout(_Fault):
         low_inclusive=False,
     ),
 )
-class PayloadDrop(_Fault):
+class PayloadDrop(Fault):
     """The payload leaves the arm at ``time`` (s), mid-motion.
 
     Parameters
@@ -447,7 +480,7 @@ class PayloadDrop(_Fault):
     width=Spec("real", "Length of each pulse (s, > 0)", unit="s", low=0.0, low_inclusive=False),
     joint_indices=Spec("int_list", "0-based joints"),
 )
-class Impulse(_Fault):
+class Impulse(Fault):
     """Rectangular pulses of disturbance torque, the tau_d of Eq. (8).
 
     ``M qdd = tau - N - tau_d``: a positive ``torque`` opposes a positive drive torque.
@@ -546,7 +579,7 @@ class Impulse(_Fault):
     value=Spec("choice", "What the measurement reads on the faulty joints", choices=NAN_VALUES),
     joint_indices=Spec("int_list", "0-based joints"),
 )
-class NaNMeasurement(_Fault):
+class NaNMeasurement(Fault):
     """The measurement is not a number for ``samples`` control periods from ``start``
     (a broken encoder cable, a driver returning garbage). The MRAFSC holds its last command
     and leaves theta untouched on such samples, and counts them (``n_faults_``).
@@ -589,9 +622,30 @@ class NaNMeasurement(_Fault):
 
 #: kind -> fault class, for the classes that a scenario's ``[faults]`` table can select
 #: (:mod:`mrafsc.config.faults` reads the tables).
-FAULT_CLASSES: dict[str, type[_Fault]] = {
+FAULT_CLASSES: dict[str, type[Fault]] = {
     cls.kind: cls for cls in (EncoderFreeze, Spikes, DriveDropout, PayloadDrop, Impulse, NaNMeasurement)
 }
 
 #: Fault kinds selectable in a scenario's ``[faults]`` table.
 FAULT_KINDS: tuple[str, ...] = tuple(FAULT_CLASSES)
+
+
+def check_faults(faults: Sequence[Any], owner: str) -> tuple[Fault, ...]:
+    """``faults`` as a tuple, each a :class:`Fault` (else an error naming the entry)."""
+    for i, f in enumerate(faults):
+        if not isinstance(f, Fault):
+            raise InputTypeError(
+                f"The 'faults' parameter of {owner} must hold mrafsc.faults.Fault objects (subclass Fault and "
+                f"override its hooks). Got {fmt_value(f)} ({type(f).__name__}) at index {i} instead."
+            )
+    return tuple(faults)
+
+
+def measurement_hooks(faults: Sequence[Fault]) -> list[Any]:
+    """The ``measurement`` hooks of the faults that override it, in order."""
+    return [f.measurement for f in faults if type(f).measurement is not Fault.measurement]
+
+
+def command_hooks(faults: Sequence[Fault]) -> list[Any]:
+    """The ``command`` hooks of the faults that override it, in order."""
+    return [f.command for f in faults if type(f).command is not Fault.command]

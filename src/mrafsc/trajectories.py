@@ -32,7 +32,7 @@ from numpy.typing import ArrayLike
 
 from ._jit import kernel
 from ._validation import FloatArray, as_vector, check_choice, check_scalar
-from .controllers.base import ReferenceSample
+from .samples import ReferenceSample
 from .specs import Spec, declare, param
 
 __all__ = [

@@ -10,7 +10,7 @@ from .base import CompiledController, CompiledForm, Controller, ReferenceSample
 from .checks import check_controller
 from .computed_torque import ComputedTorque, ComputedTorqueParams, drive_torque_constant
 from .mrafsc import MRAFSC, MRAFSCParams
-from .pd import PD, PDParams
+from .pd import PD, JointSpaceBaseline, PDParams
 from .smc import SlidingModeController, SlidingModeParams
 
 __all__ = [
@@ -21,6 +21,7 @@ __all__ = [
     "check_controller",
     "MRAFSC",
     "MRAFSCParams",
+    "JointSpaceBaseline",
     "PD",
     "PDParams",
     "ComputedTorque",

@@ -7,11 +7,11 @@ quantized joint angles and the desired trajectory. Velocities it needs it estima
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any, NamedTuple, Protocol, runtime_checkable
 
 from .._validation import FloatArray
 from ..errors import NoCompiledForm
+from ..samples import ReferenceSample
 
 __all__ = [
     "ReferenceSample",
@@ -20,25 +20,6 @@ __all__ = [
     "CompiledController",
     "NoCompiledForm",
 ]
-
-
-@dataclass(frozen=True, slots=True)
-class ReferenceSample:
-    """Desired trajectory at one control instant (each of shape (n,)).
-
-    Attributes
-    ----------
-    q : ndarray
-        Desired joint angles q_d (rad).
-    qd : ndarray
-        Desired joint velocities (rad/s).
-    qdd : ndarray
-        Desired joint accelerations (rad/s^2).
-    """
-
-    q: FloatArray
-    qd: FloatArray
-    qdd: FloatArray
 
 
 @runtime_checkable

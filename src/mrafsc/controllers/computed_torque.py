@@ -35,9 +35,9 @@ from ..plants.actuators import Drives, friction_into
 from ..plants.dynamics import rnea, rnea_inline
 from ..specs import param
 from .pd import (
+    JointSpaceBaseline,
     _check_n_joints,
     _f64,
-    _JointSpaceBaseline,
     _params_dict,
     _per_joint,
     baseline_begin,
@@ -308,7 +308,7 @@ class ComputedTorqueParams:
 
 
 @dataclass
-class ComputedTorque(_JointSpaceBaseline):
+class ComputedTorque(JointSpaceBaseline):
     r"""Computed-torque controller with a nominal model (inverse dynamics, Eq. 8).
 
     .. math:: V = \mathrm{clip}\big((\hat M(q)(\ddot q_d + K_d \dot e + K_p e)

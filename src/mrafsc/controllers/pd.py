@@ -10,7 +10,7 @@ measured (quantized) angles (:func:`baseline_begin`); the
 bracketed gravity compensation is off unless a gravity model is given (the usual PD of an
 industrial servo loop knows nothing about gravity).
 
-This module also holds :class:`_JointSpaceBaseline` and its kernels (:func:`baseline_begin`,
+This module also holds :class:`JointSpaceBaseline` and its kernels (:func:`baseline_begin`,
 :func:`baseline_end`, :class:`BaselineState`), the sampled-data plumbing the model-based
 baselines (:mod:`.computed_torque`, :mod:`.smc`) share with the PD: measurement checks,
 sensor-fault handling, velocity estimation and the voltage limit. Each law is written once, as
@@ -33,7 +33,7 @@ from ..plants.dynamics import rnea_inline, work_shape
 from ..specs import Spec, declare, param
 from .base import CompiledForm, NoCompiledForm, ReferenceSample
 
-__all__ = ["PDParams", "PD", "PDKernelParams", "pd_step", "BaselineState"]
+__all__ = ["PDParams", "PD", "PDKernelParams", "pd_step", "BaselineState", "JointSpaceBaseline"]
 
 
 def _f64(a: Any) -> FloatArray:
@@ -191,8 +191,10 @@ def baseline_end(P, S, q, ref):  # pragma: no cover - compiled
         S.qd_hat[i] = S.vel[i]
 
 
-class _JointSpaceBaseline:
-    """Sampled-data plumbing shared by the baselines (not part of the public API).
+class JointSpaceBaseline:
+    """The base of the joint-space baselines (PD, computed torque, sliding mode): their sampled-data
+    plumbing, fault handling and compiled form. Subclass it for a baseline of one's own
+    (``docs/extending.md``).
 
     A subclass sets ``n_joints``, ``dt``, ``_owner``, ``_vlim`` (V, shape (n,)), ``_tau_f``
     (velocity filter time constant, s), ``_kernel`` (its compiled step), ``_P`` (its constants,
@@ -614,7 +616,7 @@ def pd_step(P, S, t, q, ref):  # pragma: no cover - compiled
 
 
 @dataclass
-class PD(_JointSpaceBaseline):
+class PD(JointSpaceBaseline):
     r"""Independent-joint PD controller on measured angles, optionally gravity-compensated.
 
     .. math:: V = K_p (q_d - q) + K_d (\dot q_d - \hat{\dot q}) \; [+ \hat g(q) / k]

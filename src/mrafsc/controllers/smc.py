@@ -32,9 +32,9 @@ from ..plants.dynamics import rnea, rnea_inline
 from ..specs import param
 from .computed_torque import _check_model, _inverse_dynamics
 from .pd import (
+    JointSpaceBaseline,
     _check_n_joints,
     _f64,
-    _JointSpaceBaseline,
     _params_dict,
     _per_joint,
     baseline_begin,
@@ -205,7 +205,7 @@ class SlidingModeParams:
 
 
 @dataclass
-class SlidingModeController(_JointSpaceBaseline):
+class SlidingModeController(JointSpaceBaseline):
     r"""Boundary-layer sliding-mode controller, optionally with a model's equivalent control.
 
     Parameters

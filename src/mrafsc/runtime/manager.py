@@ -41,6 +41,7 @@ import numpy as np
 from .._validation import FloatArray, check_scalar
 from ..controllers.base import ReferenceSample
 from ..errors import InputError
+from ..faults import check_faults, command_hooks, measurement_hooks
 from .checks import check_hardware
 from .hardware import HardwareFault, HardwareState
 from .safety import SafetyEvent, SafetyLayer, SafetyLimits
@@ -202,7 +203,7 @@ class ControllerManager:
         self.loop_priority = 0
         self.rate = check_scalar(rate, "rate", owner="ControllerManager", low=0.0, low_inclusive=False)
         self._joints = None if joints is None else tuple(joints)
-        self.faults = tuple(faults)
+        self.faults = check_faults(faults, "ControllerManager")
         self.seed = int(seed)
         self.clock = clock if clock is not None else time.perf_counter
         self.state = "unconfigured"
@@ -322,8 +323,7 @@ class ControllerManager:
         if hold is not None:
             hold.reset(seed=self.seed, q0=q0[held])
         for f in self.faults:
-            if hasattr(f, "reset"):
-                f.reset()
+            f.reset()
         self.controller, self.reference = controller, reference
         self.hold, self.hold_reference = hold, hold_reference
         self.safety = SafetyLayer(safety)
@@ -393,8 +393,8 @@ class ControllerManager:
         T = self.period
         clock = self.clock
         rng = np.random.default_rng(self.seed)
-        meas_hooks = [f.measurement for f in self.faults if hasattr(f, "measurement")]
-        cmd_hooks = [f.command for f in self.faults if hasattr(f, "command")]
+        meas_hooks = measurement_hooks(self.faults)
+        cmd_hooks = command_hooks(self.faults)
         nan_n, nan_N = np.full(n, np.nan), np.full(N, np.nan)
         rows: dict[str, list[Any]] = {k: [] for k in (*_SIGNALS, "cycle", "t", "wall", "theta_norm", "theta_max_abs")}
         events: list[SafetyEvent] = []

@@ -17,13 +17,14 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 
 from .._validation import FloatArray, as_vector, check_choice
 from ..controllers.base import Controller
 from ..errors import NoCompiledForm, SimulationInterrupted
+from ..faults import Fault, check_faults
 from ..interrupts import Deferred
 from ..plants.base import Plant
 from ..plants.checks import check_plant
@@ -38,18 +39,6 @@ __all__ = ["simulate", "compiled_support", "compiled_forms", "Fault", "CHUNK_STE
 #: encoder's noise is drawn a stretch at a time (bounded memory) and Ctrl-C is answered between
 #: two stretches (a stretch of the 200 Hz case-1 loop takes about 0.3 s).
 CHUNK_STEPS = 1 << 16
-
-
-class Fault(Protocol):
-    """A fault injected into the loop. Each hook is optional; the simulator calls what exists.
-
-    ``prepare(plant) -> plant`` is called once before the run and returns the plant to
-    simulate (the same one, or a modified copy: a dropped payload, an impulsive tau_d);
-    ``reset()`` clears the fault's state before the run;
-    ``measurement(t, q_meas, rng) -> q_meas`` alters what the controller sees;
-    ``command(t, volts) -> volts`` alters what reaches the drives.
-    See :mod:`mrafsc.faults`.
-    """
 
 
 def compiled_forms(
@@ -140,7 +129,7 @@ def simulate(
         Initial joint angles (rad), at rest. Default: the desired angle at t = 0.
     faults : sequence
         Fault objects with optional ``prepare(plant)``, ``reset()``, ``measurement(t, q, rng)``
-        and ``command(t, volts)`` hooks (:class:`Fault`, :mod:`mrafsc.faults`).
+        and ``command(t, volts)`` hooks (subclasses of :class:`mrafsc.faults.Fault`).
     meta : dict, optional
         Extra metadata stored in the result.
     engine : {'auto', 'compiled', 'python'}, optional
@@ -159,6 +148,7 @@ def simulate(
     if not isinstance(config, SimulationConfig):
         raise TypeError(f"The 'config' parameter of simulate must be a SimulationConfig. Got {config!r} instead.")
     engine = config.engine if engine is None else check_choice(engine, "engine", ENGINES, owner="simulate")
+    faults = check_faults(faults, "simulate")
     n = plant.n_joints
     if controller.n_joints != n:
         raise ValueError(f"The controller has {controller.n_joints} joints but the plant has {n}.")
@@ -176,16 +166,14 @@ def simulate(
         if reason and engine == "compiled":
             raise ValueError(f"engine = 'compiled' was requested, but {reason}; use engine = 'auto' or 'python'.")
     for flt in faults:  # faults that change the plant itself (payload drop, impulsive tau_d)
-        if hasattr(flt, "prepare"):
-            plant = flt.prepare(plant)
+        plant = flt.prepare(plant)
     rng = np.random.default_rng(config.seed)
     x0 = np.concatenate([q_start, np.zeros(n)])
     if encoder is not None:
         encoder.reset()
     controller.reset(seed=config.seed)
     for f in faults:
-        if hasattr(f, "reset"):
-            f.reset()
+        f.reset()
     if engine != "python" and not reason:
         # after the resets
         forms = compiled_forms(plant, controller, trajectory, encoder, faults, integration_step=config.integration_step)

@@ -19,6 +19,7 @@ import numpy as np
 from .._validation import FloatArray
 from ..controllers.base import Controller, ReferenceSample
 from ..errors import NoCompiledForm, SimulationInterrupted
+from ..faults import command_hooks, measurement_hooks
 from ..plants.arm import rk4_finish, rk4_stage
 from ..plants.base import Plant
 from .config import SimulationConfig
@@ -104,8 +105,8 @@ def run_python(
 ) -> SimulationResult:
     """The loop of :func:`mrafsc.simulation.simulate` in Python; the parts are checked and reset."""
     n = plant.n_joints
-    meas_hooks = [f.measurement for f in faults if hasattr(f, "measurement")]
-    cmd_hooks = [f.command for f in faults if hasattr(f, "command")]
+    meas_hooks = measurement_hooks(faults)
+    cmd_hooks = command_hooks(faults)
     N_all = config.n_steps
     stride = config.record_every
     N = (N_all + stride - 1) // stride
