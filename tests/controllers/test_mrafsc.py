@@ -173,3 +173,25 @@ def test_reference_of_the_wrong_shape_is_named():
     c = MRAFSC(MRAFSCParams(n_joints=3))
     with pytest.raises(ValueError, match=r"'reference.q' parameter of MRAFSC.step must have shape \(3,\)"):
         c.step(0.0, np.zeros(3), ReferenceSample(np.float64(0.0), np.zeros(3), np.zeros(3)))
+
+
+def test_for_plant_builds_the_controller_a_scenario_file_builds():
+    """The library derives like TOML: the same keys give the same parameters, and the same run."""
+    from pathlib import Path
+
+    from mrafsc.config import load_scenario
+
+    # a file that gives a few keys and lets the rest be derived from the arm, the sensor and the rate
+    path = Path(__file__).resolve().parents[2] / "examples" / "z1_3dof.toml"
+    keys = {"law": "saturated", "Phi": 0.25}
+    sc = load_scenario(path, overrides={"simulation": {"duration": 0.5, "transient": 0.1}, "controller": keys})
+    lib = MRAFSC.for_plant(
+        sc.plant, sc.trajectory, sc.simulation.dt, sensor=sc.encoder, horizon=sc.simulation.duration, **keys
+    )
+    assert lib.params.to_dict() == sc.controller.params.to_dict()
+    assert lib.info["derived_gains"]["derived"] == sc.controller.info["derived_gains"]["derived"]
+    a = simulate(sc.plant, sc.controller, sc.trajectory, sc.simulation, encoder=sc.encoder)
+    b = simulate(sc.plant, lib, sc.trajectory, sc.simulation, encoder=sc.encoder)
+    assert np.array_equal(a.volts, b.volts) and np.array_equal(a.q, b.q)
+    # the fixed defaults stay what MRAFSCParams says (the PUMA 560 tuning), not a derived set
+    assert MRAFSC(MRAFSCParams(n_joints=3)).params.eta.tolist() == [300.0] * 3

@@ -103,7 +103,7 @@ def _build_mrafsc(
     check: Callable[[Any], None] | None = None,
     sensor: Any = None,
 ) -> Any:
-    from ..controllers.gains import GainRule, derive_gains
+    from ..controllers.gains import GainRule
     from ..controllers.mrafsc import MRAFSC
     from ..controllers.state import load_theta0
 
@@ -115,11 +115,9 @@ def _build_mrafsc(
     rule_keys = tuple(f.name for f in dataclasses.fields(GainRule))
     rule = keyed("controller", GainRule, **{k: kw.pop(k) for k in rule_keys if k in kw})
     theta0_path = kw.pop("theta0", None)
-    # the controller's command range defaults to the plant's drive range
-    kw.setdefault("voltage_limit", np.asarray(plant.voltage_limit, dtype=float).tolist())
     horizon = 10.0 if duration is None else max(float(duration), dt)
     params, report = keyed(
-        "controller", derive_gains, plant, trajectory, dt, kw, rule=rule, horizon=horizon, sensor=sensor
+        "controller", MRAFSC.derive_params, plant, trajectory, dt, rule=rule, horizon=horizon, sensor=sensor, **kw
     )
     if check is not None:
         check(params)

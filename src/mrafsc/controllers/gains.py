@@ -132,8 +132,13 @@ DEFAULT_NOISE = 0.16
 #: The gain designs of :func:`derive_gains`.
 DESIGNS = ("loop", "inertia")
 
-#: The tuning the rule-count rescaling starts from: the 3-joint MIMO controller on the PUMA 560.
-REFERENCE_TUNING = {"eta": 300.0, "mu": 0.02, "n_inputs": 3}
+#: The tuning the rule-count rescaling starts from: the 3-joint MIMO controller on the PUMA 560, whose
+#: eta and mu are the defaults of :class:`~mrafsc.controllers.mrafsc.MRAFSCParams` (their one home).
+REFERENCE_TUNING = {
+    "eta": float(MRAFSCParams.__dataclass_fields__["eta"].default),
+    "mu": float(MRAFSCParams.__dataclass_fields__["mu"].default),
+    "n_inputs": int(MRAFSCParams.__dataclass_fields__["n_joints"].default),
+}
 
 #: Parameters of :class:`~mrafsc.controllers.mrafsc.MRAFSCParams` the rule fills when not given.
 DERIVED_KEYS = (

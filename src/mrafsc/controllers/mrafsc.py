@@ -508,6 +508,70 @@ class MRAFSC:
     theta0: Any = None
     info: dict[str, Any] = field(default_factory=dict, repr=False)
 
+    @classmethod
+    def for_plant(
+        cls,
+        plant: Any,
+        trajectory: Any = None,
+        dt: float = 0.005,
+        *,
+        sensor: Any = None,
+        rule: Any = None,
+        horizon: float = 10.0,
+        theta0: Any = None,
+        **given: Any,
+    ) -> MRAFSC:
+        """The MRAFSC for ``plant``, its gains not ``given`` derived as a scenario file derives them.
+
+        The library's form of a ``[controller]`` table: ``MRAFSC.for_plant(plant, trajectory, dt,
+        eta=...)`` builds the controller that the same keys give from TOML (the command range
+        defaults to the plant's ``voltage_limit``; the other gains not given come from
+        :func:`mrafsc.controllers.gains.derive_gains`, whose report is ``info["derived_gains"]``).
+        ``MRAFSC(MRAFSCParams(...))`` keeps the fixed defaults instead (tuned for the PUMA 560).
+
+        Parameters
+        ----------
+        plant : Plant
+            The arm (``n_joints``, ``mass_matrix``, ``torque_limit``, ``voltage_limit``).
+        trajectory : Trajectory, optional
+            The desired motion the gains are designed for (None: the joint ranges).
+        dt : float
+            Control period T (s).
+        sensor : Encoder, optional
+            The joint-angle sensor the controller reads (None: the true angles).
+        rule : GainRule, optional
+            How the gains are derived (default :class:`~mrafsc.controllers.gains.GainRule`).
+        horizon : float
+            Sampled horizon of the trajectory (s).
+        theta0 : ndarray, optional
+            Initial consequents, as for :class:`MRAFSC`.
+        **given
+            Parameters of :class:`MRAFSCParams` set by hand (kept as given).
+        """
+        params, report = cls.derive_params(plant, trajectory, dt, sensor=sensor, rule=rule, horizon=horizon, **given)
+        return cls(params, dt=dt, theta0=theta0, info={"derived_gains": report})
+
+    @staticmethod
+    def derive_params(
+        plant: Any,
+        trajectory: Any = None,
+        dt: float = 0.005,
+        *,
+        sensor: Any = None,
+        rule: Any = None,
+        horizon: float = 10.0,
+        **given: Any,
+    ) -> tuple[MRAFSCParams, dict[str, Any]]:
+        """``(params, report)`` of :meth:`for_plant` without building the rule base (the arguments are
+        those of :meth:`for_plant`; ``report`` is :func:`~mrafsc.controllers.gains.derive_gains`'s)."""
+        from .gains import GainRule, derive_gains
+
+        # the controller's command range defaults to the plant's drive range
+        given.setdefault("voltage_limit", np.asarray(plant.voltage_limit, dtype=float).tolist())
+        return derive_gains(
+            plant, trajectory, dt, given, rule=GainRule() if rule is None else rule, horizon=horizon, sensor=sensor
+        )
+
     def __post_init__(self) -> None:
         if not isinstance(self.params, MRAFSCParams):
             raise TypeError(f"The 'params' parameter of MRAFSC must be MRAFSCParams. Got {self.params!r} instead.")
