@@ -98,7 +98,7 @@ import numpy as np
 from .._validation import FloatArray, as_vector, check_choice, check_scalar
 from ..fuzzy import RuleGrid
 from ..specs import param
-from .mrafsc import FORMS, MRAFSCParams
+from .params import FORMS, MRAFSCParams
 
 __all__ = [
     "DEFAULT_RHO",
