@@ -11,18 +11,21 @@ its submodules is no cycle.
 
 Layers, lowest first. A module may import modules of its own layer or of lower layers:
 
-0. foundation: the package root ``mrafsc`` (``__version__``), ``errors``, ``_validation``, ``specs``,
-   ``samples`` (the values the layers hand each other), ``io``,
-   ``metrics``, ``interrupts`` (Ctrl-C and SIGTERM), ``locks`` (an output folder held by one command);
+0. foundation: the package root ``mrafsc`` (``__version__``), ``errors``, ``_validation``, ``specs``
+   (the declared parameter specs), ``samples`` (the values the layers hand each other), ``_jit``,
+   ``io``, ``metrics``, ``interrupts`` (Ctrl-C and SIGTERM), ``locks`` (an output folder held by one
+   command);
 1. equations: ``fuzzy``, ``reference``, ``adaptation``, ``theory`` (and ``theory._cli``, the
    argparse layer of ``mrafsc certify``, which needs nothing but the theory);
-2. components: ``plants``, ``controllers``, ``trajectories``, ``faults``;
-3. the sampled-data loop: ``simulation``;
+2. components: ``plants``, ``controllers``, ``trajectories``, ``feasibility``, ``faults``;
+3. the sampled-data loop: ``simulation`` (both engines, the Python and the compiled one);
 4. scenarios: ``config`` (builds a Scenario from TOML and runs it with the loop);
-   then the runtime: ``runtime`` (a scenario on a robot: hardware protocol, safety, real-time loop);
-5. the compiled engine: ``fast`` (``simulate_fast`` and ``run_fast`` take a Scenario);
-6. studies: ``experiments``, ``sweep``, ``tune``, ``cluster`` (the Dask cluster they run on);
-7. the command line: ``cli``.
+5. the runtime: ``runtime`` (a scenario on a robot: hardware protocol, safety, real-time loop);
+6. presentation: ``viz``;
+7. studies: ``experiments``, ``sweep``, ``tune``, ``cluster`` (the Dask cluster they run on);
+8. the command line: ``cli``.
+
+The development tools of ``tools/`` (the fuzzer, the model-file generators) are not in the package.
 
 A layer entry names a top-level module or package; a package's submodules share its layer.
 """
@@ -50,7 +53,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("runtime", ("runtime",)),
     ("presentation", ("viz",)),
     ("studies", ("experiments", "sweep", "tune", "cluster")),
-    ("command line", ("cli", "_fuzz")),
+    ("command line", ("cli",)),
 )
 
 Graph = dict[str, set[str]]

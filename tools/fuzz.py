@@ -1,6 +1,6 @@
 """A seeded mutation fuzzer over the shipped scenario and sweep files and the files they point at.
 
-    python -m mrafsc._fuzz --mutants 1000 --seed 1          # the long mode: a table of outcomes
+    python tools/fuzz.py --mutants 1000 --seed 1          # the long mode: a table of outcomes
     MRAFSC_FUZZ_LONG=1 pytest tests/fuzz                     # the same through the test suite
 
 Each mutant is one shipped file (``experiments/cases/*.toml``, ``experiments/sweeps/*.toml``)
@@ -335,7 +335,7 @@ def _mutate(data: dict[str, Any], text: str, cls: str, rng: random.Random) -> tu
 def _spec_mutation(d: dict[str, Any], cls: str, rng: random.Random) -> tuple[str, str, bool] | None:
     """A value just outside a key's declared bounds, or a string outside its choices
     (:mod:`mrafsc.specs`, read through :func:`mrafsc.config.tables.key_at`)."""
-    from .config.tables import key_at
+    from mrafsc.config.tables import key_at
 
     def spec(p: tuple[Any, ...]) -> Any:
         key = key_at(d, p)
@@ -494,9 +494,9 @@ def _file_seeds() -> list[tuple[str, str, str, bytes]]:
     """``(name, kind, scenario TOML, model file)`` of the model files the shipped scenarios point at."""
     from importlib import resources
 
-    from .plants.mujoco import PUMA560_MJCF
-    from .plants.puma560 import PUMA560_URDF
-    from .plants.robots import example_robot_data_path
+    from mrafsc.plants.mujoco import PUMA560_MJCF
+    from mrafsc.plants.puma560 import PUMA560_URDF
+    from mrafsc.plants.robots import example_robot_data_path
 
     cases = Path(str(resources.files("mrafsc.experiments"))) / "cases"
     case1 = (cases / "case1.toml").read_text(encoding="utf-8")
@@ -704,7 +704,7 @@ def _result_seed() -> tuple[bytes, dict[str, Any]]:
     """A small valid result (arrays and sidecar) built directly: N = 40 samples of 3 joints, 27 rules."""
     import numpy as np
 
-    from .io import npz_bytes
+    from mrafsc.io import npz_bytes
 
     rng = np.random.default_rng(0)
     N, n = 40, 3
@@ -773,8 +773,8 @@ def _sweep_folder_mutant(cls: str, rng: random.Random) -> tuple[tuple[tuple[str,
     """A mutated sweep output folder (manifest and one chunk of the shipped quick sweep)."""
     import numpy as np
 
-    from .io import npz_bytes
-    from .sweep import load_sweep, sweep_path
+    from mrafsc.io import npz_bytes
+    from mrafsc.sweep import load_sweep, sweep_path
 
     spec = load_sweep(sweep_path("quick"))
     manifest = json.dumps(spec.manifest()).encode()
@@ -805,7 +805,9 @@ def file_mutants(n: int, seed: int) -> list[Mutant]:
     the kinds and their classes taken in turn, the file and the place drawn from ``seed``."""
     rng = random.Random(seed)
     models = _file_seeds()
-    cases = Path(__file__).with_name("experiments") / "cases"
+    from importlib import resources
+
+    cases = Path(str(resources.files("mrafsc.experiments"))) / "cases"
     case1 = (cases / "case1.toml").read_text(encoding="utf-8")
     theta0_scenario = case1.replace("[controller]\n", '[controller]\ntheta0 = "theta0.npz"\n', 1)
     order = [(kind, cls) for kind in FILE_KINDS for cls in FILE_CLASSES[kind]]
@@ -876,9 +878,9 @@ def check(m: Mutant, *, run: bool = False, time_limit: float = 30.0) -> Outcome:
     (:func:`mrafsc.viz.load_motion_record`, and :meth:`SimulationResult.load` with its .json); a sweep
     folder as its results are read (:func:`mrafsc.sweep.load_results`).
     """
-    from .cli import main
-    from .config import load_scenario
-    from .sweep import load_sweep
+    from mrafsc.cli import main
+    from mrafsc.config import load_scenario
+    from mrafsc.sweep import load_sweep
 
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
@@ -892,15 +894,15 @@ def check(m: Mutant, *, run: bool = False, time_limit: float = 30.0) -> Outcome:
         try:
             with _time_limit(time_limit):
                 if m.kind == "result":
-                    from .simulation import SimulationResult
-                    from .viz import load_motion_record
+                    from mrafsc.simulation import SimulationResult
+                    from mrafsc.viz import load_motion_record
 
                     load_motion_record(data_dir / "result.npz")
                     if (data_dir / "result.json").exists():
                         SimulationResult.load(data_dir / "result.npz")
                     result = "accepted"
                 elif m.kind == "sweep_folder":
-                    from .sweep import load_results
+                    from mrafsc.sweep import load_results
 
                     load_results(data_dir)
                     result = "accepted"
@@ -1045,7 +1047,7 @@ def table(outcomes: list[Outcome]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     """Run the fuzzer, print the table and the failures; exit 1 if the oracle failed."""
-    ap = argparse.ArgumentParser(prog="python -m mrafsc._fuzz", description=__doc__.split("\n")[0])
+    ap = argparse.ArgumentParser(prog="python tools/fuzz.py", description=__doc__.split("\n")[0])
     ap.add_argument("--mutants", type=int, default=1000)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--run-fraction", type=float, default=0.1, help="scenario mutants also run with --quick")

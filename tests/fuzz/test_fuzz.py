@@ -3,7 +3,7 @@
 CI mode: 150 seeded mutants (half of them URDF, MJCF, theta0, result and sweep-folder files), every
 15th scenario, model or theta0 mutant also run with ``mrafsc run --quick`` (about a minute). Long
 mode: ``MRAFSC_FUZZ_LONG=1`` runs 1,000 mutants and prints the table of mutants per file, class and
-outcome (or ``python -m mrafsc._fuzz --mutants 1000``).
+outcome (or ``python tools/fuzz.py --mutants 1000``).
 """
 
 from __future__ import annotations
@@ -11,8 +11,7 @@ from __future__ import annotations
 import os
 
 import pytest
-
-from mrafsc import _fuzz
+from tools import fuzz as _fuzz
 
 LONG = os.environ.get("MRAFSC_FUZZ_LONG") == "1"
 

@@ -14,8 +14,9 @@ import pytest
 mujoco = pytest.importorskip("mujoco")
 pytest.importorskip("franky_sim")
 
+from tools.make_fr3_mjcf import DEFAULT_OUT, HAND_WIDTH, make_fr3_mjcf  # noqa: E402
+
 from mrafsc.plants import load_mjcf_arm  # noqa: E402
-from mrafsc.plants._make_fr3_mjcf import DEFAULT_OUT, HAND_WIDTH, make_fr3_mjcf  # noqa: E402
 
 JOINTS = [f"fr3_joint{i}" for i in range(1, 8)]
 LIMITS = [87.0] * 4 + [12.0] * 3

@@ -15,6 +15,8 @@ import pytest
 
 mujoco = pytest.importorskip("mujoco")
 
+from tools.make_puma560_urdf import physical_inertia  # noqa: E402
+
 from mrafsc.config import load_scenario, scenario_from_dict  # noqa: E402
 from mrafsc.plants import (  # noqa: E402
     PUMA560_JOINTS,
@@ -29,7 +31,6 @@ from mrafsc.plants import (  # noqa: E402
     mjcf_torque_limits,
     puma560_drives,
 )
-from mrafsc.plants._make_puma560_urdf import physical_inertia  # noqa: E402
 from mrafsc.simulation import rk4_step, simulate  # noqa: E402
 
 CASE1 = Path(__file__).parents[2] / "src" / "mrafsc" / "experiments" / "cases" / "case1.toml"
@@ -69,7 +70,7 @@ def _states(arm, seed: int, k: int = 50):
 # ---------------------------------------------------------------------------- the packaged MJCF
 def test_packaged_mjcf_is_the_generator_output():
     pytest.importorskip("roboticstoolbox")
-    from mrafsc.plants._make_puma560_urdf import make_mjcf
+    from tools.make_puma560_urdf import make_mjcf
 
     text = PUMA560_MJCF.read_text()
     assert make_mjcf() == text

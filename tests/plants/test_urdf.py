@@ -8,9 +8,9 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+from tools.make_puma560_urdf import TORQUE_LIMITS, make_urdf
 
 from mrafsc.plants import PUMA560_URDF, URDFRigidBody, load_urdf_arm, urdf_effort_limits
-from mrafsc.plants._make_puma560_urdf import TORQUE_LIMITS, make_urdf
 
 PLANAR_2LINK = """<?xml version="1.0"?>
 <robot name="planar2">
@@ -68,7 +68,7 @@ def test_packaged_urdf_structure():
     assert any(link.get("name") == "wrist_center" for link in root.iter("link"))
     np.testing.assert_array_equal(urdf_effort_limits(PUMA560_URDF, ["joint1", "joint2", "joint3"]), [97.6, 186.4, 89.4])
     text = PUMA560_URDF.read_text()
-    assert "Corke" in text and "Armstrong" in text and "_make_puma560_urdf" in text
+    assert "Corke" in text and "Armstrong" in text and "make_puma560_urdf" in text
 
 
 # ---------------------------------------------------------------------------- closed forms

@@ -38,7 +38,7 @@ from .sensors import Encoder
 __all__ = ["MJCFArm", "load_mjcf_arm", "mjcf_torque_limits", "mjcf_tree", "MJCF_INTEGRATORS", "PUMA560_MJCF"]
 
 #: Path of the packaged PUMA 560 MJCF (all six joints), written by
-#: :mod:`mrafsc.plants._make_puma560_urdf` from the numbers of ``puma560.urdf``.
+#: ``tools/make_puma560_urdf.py`` from the numbers of ``puma560.urdf``.
 PUMA560_MJCF = Path(__file__).with_name("data") / "puma560.xml"
 
 #: ``"rk4"``: mrafsc's classical RK4 on MuJoCo's forward dynamics, the drives evaluated at every
