@@ -67,6 +67,19 @@ def test_oscillation_share_of_a_limit_cycle_is_its_power_share():
     assert freq[0] == pytest.approx(4.2, abs=0.15)
 
 
+def test_oscillation_on_a_long_decimated_record_whose_band_is_wider_than_its_spectrum():
+    """10 h recorded every 1.2 s: the 0.5 Hz band is wider than the spectrum (Nyquist 0.42 Hz).
+    The share is still the closed form B^2 / (A^2 + B^2) of a lag A at the reference's frequency
+    and an oscillation B elsewhere, and the reported frequency a bin of the spectrum."""
+    T, N = 1.2, 30_000
+    t = np.arange(N) * T
+    ref = 0.3 * np.sin(2 * np.pi * 0.002 * t)[:, None]
+    err = (1e-3 * np.sin(2 * np.pi * 0.002 * t) + 2e-3 * np.sin(2 * np.pi * 0.1 * t))[:, None]
+    share, freq = m.oscillation(err, ref, T, np.ones(N, bool))
+    assert share[0] == pytest.approx(0.8, abs=0.01)
+    assert 0.0 < freq[0] <= 0.5 / T
+
+
 def test_oscillation_leaves_chattering_above_the_cutoff_to_the_hf_metric():
     share, _ = _osc_case([(1e-3, 0.35), (1e-3, 45.0)])
     assert share[0] < 1e-3

@@ -128,11 +128,15 @@ def oscillation(
     inside = np.where(keep[:, None], pe, 0.0)
     share = np.divide(inside.sum(axis=0), total, out=np.zeros(n), where=total > 0)
     half = max(1, int(round(0.5 * width_hz / df)))
-    kernel = np.ones(2 * half + 1)
+    # the power of the band of 2 half + 1 bins centred on each bin (cut at the ends), by running
+    # sums: a band wider than the spectrum (a long record, fine bins) is the whole spectrum
+    idx = np.arange(f.shape[0])
+    lo, hi = np.clip(idx - half, 0, idx.size), np.clip(idx + half + 1, 0, idx.size)
+    sums = np.concatenate((np.zeros((1, n)), np.cumsum(inside, axis=0)))
+    band = np.where(keep[:, None], sums[hi] - sums[lo], 0.0)
     for j in range(n):
-        band = np.where(keep, np.convolve(inside[:, j], kernel, mode="same"), 0.0)
         if total[j] > 0:
-            freq[j] = f[int(np.argmax(band))]
+            freq[j] = f[int(np.argmax(band[:, j]))]
     return share, freq
 
 
