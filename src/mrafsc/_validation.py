@@ -28,6 +28,8 @@ __all__ = [
     "as_matrix",
     "check_scalar",
     "check_choice",
+    "closest",
+    "did_you_mean",
     "fmt_value",
     "is_file",
 ]
@@ -43,6 +45,22 @@ def fmt_value(value: Any) -> str:
         return repr(value)
     text = repr(value)
     return text if len(text) <= 80 else text[:77] + "..."
+
+
+def closest(word: Any, options: Sequence[str], *, cutoff: float = 0.6) -> str | None:
+    """The option closest to ``word`` by :func:`difflib.get_close_matches`, ignoring case
+    (``CASE1`` -> ``case1``), spelled as in ``options``; None when none is close."""
+    import difflib
+
+    lowered = {option.lower(): option for option in options}
+    near = difflib.get_close_matches(str(word)[:200].lower(), list(lowered), n=1, cutoff=cutoff)
+    return lowered[near[0]] if near else None
+
+
+def did_you_mean(word: Any, options: Sequence[str], *, cutoff: float = 0.6) -> str:
+    """``"; did you mean 'x'?"`` for the option :func:`closest` to ``word``, or ``"."`` when none is close."""
+    near = closest(word, options, cutoff=cutoff)
+    return f"; did you mean {near!r}?" if near is not None else "."
 
 
 def is_file(path: Any) -> bool:

@@ -12,7 +12,8 @@
 
 Bad input (a malformed file, an unknown key, a value out of range, a folder that cannot be
 written, an output folder another mrafsc command is writing) exits with code 2 and one line on
-stderr naming what was wrong; ``--debug`` shows the traceback instead. Ctrl-C (SIGINT) and
+stderr naming what was wrong; any other exception is a fault of mrafsc and exits with code 1 and
+one line that says so. ``--debug`` (before or after the subcommand) shows the traceback instead. Ctrl-C (SIGINT) and
 SIGTERM stop a command alike: what is finished is kept, one line says so, and the exit code is
 130 for SIGINT, 143 for SIGTERM.
 """
@@ -26,6 +27,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from .errors import InputError
 from .interrupts import exit_code, signal_name, sigterm_as_interrupt
 from .io import prepare_out_dir
 from .locks import hold_folder
@@ -33,6 +35,12 @@ from .locks import hold_folder
 __all__ = ["main", "build_parser", "prepare_out_dir"]
 
 _MAX_MESSAGE = 440  # characters of an error message (the line stays under 500)
+_DEBUG_HELP = "show tracebacks instead of one-line errors"
+
+#: Exceptions answered as bad input (exit code 2): the package's own InputError (InputTypeError is
+#: one), the ValueErrors of validation, and what the operating system refuses (a file that does not
+#: exist, a folder that cannot be written). MemoryError: a run asked for more memory than there is.
+BAD_INPUT: tuple[type[BaseException], ...] = (InputError, ValueError, OSError, MemoryError)
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -165,12 +173,18 @@ def build_parser() -> argparse.ArgumentParser:
         "(Chiou & Huang, Mechatronics 2004).",
     )
     parser.add_argument("--version", action="version", version=f"mrafsc {__version__}")
-    parser.add_argument("--debug", action="store_true", help="show tracebacks instead of one-line errors")
+    parser.add_argument("--debug", action="store_true", help=_DEBUG_HELP)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
     certify_cli.add_parser(sub)
 
-    p = sub.add_parser("run", help="run one scenario (a shipped case by name, or a TOML file)")
+    p = sub.add_parser(
+        "run",
+        help="run one scenario (a shipped case by name, or a TOML file)",
+        description="Simulate one scenario, a shipped case by name (see 'mrafsc cases') or a scenario TOML file "
+        "(--config), and write metrics.json, result.npz and result.json to --out; one line prints the RMS "
+        "joint and end-effector errors. Exit code: 0 done, 1 the run diverged, 2 bad input.",
+    )
     p.add_argument("case", nargs="?", help="name of a shipped case (see 'mrafsc cases')")
     p.add_argument("--config", help="scenario TOML file")
     p.add_argument("--out", required=True, help="output folder (metrics.json, result.npz)")
@@ -188,10 +202,21 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.set_defaults(func=_cmd_run)
 
-    p = sub.add_parser("cases", help="list the shipped cases")
+    p = sub.add_parser(
+        "cases",
+        help="list the shipped cases",
+        description="List the shipped cases (the paper's experiments and a few arms) with one line each; "
+        "'mrafsc run NAME --out DIR' runs one.",
+    )
     p.set_defaults(func=_cmd_cases)
 
-    p = sub.add_parser("reproduce", help="rerun the paper's experiments and write the report")
+    p = sub.add_parser(
+        "reproduce",
+        help="rerun the paper's experiments and write the report",
+        description="Rerun the paper's experiments (cases 1, 2, 3a, 3b under each reading of the paper, with the "
+        "baselines) and write report.md, report.html, the figures and claims.json to --out; the report says "
+        "which of the paper's claims are reproduced and which are not.",
+    )
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--quick", action="store_true", help="short version (tests)")
     p.add_argument("--as-printed", action="store_true", help="also run the printed (infeasible) trajectories")
@@ -199,7 +224,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_reproduce)
 
-    p = sub.add_parser("sweep", help="Monte-Carlo / grid sweep over payload, friction, gains, speed, seeds")
+    p = sub.add_parser(
+        "sweep",
+        help="Monte-Carlo / grid sweep over payload, friction, gains, speed, seeds",
+        description="Run a sweep file (a path, or a shipped sweep by name: example, quick) on local worker "
+        "processes or a Dask cluster; results stream into --out chunk by chunk, and the same command resumes an "
+        "interrupted sweep. Writes summary.md, summary.json and the figures (docs/sweeps.md).",
+    )
     p.add_argument("--config", required=True, help="sweep TOML file")
     p.add_argument("--out", required=True, help="output folder (results stream here; rerun to resume)")
     p.add_argument("--scheduler", default=None, help="dask.distributed scheduler address (default: local)")
@@ -218,7 +249,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_sweep)
 
-    p = sub.add_parser("tune", help="search the MRAFSC gains (Optuna; robust to mass and friction -30/+30 %%)")
+    p = sub.add_parser(
+        "tune",
+        help="search the MRAFSC gains (Optuna; robust to mass and friction -30/+30 %%)",
+        description="Search the MRAFSC gains of a scenario (a file or a shipped case) with Optuna, each trial "
+        "judged by its worst RMS error over mass and friction errors of -30/+30 %% and its chattering; writes "
+        "best_controller.toml, pareto.png and tune.json to --out. The study is kept in --out: the same "
+        "command resumes it.",
+    )
     p.add_argument("--config", required=True, help="scenario TOML file (an MRAFSC [controller]) or a shipped case")
     p.add_argument("--out", required=True, help="output folder (study.jsonl: rerun to resume)")
     p.add_argument("--trials", type=int, default=40, help="finished trials the study should hold (default 40)")
@@ -235,11 +273,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_tune)
     animate_cli.add_parser(sub)
     runtime_cli.add_parser(sub)
+    for subparser in sub.choices.values():  # --debug after the subcommand too (mrafsc run case1 --debug)
+        subparser.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=_DEBUG_HELP)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point; returns the exit code (0 success, 2 bad input, 130 Ctrl-C, 143 SIGTERM)."""
+    """Entry point; returns the exit code (0 success, 1 a diverged run, a failed verdict or a fault of
+    mrafsc, 2 bad input, 130 Ctrl-C, 143 SIGTERM)."""
     parser = build_parser()
     args = parser.parse_args(argv)
     with sigterm_as_interrupt():
@@ -264,13 +305,22 @@ def _dispatch(args: argparse.Namespace) -> int:
     except FloatingPointError as exc:  # a run that diverged: a result, not bad input
         print(f"mrafsc {args.command}: diverged: {exc}", file=sys.stderr)
         return 1
-    except (ValueError, TypeError, OSError, KeyError, MemoryError) as exc:
-        msg = str(exc) if not isinstance(exc, KeyError) else f"missing key {exc}"
-        msg = " ".join(msg.split())  # one line, whatever a library put into its message
-        if len(msg) > _MAX_MESSAGE:
-            msg = msg[: _MAX_MESSAGE - 3] + "..."
-        print(f"mrafsc {args.command}: error: {msg}", file=sys.stderr)
+    except BAD_INPUT as exc:
+        print(f"mrafsc {args.command}: error: {_one_line(str(exc))}", file=sys.stderr)
         return 2
+    except Exception as exc:  # anything else is a fault of mrafsc, not of the input
+        print(
+            f"mrafsc {args.command}: internal error (a bug in mrafsc, please report it): "
+            f"{type(exc).__name__}: {_one_line(str(exc), _MAX_MESSAGE - 120)}; rerun with --debug for the traceback",
+            file=sys.stderr,
+        )
+        return 1
+
+
+def _one_line(message: str, limit: int = _MAX_MESSAGE) -> str:
+    """``message`` on one line (whatever a library put into it), cut to ``limit`` characters."""
+    msg = " ".join(message.split())
+    return msg if len(msg) <= limit else msg[: limit - 3] + "..."
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -84,16 +84,56 @@ def test_text_report(capsys):
         assert word in out
 
 
-def test_non_spr_model_is_an_answer(capsys):
+def test_non_spr_model_is_an_answer_with_exit_code_1(capsys):
     # (s - 1)/(s^2 + 3 s + 2): non-minimum phase, not SPR; P still positive definite at P11 = 400
     rc, out, err = _run(["--num", "1", "-1", "--den", "1", "3", "2", "--json"], capsys)
-    assert rc == 0 and err == ""
+    assert rc == 1 and err == ""  # analysed, and some verdict does not hold
     d = json.loads(out)
     assert d["spr"] is False and d["spr_kyp"] is False
     assert d["Q_positive_definite"] is False and d["P11_range"] is None and d["error_bound"] is None
     assert d["P"] == [[400.0, -1.0], [-1.0, 1.0]]
+    assert d["holds"] is False
+    assert d["verdicts"] == {
+        "hurwitz": True,  # poles -1 and -2
+        "spr": False,
+        "spr_kyp": False,
+        "P_positive_definite": True,
+        "Q_positive_definite": False,
+    }  # no bandwidth rule: beta = c1/c2 = -1 is not positive
     rc, out, _ = _run(["--num", "1", "-1", "--den", "1", "3", "2"], capsys)
-    assert rc == 0 and "indefinite" in out
+    assert rc == 1 and "indefinite" in out and "Verdict: NOT all hold (fails: spr, spr_kyp, Q_positive_definite)" in out
+
+
+def test_paper_model_holds_with_exit_code_0(capsys):
+    rc, out, _ = _run(["--json"], capsys)
+    d = json.loads(out)
+    assert rc == 0 and d["holds"] is True and all(d["verdicts"].values())
+    assert set(d["verdicts"]) == {
+        "hurwitz",
+        "spr",
+        "spr_kyp",
+        "P_positive_definite",
+        "Q_positive_definite",
+        "bandwidth_sampling",
+    }
+    rc, out, _ = _run([], capsys)
+    assert rc == 0 and "Verdict: all hold" in out
+
+
+def test_non_hurwitz_denominator_exits_1(capsys):
+    # D = l^2 - 3 l + 2 = (l - 1)(l - 2): poles at +1 and +2
+    rc, out, err = _run(["--den", "1", "-3", "2", "--json"], capsys)
+    d = json.loads(out)
+    assert rc == 1 and err == ""
+    assert d["verdicts"]["hurwitz"] is False and d["holds"] is False
+
+
+def test_violated_bandwidth_rule_exits_1(capsys):
+    # beta = 50 rad/s > f_s / 5 = 200 / 5 = 40 rad/s; the model itself is the paper's (every other verdict holds)
+    rc, out, _ = _run(["--beta", "50", "--json"], capsys)
+    d = json.loads(out)
+    assert rc == 1
+    assert [k for k, ok in d["verdicts"].items() if not ok] == ["bandwidth_sampling"]
 
 
 def test_zero_leading_coefficient_exits_2_with_one_line(capsys):

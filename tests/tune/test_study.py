@@ -138,7 +138,7 @@ def test_bad_config_exits_2(tmp_path, capsys):
     assert "does not exist" in capsys.readouterr().err
     assert main(["tune", "--config", "case11", "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
-    assert "nor is it a shipped case" in err and "Did you mean 'case1'?" in err
+    assert "nor is it a shipped case" in err and "did you mean 'case1'?" in err
     bad = tmp_path / "pd.toml"
     bad.write_text(EXAMPLE.read_text().replace('kind = "mrafsc"\nform = "mimo"', 'kind = "pd"'))
     assert main(["tune", "--config", str(bad), "--out", str(tmp_path / "o")]) == 2

@@ -12,6 +12,7 @@ import inspect
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+from ..errors import InputTypeError
 from .plants import keyed
 from .schema import Described, Table, keys_of, own
 from .values import IntList, nearest, short, where
@@ -64,7 +65,7 @@ def fault_from_table(kind: str, table: Mapping[str, Any], n: int, *, section: st
             f"Unknown key {short(kind)} in [faults]{nearest(kind, FAULT_KINDS)} Valid keys: {', '.join(FAULT_KINDS)}."
         )
     if not isinstance(table, Mapping):
-        raise TypeError(f"[{section}] must be a table. Got {short(table)} instead.")
+        raise InputTypeError(f"[{section}] must be a table. Got {short(table)} instead.")
     spec = fault_table(kind)
     kw = spec.read(table, section, n=n)
     if "joints" in kw:
@@ -108,7 +109,7 @@ def faults_from_config(table: Mapping[str, Any], n: int, *, plant: Any = None) -
         Naming the ``[faults.<kind>]`` table and key, what was expected and what came.
     """
     if not isinstance(table, Mapping):
-        raise TypeError(f"[faults] must be a table. Got {short(table)} instead.")
+        raise InputTypeError(f"[faults] must be a table. Got {short(table)} instead.")
     if isinstance(n, bool) or not isinstance(n, int) or n < 1:
         raise ValueError(f"The 'n' parameter of faults_from_config must be an integer >= 1. Got {short(n)}.")
     out: list[Any] = []

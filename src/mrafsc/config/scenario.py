@@ -27,6 +27,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ..errors import InputTypeError
 from .controllers import controller_from_config
 from .faults import faults_from_config
 from .hardware import hardware_from_config
@@ -131,7 +132,7 @@ def merge(base: Mapping[str, Any], overrides: Mapping[str, Any]) -> dict[str, An
 def _table(d: Mapping[str, Any], name: str) -> dict[str, Any]:
     value = d.get(name, {})
     if not isinstance(value, Mapping):
-        raise TypeError(f"[{name}] must be a table. Got {short(value)} ({type(value).__name__}) instead.")
+        raise InputTypeError(f"[{name}] must be a table. Got {short(value)} ({type(value).__name__}) instead.")
     return dict(value)
 
 
@@ -167,7 +168,7 @@ def _check_variants(data: Mapping[str, Any], name: str, base_dir: Path | None) -
     for vname, v in variants.items():
         section = f"variants.{vname}"
         if not isinstance(v, Mapping):
-            raise TypeError(f"[{short(section)}] must be a table. Got {short(v)} ({type(v).__name__}) instead.")
+            raise InputTypeError(f"[{short(section)}] must be a table. Got {short(v)} ({type(v).__name__}) instead.")
         reject_unknown(v, (*_VARIANT_SECTIONS, "label"), short(section))
         if "label" in v:
             Str().read(v["label"], short(section), "label")
@@ -182,7 +183,7 @@ def scenario_from_dict(data: Mapping[str, Any], *, name: str = "scenario", base_
     """Build a :class:`Scenario` from a parsed TOML dictionary (every table validated, the
     variants too, and the run's cost checked against :mod:`mrafsc.config.limits`)."""
     if not isinstance(data, Mapping):
-        raise TypeError(f"A scenario must be a table of tables. Got {short(data)} instead.")
+        raise InputTypeError(f"A scenario must be a table of tables. Got {short(data)} instead.")
     check_depth(data, "top level")
     reject_unknown(data, SECTIONS, "top level (sections)")
     for sec in REQUIRED_SECTIONS:

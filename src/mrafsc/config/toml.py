@@ -14,12 +14,24 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
+from .._validation import closest
 from .values import MAX_DEPTH, check_depth, short
 
 __all__ = ["read_toml", "parse_toml", "MAX_FILE_BYTES"]
 
 #: Largest scenario or sweep file read (bytes).
 MAX_FILE_BYTES = 1 << 20
+
+
+def _near_file(path: Path) -> str:
+    """``"; did you mean 'folder/name.toml'?"`` for the TOML file beside ``path`` closest to its name, else ``"."``."""
+    try:
+        folder = path.parent
+        names = sorted(q.name for q in folder.glob("*.toml")) if folder.is_dir() else []
+    except (OSError, ValueError):
+        return "."
+    near = closest(path.name, names)
+    return f"; did you mean {str(folder / near)!r}?" if near is not None else "."
 
 
 def read_toml(path: str | os.PathLike[str], *, what: str = "Scenario file") -> dict[str, Any]:
@@ -41,7 +53,7 @@ def read_toml(path: str | os.PathLike[str], *, what: str = "Scenario file") -> d
     except (OSError, ValueError):  # a name the file system refuses (too long, NUL)
         is_file = False
     if not is_file:
-        raise FileNotFoundError(f"{what} {name} does not exist or is not a file.")
+        raise FileNotFoundError(f"{what} {name} does not exist or is not a file{_near_file(p)}")
     try:
         size = p.stat().st_size
         if size > MAX_FILE_BYTES:

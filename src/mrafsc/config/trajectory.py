@@ -15,6 +15,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
+from ..errors import InputTypeError
 from .plants import keyed
 from .schema import AnyTable, Described, Key, Table, keys_of, own
 from .values import Real, Vector, nearest, short, where
@@ -215,7 +216,7 @@ def _from_config(d: Any, n: int, section: str) -> Any:
     from ..trajectories import Shifted, TimeScaled
 
     if not isinstance(d, Mapping):
-        raise TypeError(f"[{section}] must be a table. Got {short(d)} ({type(d).__name__}) instead.")
+        raise InputTypeError(f"[{section}] must be a table. Got {short(d)} ({type(d).__name__}) instead.")
     if "kind" not in d:
         raise ValueError(f"[{section}] needs a 'kind' key, one of: {', '.join(TRAJECTORY_KINDS)}.")
     kind = d["kind"]

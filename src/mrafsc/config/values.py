@@ -22,13 +22,13 @@ value shortened by :func:`short` so that an error stays one readable line::
 
 from __future__ import annotations
 
-import difflib
 import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from ..errors import InputError
+from .._validation import did_you_mean
+from ..errors import InputError, InputTypeError
 
 __all__ = [
     "MAX_REAL",
@@ -147,9 +147,7 @@ def where(table: str, key: str, owner: str | None = None) -> str:
 
 def nearest(word: Any, options: Iterable[str]) -> str:
     """``"; did you mean 'x'?"`` for the closest of ``options``, or ``"."``."""
-    options = list(options)
-    near = difflib.get_close_matches(str(word)[:200], options, n=1, cutoff=0.5)
-    return f"; did you mean {near[0]!r}?" if near else "."
+    return did_you_mean(word, list(options), cutoff=0.5)
 
 
 def reject_unknown(table: Mapping[str, Any], allowed: Iterable[str], section: str) -> None:
@@ -219,7 +217,7 @@ class ValueType:
         key: str,
         owner: str | None,
         n: int | None,
-        exc: type[Exception] = TypeError,
+        exc: type[Exception] = InputTypeError,
         extra: str = "",
     ) -> None:
         k = _kind(value)

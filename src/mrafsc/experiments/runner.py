@@ -9,8 +9,9 @@ from typing import Any
 
 import numpy as np
 
+from .._validation import did_you_mean
 from ..config import load_scenario, read_toml, short
-from ..errors import SimulationInterrupted
+from ..errors import InputError, SimulationInterrupted
 from ..io import atomic_write_json
 from ..simulation.kernels import first_use_stage
 
@@ -28,11 +29,7 @@ def scenario_path(name: str) -> Path:
         found = False
     if not found:
         names = [n for n, _ in list_cases()]
-        import difflib
-
-        near = difflib.get_close_matches(name, names, n=1)
-        hint = f"; did you mean {near[0]!r}?" if near else "."
-        raise ValueError(f"Unknown case {short(name)}{hint} Shipped cases: {', '.join(names)}.")
+        raise InputError(f"Unknown case {short(name)}{did_you_mean(name, names)} Shipped cases: {', '.join(names)}.")
     return path
 
 

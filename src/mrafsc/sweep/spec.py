@@ -45,8 +45,9 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import is_file
+from .._validation import did_you_mean, is_file
 from ..config import merge, read_toml, reject_unknown, scenario_from_dict, short
+from ..errors import InputError
 from ..io import to_jsonable
 from ..simulation import ENGINES
 
@@ -283,9 +284,7 @@ def sweep_path(name: str) -> Path:
     path = SWEEPS_DIR / f"{name.removesuffix('.toml')}.toml"
     if not is_file(path):
         names = sorted(p.stem for p in SWEEPS_DIR.glob("*.toml"))
-        near = difflib.get_close_matches(name, names, n=1)
-        hint = f"; did you mean {near[0]!r}?" if near else "."
-        raise ValueError(f"Unknown sweep {short(name)}{hint} Shipped sweeps: {', '.join(names)}.")
+        raise InputError(f"Unknown sweep {short(name)}{did_you_mean(name, names)} Shipped sweeps: {', '.join(names)}.")
     return path
 
 
@@ -293,14 +292,15 @@ def _resolve_config(path: str | Path) -> Path:
     p = Path(path)
     if is_file(p):
         return p
+    names = sorted(q.stem for q in SWEEPS_DIR.glob("*.toml"))
+    hint = "."
     if p.parent == Path(".") and not p.exists():
         try:
             return sweep_path(p.name)
         except ValueError:
-            pass
+            hint = did_you_mean(p.name.removesuffix(".toml"), names)
     raise FileNotFoundError(
-        f"Sweep file {str(p)!r} does not exist (nor is it a shipped sweep: "
-        f"{', '.join(sorted(q.stem for q in SWEEPS_DIR.glob('*.toml')))})."
+        f"Sweep file {str(p)!r} does not exist (nor is it a shipped sweep: {', '.join(names)}){hint}"
     )
 
 

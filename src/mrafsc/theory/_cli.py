@@ -2,8 +2,8 @@
 
 ``mrafsc.cli`` calls :func:`add_parser` to register the subcommand and :func:`run` to
 execute it. All the work is :func:`~mrafsc.theory.certificate.certify`; this module only
-parses options, prints, and turns the library's ValueError/TypeError into one stderr line
-and exit code 2. It lives beside the certificate because it mirrors certify's signature
+parses options, prints, and turns the library's bad-input errors (ValueError) into one stderr
+line and exit code 2. It lives beside the certificate because it mirrors certify's signature
 (the option of every parameter, for the error messages).
 """
 
@@ -48,7 +48,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[
             "first): D Hurwitz, M strictly positive real by the frequency test and by the "
             "Kalman-Yakubovich lemma, P and Q for the chosen P11, the admissible P11 range "
             "(computed; the paper's printed 107.2 < P11 < 907.2 is an erratum) and the guaranteed "
-            "tracking-error bound. Defaults are the paper's (Eq. 34, P11 = 400)."
+            "tracking-error bound. Defaults are the paper's (Eq. 34, P11 = 400). "
+            "Exit code: 0 when every verdict holds (Hurwitz, SPR by both tests, P > 0 and Q > 0, the bandwidth "
+            "rule), 1 when some verdict does not, 2 for bad input."
         ),
     )
     p.add_argument(
@@ -113,7 +115,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[
 def run(args: argparse.Namespace) -> int:
     """Run ``mrafsc certify`` with parsed ``args``; return the exit code.
 
-    0: the model was analysed (whether or not it is SPR). 2: malformed input; one line
+    0: every verdict of the report holds (:attr:`~mrafsc.theory.certificate.CertifyReport.holds`);
+    1: the model was analysed and some verdict does not hold (not Hurwitz, not SPR, P or Q not
+    positive definite, a bandwidth rule violated); 2: malformed input, one line
     ``mrafsc certify: error: ...`` goes to stderr (unless ``args.debug`` is true, then the
     exception propagates).
     """
@@ -131,7 +135,7 @@ def run(args: argparse.Namespace) -> int:
             beta=args.beta,
             sampling_rate=args.sampling_rate,
         )
-    except (ValueError, TypeError) as exc:
+    except ValueError as exc:  # InputError and InputTypeError are ValueErrors
         if getattr(args, "debug", False):  # mrafsc --debug: let the traceback through
             raise
         message = " ".join(str(exc).split())
@@ -144,4 +148,4 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(report.to_dict(), allow_nan=False))
     else:
         print(report.to_text())
-    return 0
+    return 0 if report.holds else 1

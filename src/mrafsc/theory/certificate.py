@@ -105,6 +105,30 @@ class CertifyReport:
         """The SPR verdict of the exact frequency-domain test (see ``spr_kyp`` for the other)."""
         return self.spr_frequency.spr
 
+    @property
+    def verdicts(self) -> dict[str, bool]:
+        """Every yes/no verdict of the report, by name.
+
+        ``hurwitz`` (D Hurwitz), ``spr`` and ``spr_kyp`` (Eqs. 22 and 25), ``P_positive_definite`` and
+        ``Q_positive_definite`` at the chosen P11 (Eqs. 36-37, the conditions of the error bound of
+        Sec. 2.3), and ``bandwidth_<rule>`` for each bandwidth rule checked.
+        """
+        out = {
+            "hurwitz": bool(self.hurwitz),
+            "spr": bool(self.spr_frequency.spr),
+            "spr_kyp": bool(self.spr_kyp.spr),
+            "P_positive_definite": bool(self.kyp.P_positive_definite),
+            "Q_positive_definite": bool(self.kyp.Q_positive_definite),
+        }
+        for name, rule in self.bandwidth.items():
+            out[f"bandwidth_{name}"] = bool(rule["ok"])
+        return out
+
+    @property
+    def holds(self) -> bool:
+        """True when every one of :attr:`verdicts` holds."""
+        return all(self.verdicts.values())
+
     def to_dict(self) -> dict[str, Any]:
         """JSON-able dictionary (plain types; an unbounded range end or non-finite value is None).
 
@@ -147,6 +171,8 @@ class CertifyReport:
                 "spr_frequency_detail": self.spr_frequency.to_dict(),
                 "spr_kyp_detail": self.spr_kyp.to_dict(),
                 "notes": list(self.notes),
+                "verdicts": self.verdicts,
+                "holds": self.holds,
             }
         )
 
@@ -212,6 +238,8 @@ class CertifyReport:
         )
         for name, v in self.bandwidth.items():
             lines.append(f"Bandwidth ({name}): {v['rule']} = {v['limit']:.6g} rad/s: {'ok' if v['ok'] else 'VIOLATED'}")
+        failed = [name for name, ok in self.verdicts.items() if not ok]
+        lines.append("Verdict: all hold" if not failed else f"Verdict: NOT all hold (fails: {', '.join(failed)})")
         if self.notes:
             lines.append("Notes:")
             lines += [f"  - {note}" for note in self.notes]

@@ -105,13 +105,12 @@ def _resolve_config(config: str | Path) -> Path:
         try:
             return scenario_path(path.stem)
         except ValueError:
-            import difflib
+            from .._validation import did_you_mean
 
             names = [n for n, _ in list_cases()]
-            near = difflib.get_close_matches(path.stem, names, n=1)
-            hint = f" Did you mean {near[0]!r}?" if near else ""
             raise FileNotFoundError(
-                f"The --config file {str(path)!r} does not exist, nor is it a shipped case ({', '.join(names)}).{hint}"
+                f"The --config file {str(path)!r} does not exist, nor is it a shipped case "
+                f"({', '.join(names)}){did_you_mean(path.stem, names)}"
             ) from None
     raise FileNotFoundError(f"The --config file {str(path)!r} does not exist or is not a file.")
 
