@@ -783,8 +783,9 @@ def file_mutants(n: int, seed: int) -> list[Mutant]:
 
 
 # ------------------------------------------------------------------------------- the oracle
-class _Timeout(Exception):
-    pass
+class _Timeout(BaseException):
+    """The alarm of :func:`_time_limit`; a BaseException, as KeyboardInterrupt is, so that the command
+    line's answer to an unexpected exception (a bug report, exit 1) does not swallow it."""
 
 
 @contextlib.contextmanager

@@ -62,7 +62,16 @@ def feasibility_of(scenario: Any) -> dict[str, Any]:
     peak, when = out.pop("peak_torque", None), out.pop("peak_time", None)
     if peak is not None and not out["feasible"]:
         limit = np.asarray(scenario.plant.torque_limit, dtype=float)
-        out["warnings"] = [torque_warning(out["feasibility_ratio"], peak, when, limit, scenario.plant.joint_names)]
+        out["warnings"] = [
+            torque_warning(
+                out["feasibility_ratio"],
+                peak,
+                when,
+                limit,
+                scenario.plant.joint_names,
+                degree_file=_degree_file(scenario),
+            )
+        ]
     return out
 
 
@@ -70,11 +79,23 @@ def feasibility_of(scenario: Any) -> dict[str, Any]:
 UNITS_HINT_RATIO = 10.0
 
 
-def torque_warning(ratio: Any, peak: Any, when: Any, limit: Any, joint_names: Any = None) -> str:
+def _degree_file(scenario: Any) -> str | None:
+    """The model file of a scenario's MJCF plant when MuJoCo read its angles in degrees, else None."""
+    from ..plants.mujoco import MJCFArm
+
+    plant = scenario.plant
+    return str(plant.path) if isinstance(plant, MJCFArm) and plant.angle_unit == "degree" else None
+
+
+def torque_warning(
+    ratio: Any, peak: Any, when: Any, limit: Any, joint_names: Any = None, *, degree_file: str | None = None
+) -> str:
     """One line when the motion's inverse dynamics exceed the torque limits (``""`` when they do not):
     the worst joint, its peak (N m) at its time (s) and its limit (N m); far beyond (more than
     :data:`UNITS_HINT_RATIO` times) a hint at the usual causes, a model file's units or a reference
-    too fast for the arm. ``ratio`` is peak / limit per joint."""
+    too fast for the arm. ``ratio`` is peak / limit per joint. ``degree_file`` names an MJCF file
+    whose angles MuJoCo read in degrees (no ``<compiler angle="radian">``): the hint then says so
+    first, the likeliest cause of such a factor in a file written in radians."""
     ratio = np.asarray(ratio, dtype=float)
     if np.all(ratio <= 1.0):
         return ""
@@ -87,9 +108,15 @@ def torque_warning(ratio: Any, peak: Any, when: Any, limit: Any, joint_names: An
         f"{', '.join(map(str, over))}): the drives saturate and the arm cannot follow the reference"
     )
     if ratio[j] > UNITS_HINT_RATIO:
+        angles = ""
+        if degree_file is not None:
+            angles = (
+                f'the MJCF file {degree_file!r} has no <compiler angle="radian"/>, so MuJoCo read its angles '
+                "(joint range and ref, euler and axisangle) in degrees; "
+            )
         line += (
-            "; so far beyond the limit, check the model's units (an MJCF file's angles are in degrees unless "
-            '<compiler angle="radian">, masses in kg, lengths in m) and the reference\'s amplitude and speed'
+            f"; so far beyond the limit, check the model's units ({angles}masses in kg, lengths in m) "
+            "and the reference's amplitude and speed"
         )
     return line
 

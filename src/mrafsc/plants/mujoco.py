@@ -349,6 +349,9 @@ class MJCFArm:
         The compiled model: controlled joints only (``nq = nv = n``), armature including ``G^2 J_m``,
         no actuators, timestep and gravity as used.
     path : Path
+    angle_unit : {"degree", "radian"}
+        The unit in which MuJoCo read the file's angles: its ``<compiler angle>``, whose default is
+        ``"degree"``; a URDF is always ``"radian"``.
     integrator : str
     timestep : float
         The step given or the file's (s).
@@ -420,6 +423,7 @@ class MJCFArm:
         kf = check_scalar(joint_friction_scale, "joint_friction_scale", owner=o, low=0.0)
 
         spec, full = _parse(p, o)
+        self.angle_unit = "degree" if spec.compiler.degree and p.suffix.lower() != ".urdf" else "radian"
         jids = _joint_ids(full, joints, o)
         for name in locked:
             if name in joints:
