@@ -13,6 +13,7 @@ import pytest
 
 from mrafsc import sweep as sw
 from mrafsc.cli import main
+from tests.test_docs import assert_quoted
 
 from .helpers import assert_same_rows, quick_dict, write_toml
 
@@ -49,7 +50,10 @@ def test_cli_quick_exits_0_and_uses_the_best_engine(tmp_path, capsys, reference)
     _, _, ref = reference
     args = ["sweep", "--config", "quick", "--out", str(tmp_path), "--workers", "0", "--no-progress"]
     assert main(args) == 0
-    assert "6/6 runs" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "6/6 runs" in out
+    (quantiles,) = [line for line in out.splitlines() if line.startswith("worst-joint RMS error: median")]
+    assert_quoted("docs/sweeps.md", quantiles)  # the figure docs/sweeps.md quotes is the one the command prints
     res = sw.load_results(tmp_path)
     assert res["engine"].tolist() == ["compiled"] * 6 and res["engine_reason"].tolist() == [""] * 6
     # the compiled loop reproduces the readable one to rounding
