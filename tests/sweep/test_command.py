@@ -10,10 +10,10 @@ import time
 
 import numpy as np
 import pytest
+from tests.test_docs import assert_quoted
 
 from mrafsc import sweep as sw
 from mrafsc.cli import main
-from tests.test_docs import assert_quoted
 
 from .helpers import assert_same_rows, quick_dict, write_toml
 
