@@ -67,7 +67,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     rms = ", ".join(f"{v:.4f}" for v in metrics["rms_error_deg"])
     ee = ", ".join(f"{v:.3f}" for v in metrics["ee_rms_error_mm"])
     print(
-        f"{path.stem}: RMS joint error [{rms}] deg, end-effector RMS [{ee}] mm, "
+        f"{path.stem}: RMS joint error [{rms}] deg, end-effector RMS x, y, z [{ee}] mm, "
         f"saturation {100 * metrics['saturation_fraction']:.1f} %, loop {1e3 * metrics['wall_time_s']:.1f} ms "
         f"({metrics['engine']} engine)"
     )

@@ -23,8 +23,8 @@ from .plotting import Series, panel_limits, plot_panels, save_figure
 __all__ = ["make_figures", "phi_sweep_figure", "FIGURES", "FIGURE_SPECS", "FigureSpec", "caption", "FIG7_RULE"]
 
 JOINTS = ("(a) joint 1", "(b) joint 2", "(c) joint 3")
-AXES = ("(a) X", "(b) Y", "(c) Z")
-ERR, VOLTS, EE = "e = q_m - q (deg)", "command (V)", "end-effector error (mm)"
+AXES = ("(a) x", "(b) y", "(c) z")
+ERR, VOLTS, EE = "e = q_m - q (deg)", "command (V)", "ee_d - ee (mm)"
 
 
 def _deg_err(r: SimulationResult) -> np.ndarray:

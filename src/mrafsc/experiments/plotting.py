@@ -19,7 +19,7 @@ from matplotlib.figure import Figure  # no pyplot: the user's backend and figure
 
 from ..io import atomic_write_bytes
 
-__all__ = ["Series", "plot_panels", "panel_limits", "save_figure"]
+__all__ = ["Series", "plot_panels", "panels_figure", "panel_limits", "save_figure"]
 
 _STYLES = ("-", ":", "--", "-.")
 _COLORS = ("#1f3b73", "#c0392b", "#2e7d32", "#6a1b9a")
@@ -93,7 +93,41 @@ def plot_panels(
     yscale: str = "linear",
     ylims: Sequence[tuple[float, float]] | None = None,
 ) -> list[Path]:
+    """:func:`panels_figure` (same parameters) written as ``name``.png and ``name``.svg into
+    ``out_dir`` (:func:`save_figure`)."""
+    fig = panels_figure(
+        series,
+        panel_labels=panel_labels,
+        ylabel=ylabel,
+        title=title,
+        t_range=t_range,
+        vlines=vlines,
+        note=note,
+        ylim_after=ylim_after,
+        yscale=yscale,
+        ylims=ylims,
+    )
+    return save_figure(fig, out_dir, name)
+
+
+def panels_figure(
+    series: Sequence[Series],
+    *,
+    panel_labels: Sequence[str],
+    ylabel: str,
+    title: str,
+    t_range: tuple[float, float] | None = None,
+    vlines: Sequence[float] = (),
+    note: str | None = None,
+    ylim_after: float | None = 1.0,
+    yscale: str = "linear",
+    ylims: Sequence[tuple[float, float]] | None = None,
+) -> Figure:
     """Stacked panels, one per column of ``y``, each with every series (solid, dotted, ...).
+
+    The legend sits above the top panel, outside every panel, so that it covers no trace (a legend
+    inside a panel hides the end of a trace that runs to the edge; ``loc="best"`` scans every
+    point, which is slow on long runs).
 
     Parameters
     ----------
@@ -154,7 +188,9 @@ def plot_panels(
             ax.set_ylim(lo, hi)
         ax.set_ylabel(f"{panel_labels[i]}\n{ylabel}")
         ax.grid(True, lw=0.3, alpha=0.6)
-    axes[0, 0].legend(loc="upper right", fontsize=8, framealpha=0.9)  # "best" scans every point: slow
+    axes[0, 0].legend(
+        loc="lower right", bbox_to_anchor=(1.0, 1.0), ncol=len(series), fontsize=8, frameon=False, borderaxespad=0.2
+    )
     axes[-1, 0].set_xlabel("time (s)")
     fig.suptitle(title, fontsize=10)
     if clipped:
@@ -167,4 +203,4 @@ def plot_panels(
     if note:
         fig.text(0.01, 0.005, note, fontsize=7, color="0.35", ha="left", va="bottom")
     fig.tight_layout(rect=(0, 0.02 if note else 0, 1, 1))
-    return save_figure(fig, out_dir, name)
+    return fig

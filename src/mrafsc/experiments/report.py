@@ -139,7 +139,7 @@ _RUN_HEAD = (
     "RMS error (deg)",
     "max error (deg)",
     "start-up max error (deg)",
-    "EE RMS (mm)",
+    "EE RMS x, y, z (mm)",
     "chattering TV (V/s)",
     "power > 20 Hz",
     "peak command / limit",
