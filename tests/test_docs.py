@@ -14,6 +14,7 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from mrafsc.cli import main
@@ -132,3 +133,35 @@ def test_mujoco_page_case1_figures(tmp_path, capsys):
     assert rms is not None, line
     assert "(compiled engine)" in line
     assert_quoted("docs/mujoco.md", f"reports RMS errors of {rms.group(1)} deg")
+
+
+def test_own_arm_page_two_link_block(tmp_path, monkeypatch):
+    """docs/own-arm.md's Python block for the two-link arm, run as written (in a scratch folder), and the
+    values its comments quote (`# [0.27 0.19]`, `# [0.0107 0.0272] deg`) against what it computes."""
+    import runpy
+
+    page = (ROOT / "docs" / "own-arm.md").read_text()
+    start = page.index("`examples/two_link.py` runs it through the same steps as `mrafsc run`")
+    code = _FENCE.search(page, start)
+    assert code is not None
+    source = code.group(1)
+    example = runpy.run_path(str(ROOT / "examples" / "two_link.py"), run_name="two_link_doc")
+    monkeypatch.chdir(tmp_path)
+    scope: dict[str, object] = {"loop_gain_scale": example["loop_gain_scale"]}
+    quoted = {}
+    lines = source.splitlines()
+    for i, line in enumerate(lines):
+        hit = re.search(r"^(\S.*?)\s+# \[([-\d. ]+)\]", line)
+        if hit:  # the expression a comment quotes is evaluated after the lines before it have run
+            quoted[i] = (hit.group(1), [float(v) for v in hit.group(2).split()])
+    assert len(quoted) == 2, quoted
+    done = 0
+    for i, (expr, want) in sorted(quoted.items()):
+        exec(compile("\n".join(lines[done:i]), "own-arm.md", "exec"), scope)  # noqa: S102 - the page's code
+        got = np.asarray(eval(expr, scope))  # noqa: S307
+        digits = [len(f"{w}".split(".")[1]) if "." in f"{w}" else 0 for w in want]
+        shown = [round(float(g), d) for g, d in zip(got, digits, strict=True)]
+        assert shown == want, f"docs/own-arm.md quotes {want} for {expr}; it computes {got.tolist()}"
+        done = i + 1
+    exec(compile("\n".join(lines[done:]), "own-arm.md", "exec"), scope)  # noqa: S102
+    assert (tmp_path / "out" / "two_link" / "result.npz").is_file()
