@@ -77,6 +77,7 @@ def test_did_you_mean_for_names(argv, needle, tmp_path, capsys):
     code = main([*argv, "--out", str(tmp_path / "o")])
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1 and needle in err, err
+    assert not (tmp_path / "o").exists()  # refused before the output folder is made
 
 
 def test_did_you_mean_for_a_file_beside_the_one_named(tmp_path, capsys):

@@ -104,14 +104,15 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from .cluster import check_local_workers
-    from .sweep import run_sweep_cli
+    from .sweep import load_sweep, run_sweep_cli
 
     if args.workers is not None:
         check_local_workers(args.workers, minimum=0)
+    spec = load_sweep(args.config, engine=args.engine)  # a bad file is refused before --out is made
     out = prepare_out_dir(args.out)
     with hold_folder(out, "mrafsc sweep"):
         return run_sweep_cli(
-            args.config,
+            spec,
             out,
             scheduler=args.scheduler,
             workers=args.workers,

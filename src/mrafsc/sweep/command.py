@@ -5,14 +5,14 @@ from __future__ import annotations
 from pathlib import Path
 
 from .scheduler import run_sweep
-from .spec import load_sweep
+from .spec import SweepSpec, load_sweep
 from .summary import summarize
 
 __all__ = ["run_sweep_cli"]
 
 
 def run_sweep_cli(
-    config_path: str | Path,
+    config_path: str | Path | SweepSpec,
     out_dir: str | Path,
     *,
     scheduler: str | None = None,
@@ -22,9 +22,11 @@ def run_sweep_cli(
 ) -> int:
     """``mrafsc sweep``: validate, run (or resume), summarize, print one report; returns 0.
 
-    ``engine`` ({'auto', 'compiled', 'python'}, ``--engine``) overrides the file's ``[sweep] engine``.
+    ``config_path`` is a sweep file, a shipped sweep's name or a spec :func:`load_sweep` read
+    already; ``engine`` ({'auto', 'compiled', 'python'}, ``--engine``) overrides the file's
+    ``[sweep] engine`` (a spec is taken as it is).
     """
-    spec = load_sweep(config_path, engine=engine)
+    spec = config_path if isinstance(config_path, SweepSpec) else load_sweep(config_path, engine=engine)
     out = Path(out_dir)
     report = run_sweep(spec, out, scheduler=scheduler, workers=workers, progress=progress)
     summary = summarize(out, spec=spec, report=report)
