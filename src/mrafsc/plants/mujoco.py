@@ -253,7 +253,16 @@ def _weld(spec: Any, model: Any, keep: set[int], locked: dict[str, float], owner
             sbody.alt.type = mj.mjtOrientation.mjORIENTATION_QUAT
         pos = np.array(sbody.pos, dtype=float)
         quat = np.array(sbody.quat, dtype=float)
-        quat /= np.linalg.norm(quat)
+        if np.all(np.isfinite(quat)):
+            quat = quat / max(1.0, float(np.max(np.abs(quat))))  # a huge quaternion's norm overflows
+        with np.errstate(over="ignore", invalid="ignore"):
+            norm = float(np.linalg.norm(quat))
+        if not (np.all(np.isfinite(pos)) and np.isfinite(norm) and norm > 0.0):
+            raise InputError(
+                f"Body {sbody.name!r} of {owner}'s model has a pose that is not finite or a zero quaternion "
+                f"(pos = {pos.tolist()}, quat = {quat.tolist()}); it cannot be welded."
+            )
+        quat /= norm
         for j in weld:  # MuJoCo applies a body's joints in order, each in the frame moved by the last
             name = sjoints[j].name
             jtype = int(model.jnt_type[j])
@@ -286,7 +295,13 @@ def _weld(spec: Any, model: Any, keep: set[int], locked: dict[str, float], owner
             pos = pos + rot
             out = np.empty(4)
             mj.mju_mulQuat(out, quat, qa)
-            quat = out / np.linalg.norm(out)
+            with np.errstate(over="ignore", invalid="ignore"):  # answered below
+                quat = out / np.linalg.norm(out)
+            if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(quat))):
+                raise InputError(
+                    f"Body {sbody.name!r} of {owner}'s model does not have a finite pose with its joint "
+                    f"{name!r} welded (its pos, quat, the joint's anchor or locked value are too large)."
+                )
             spec.delete(sjoints[j])
         sbody.pos = pos
         sbody.quat = quat
