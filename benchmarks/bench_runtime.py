@@ -60,8 +60,10 @@ def fr3_toml(
     port: int = 1,
     extra: str = "",
     controller: str = "mrafsc",
+    gain_rule: str = "command_rate_limit = 1000.0\ndead_time = 0.003",
 ) -> str:
-    """The FR3 scenario of examples/fr3.toml for the driven ``joints`` (0-based) at ``rate``."""
+    """The FR3 scenario of examples/fr3.toml for the driven ``joints`` (0-based) at ``rate``; ``gain_rule``
+    (the FR3's torque-rate limit and franky-sim's dead time, as in the example) goes to an MRAFSC's table."""
     names = [FR3[j] for j in joints]
     held = {FR3[j]: HOME[j] for j in range(7) if j not in joints}
     locked = "{ " + ", ".join(f"{k} = {v}" for k, v in held.items()) + " }" if held else None
@@ -88,6 +90,7 @@ enabled = false
 
 [controller]
 kind = "{controller}"
+{gain_rule if controller == "mrafsc" else ""}
 
 [trajectory]
 kind = "fade_in"

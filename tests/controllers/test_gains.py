@@ -112,6 +112,67 @@ def test_loop_design_with_the_true_angles(form, rate):
     json.dumps(rep)
 
 
+def test_a_dead_time_counts_in_the_loop_delay():
+    # 3 ms at 200 Hz is 0.6 periods on top of the period's own: the stability bound rho g' / (lambda_hi T 1.6)
+    plant, traj = _two_link_case("torque")
+    dt = 0.005
+    _, rep = derive_gains(plant, traj, dt, {"form": "mimo"}, rule=GainRule(dead_time=0.003))
+    _, _, lam_hi, _ = _modes_closed_form(plant, traj)
+    w = DEFAULT_RHO * 0.85 / (lam_hi * dt * 1.6)
+    np.testing.assert_allclose(rep["inputs"]["crossover"], [w, w], rtol=1e-10)
+    assert rep["inputs"]["loop_delay_periods"] == pytest.approx(0.6)
+    # the phase the loop's delay takes at the fastest mode's crossover is the delay-free design's, rho g'
+    np.testing.assert_allclose(rep["inputs"]["delay_phase_deg"], math.degrees(DEFAULT_RHO * 0.85), rtol=1e-10)
+
+
+def _peak_command(plant, traj, horizon=10.0, k=200):
+    """Largest |tau| of the motion: the plant's inverse dynamics at the sampled instants."""
+    q, qd, qdd = traj.sample_many(np.linspace(0.0, horizon, k))[:3]
+    return np.max(np.abs([plant.inverse_dynamics(*x) for x in zip(q, qd, qdd, strict=True)]), axis=0)
+
+
+@pytest.mark.parametrize(
+    ("limit", "binds"),
+    [(200.0, ["headroom", "headroom"]), (4000.0, ["headroom", "drive"]), (5000.0, ["rate", "drive"])],
+)
+def test_a_command_rate_limit_bounds_the_crossover_and_the_command_range(limit, binds):
+    # a swing of the whole range U = K theta_max at the crossover stays within the limit: w U <= R, with U
+    # R / w_stab where the headroom (3 x the motion's peak command) and the drive's range (40, 15 N m) allow
+    plant, traj = _two_link_case("torque")
+    dt = 0.005
+    params, rep = derive_gains(plant, traj, dt, {"form": "mimo"}, rule=GainRule(command_rate_limit=limit))
+    dmax, _, lam_hi, _ = _modes_closed_form(plant, traj)
+    w_stab = DEFAULT_RHO * 0.85 / (lam_hi * dt)
+    peak = _peak_command(plant, traj)  # 9.4 and 2.4 N m
+    h = LOOP_CONSTANTS.command_headroom
+    U = params.output_gain * params.theta_max
+    w = np.asarray(rep["inputs"]["crossover"])
+    assert np.all(w * U <= limit * (1 + 1e-12))
+    for j, kind in enumerate(binds):
+        if kind == "headroom":  # U = 3 x the peak, and the crossover drops to R / U
+            assert limit / w_stab < h * peak[j]
+            assert U[j] == pytest.approx(h * peak[j], rel=1e-10) and w[j] == pytest.approx(limit / U[j], rel=1e-10)
+        elif kind == "drive":  # R / w_stab above the drive's range: the full range, the stability bound
+            assert limit / w_stab > plant.torque_limit[j]
+            assert U[j] == pytest.approx(plant.torque_limit[j], rel=1e-10) and w[j] == pytest.approx(w_stab, rel=1e-10)
+        else:  # the range R / w_stab, the stability bound kept
+            assert h * peak[j] < limit / w_stab < plant.torque_limit[j]
+            assert U[j] == pytest.approx(limit / w_stab, rel=1e-10) and w[j] == pytest.approx(w_stab, rel=1e-10)
+    # S = g' A / w, A = U k_t max (M^-1)_jj (k_t = 1: torque input)
+    np.testing.assert_allclose(params.scale, 0.85 * U * dmax / w, rtol=1e-10)
+    assert rep["inputs"]["command_rate_limit"] == [limit, limit]
+
+
+def test_a_given_output_gain_is_kept_under_a_rate_limit():
+    plant, traj = _two_link_case("torque")
+    params, rep = derive_gains(
+        plant, traj, 0.005, {"form": "mimo", "output_gain": 10.0}, rule=GainRule(command_rate_limit=500.0)
+    )
+    np.testing.assert_allclose(params.output_gain, 10.0)
+    w = np.asarray(rep["inputs"]["crossover"])
+    np.testing.assert_allclose(w, np.minimum(rep["inputs"]["crossover_stability"], 500.0 / 20.0), rtol=1e-10)
+
+
 def test_noise_of_the_differenced_angle_against_its_closed_form():
     # white angle noise through (1 - z^-1) / T: power 4 sin^2(theta / 2) / T^2 = (2 - 2 cos theta) / T^2,
     # whose integral from theta_0 to pi over pi is (2 (pi - theta_0) + 2 sin theta_0) / (pi T^2)
@@ -194,6 +255,13 @@ def test_bad_rule_names_the_parameter():
         GainRule(rho=-1.0)
     with pytest.raises(TypeError, match="'derive' parameter"):
         GainRule(derive="yes")
+    with pytest.raises(ValueError, match="'command_rate_limit' parameter of GainRule must be > 0"):
+        GainRule(command_rate_limit=[100.0, 0.0])
+    with pytest.raises(ValueError, match="'dead_time' parameter of GainRule must be >= 0"):
+        GainRule(dead_time=-0.001)
+    plant, traj = _two_link_case("torque")
+    with pytest.raises(ValueError, match="'command_rate_limit' parameter of GainRule"):
+        derive_gains(plant, traj, 0.005, rule=GainRule(command_rate_limit=[1.0, 2.0, 3.0]))
 
 
 def _scenario(controller):

@@ -41,6 +41,8 @@ def test_a_conforming_adapter_passes():
         ({"q_upper": np.array([-4.0, 3.0])}, "q_lower < q_upper"),
         ({"rate": 0.0}, "'rate'"),
         ({"has_clock": 1}, "'has_clock'"),
+        ({"dead_time": -0.001}, "'dead_time' must be a number of seconds >= 0"),
+        ({"dead_time": math.nan}, "'dead_time'"),
         ({"q": np.array([30.0, 0.0])}, "far outside its range.*check the units"),
     ],
 )

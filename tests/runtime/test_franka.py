@@ -2,8 +2,10 @@
 robot must come to a stop: the controller stalls (the robot's own watchdog), the server dies (the stale
 rule), a NaN measurement and an envelope breach (the safety layer, within one period).
 
-The controller of the tracking run is a PD (the package's baseline, 20 rad/s on the diagonal of M): these
-tests are about the runtime; the MRAFSC's figures on the FR3 are measured in benchmarks/bench_runtime.py.
+The controller of the runtime's tests is a PD (the package's baseline, 20 rad/s on the diagonal of M);
+two more run the MRAFSC with derived gains (the FR3's torque-rate limit and dead time passed to the gain
+rule by the deployment): it tracks inside tight envelopes, and a NaN measurement still stops it within a
+period. The MRAFSC's full figures on the FR3 are measured in benchmarks/bench_runtime.py.
 """
 
 from __future__ import annotations
@@ -43,7 +45,7 @@ ee_site = "tcp"
 enabled = false
 
 [controller]
-kind = "pd"
+kind = "{controller}"
 
 [trajectory]
 kind = "sine"
@@ -58,9 +60,12 @@ host = "{host}"
 """
 
 
-def write(tmp_path: Path, host: str, *, duration: float = 2.5, hardware: str = "", extra: str = "") -> Path:
+def write(
+    tmp_path: Path, host: str, *, duration: float = 2.5, hardware: str = "", extra: str = "", controller: str = "pd"
+) -> Path:
     path = tmp_path / "fr3.toml"
-    path.write_text(SCENARIO.format(duration=duration, host=host, hardware=hardware, extra=extra))
+    text = SCENARIO.format(duration=duration, host=host, hardware=hardware, extra=extra, controller=controller)
+    path.write_text(text)
     return path
 
 
@@ -107,6 +112,31 @@ def test_an_envelope_breach_stops_the_fr3_within_one_period(tmp_path, shared_fra
     stop = m["stop"]
     assert stop["kind"] == "velocity_envelope" and abs(stop["value"]) > 0.05 and stop["limit"] == 0.05
     assert stop["stop_latency_us"] < 5000.0 and m["stop_action"].startswith("TorqueStopMotion")
+
+
+def test_the_mrafsc_with_derived_gains_tracks_on_the_fr3_within_its_envelopes(tmp_path, shared_franky_sim, capsys):
+    # the envelopes tight about the motion (peak speed 0.4 rad/s): a loop that breaks away leaves them
+    path = write(tmp_path, shared_franky_sim.host, duration=4.0, controller="mrafsc", hardware="velocity_limit = 1.0")
+    code, _, err, m = deploy(path, tmp_path / "dep", capsys)
+    assert code == 0, err
+    assert m["stop"] is None and all(not e["stop"] for e in m["safety_events"])
+    inputs = m["derived_gains"]["inputs"]
+    # the deployment handed the gain rule the FR3's torque-rate limit and dead time
+    assert inputs["command_rate_limit"] == [1000.0] * 3 and inputs["dead_time"] == pytest.approx(0.003)
+    # the rule's bound: a swing of the whole command range at the crossover within the rate limit
+    assert np.all(np.asarray(inputs["crossover"]) * np.asarray(inputs["command_range"]) <= 1000.0 * (1 + 1e-9))
+    # after the 1 s transient; the same scenario simulated tracks at 0.006-0.018 deg (docs/deploy.md)
+    assert max(m["rms_error_deg"]) < 0.1
+
+
+def test_a_nan_measurement_stops_the_mrafsc_on_the_fr3_within_one_period(tmp_path, shared_franky_sim, capsys):
+    extra = "[faults.nan_measurement]\nstart = 0.5\nsamples = 5\n"
+    path = write(tmp_path, shared_franky_sim.host, extra=extra, controller="mrafsc")
+    code, _, err, m = deploy(path, tmp_path / "dep", capsys)
+    assert code == 1 and len(err) == 1 and "safe stop (non_finite_state)" in err[0]
+    assert m["stop"]["kind"] == "non_finite_state" and 0.5 <= m["stop"]["time"] < 0.52
+    assert m["stop"]["stop_latency_us"] < 5000.0
+    assert m["stop_action"].startswith("TorqueStopMotion: damped to rest")
 
 
 class Stalling:

@@ -69,6 +69,10 @@ class HardwareSettings:
     command_rate_limit : float or (n,), optional
         Largest change of the command per second (N m/s, or V/s, > 0), one value or one per hardware
         joint, faster changes limited to it. Default the hardware's (FR3: 1000 N m/s).
+    dead_time : float, optional
+        Time (s, >= 0) from a command to the first state that shows it, which the derived gains
+        count in the loop's delay (``[controller] dead_time`` unless that is set). Default the
+        hardware's (FR3: 3 ms, as measured on franky-sim; loopback: 0).
     signal_timeout : float
         Time (s, > 0, default 0.05) without a command after which the FR3 stops by itself (franky's
         SimpleTorqueMotion watchdog).
@@ -89,6 +93,7 @@ class HardwareSettings:
     position_margin: float = 0.05
     velocity_limit: Any = None
     command_rate_limit: Any = None
+    dead_time: float | None = None
     signal_timeout: float = 0.05
     thread_priority: int = 50
 
@@ -125,6 +130,8 @@ class HardwareSettings:
                 object.__setattr__(self, name, as_vector(value, name, owner=o, low=0.0, low_inclusive=False))
             elif value is not None:
                 object.__setattr__(self, name, check_scalar(value, name, owner=o, low=0.0, low_inclusive=False))
+        if self.dead_time is not None:
+            object.__setattr__(self, "dead_time", check_scalar(self.dead_time, "dead_time", owner=o, low=0.0))
         object.__setattr__(
             self,
             "signal_timeout",
@@ -175,6 +182,7 @@ def hardware_table() -> Table:
             "rate": Described("the [simulation] control_rate"),
             "velocity_limit": Described("the hardware's"),
             "command_rate_limit": Described("the hardware's"),
+            "dead_time": Described("the hardware's"),
         },
     )
     return Table(

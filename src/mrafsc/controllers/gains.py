@@ -13,7 +13,8 @@ set, by one of two designs (``[controller] design``):
     the report (``derived_gains`` of ``metrics.json``):
 
     1. ``output_gain`` :math:`K_j = V_{max,j} / \theta_{max,j}` (a rule base pinned at
-       :math:`\pm\theta_{max}` commands the full drive range), and the largest joint
+       :math:`\pm\theta_{max}` commands the full drive range; with a command-rate limit the
+       range may be smaller, step 2), and the largest joint
        acceleration a saturated rule base commands, :math:`A_j = K_j \theta_{max,j} k_{t,j}
        \max_q (M^{-1})_{jj}` (k_t = torque per command unit).
     2. The loop's crossover :math:`\omega_j` (rad/s; the fuzzy interpolant's slope g' = 0.85 at
@@ -23,7 +24,24 @@ set, by one of two designs (``[controller] design``):
          variable by at most :math:`\rho` per period, :math:`\lambda_{hi}\,\omega_j\,T\,(1 + d)
          \le \rho\,g'`, with :math:`\lambda_{hi}` the largest eigenvalue over the motion of
          :math:`D^{-1/2} M(q)^{-1} D^{-1/2}`, :math:`D = \mathrm{diag}(\max_q (M^{-1})_{jj})`,
-         and d the sensor's delay in samples;
+         and d the loop's delay beyond the period's own, in periods: the sensor's delay in
+         samples plus the drive's dead time :math:`\tau_d / T` (``dead_time``: from the command
+         to the first measurement that shows it). The bound holds the phase the loop's delay
+         :math:`T (1 + d)` takes at the fastest mode's crossover at :math:`\rho g'` rad (73 deg
+         with the defaults) whatever the dead time: the phase margin the delay-free design was
+         calibrated at (reported as ``delay_phase_deg``);
+       * *the drive's rate* (``command_rate_limit`` R, when given): a swing of the rule base's
+         whole command range :math:`U_j = K_j \theta_{max,j}` at the crossover stays within the
+         limit, :math:`\omega_j U_j \le R_j` (a sine of amplitude U at frequency omega changes
+         at up to U omega: the rate limiter then never acts on the loop, and adds no lag). The
+         range is then no longer the drive's: :math:`U_j = \min(V_{max,j}, \max(R_j /
+         \omega_j, h\,u_{peak,j}))` (the output gain :math:`K_j = U_j / \theta_{max,j}`), with
+         :math:`u_{peak}` the largest command the motion needs (inverse dynamics, over k_t) and
+         h = :attr:`~LoopConstants.command_headroom`; where the headroom binds the crossover
+         drops to :math:`R_j / U_j`. (Measured on the FR3 on franky-sim, 1000 N m/s and 3 ms of
+         dead time: the full 87 N m range at the stability bound breaks away within 0.5 s;
+         counting the dead time alone, or lowering the range alone, still breaks away;
+         both track at 0.006-0.018 deg, ``docs/deploy.md``.)
        * *sensor noise*: the part of the sensor's noise that the velocity estimate passes above
          20 Hz, times the loop gain, is at most :math:`\nu` times the command the motion needs
          (the RMS of the AC part of the inverse-dynamics torque along the motion, over k_t).
@@ -169,6 +187,9 @@ class LoopConstants:
         Bandwidth of the velocity observer over the crossover (0: no observer).
     cross : float
         MIMO form: the noise allowed on an input is at most this times the quietest output's.
+    command_headroom : float
+        With a command-rate limit: the rule base's command range is at least this times the
+        largest command the motion needs.
     """
 
     beta_ratio: float = 0.15
@@ -178,6 +199,7 @@ class LoopConstants:
     filter_ratio: float = 3.0
     observer_ratio: float = 1.0
     cross: float = 3.0
+    command_headroom: float = 3.0
 
 
 #: The constants :func:`derive_gains` uses unless given others.
@@ -206,12 +228,24 @@ class GainRule:
     noise : float
         ``design = "loop"``: allowed ratio of the sensor noise that reaches the command above
         20 Hz to the command the motion needs, > 0 (default :data:`DEFAULT_NOISE`).
+    command_rate_limit : float or (n,), optional
+        ``design = "loop"``: the drive's largest change of the command per second (N m/s for a
+        torque drive, V/s for a voltage drive), > 0, one value or one per joint. The crossover
+        and the rule base's command range are bounded so that a swing of the whole range at the
+        crossover stays within it (``mrafsc deploy``: the hardware's limit unless given; the
+        FR3's is 1000 N m/s). Default none.
+    dead_time : float
+        ``design = "loop"``: time (s, >= 0) from the command to the first measurement that shows
+        it, beyond the control period's own hold (franky-sim's FR3: 3 ms); counted with the
+        loop's delay in the stability bound. Default 0.
     """
 
     derive: bool = True
     design: str = "loop"
     rho: float | None = None
     noise: float = DEFAULT_NOISE
+    command_rate_limit: Any = None
+    dead_time: float = 0.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.derive, bool):
@@ -222,6 +256,26 @@ class GainRule:
         object.__setattr__(
             self, "noise", check_scalar(self.noise, "noise", owner="GainRule", low=0.0, low_inclusive=False)
         )
+        object.__setattr__(self, "dead_time", check_scalar(self.dead_time, "dead_time", owner="GainRule", low=0.0))
+        rate = self.command_rate_limit
+        if isinstance(rate, (list, tuple, np.ndarray)):
+            rate = as_vector(rate, "command_rate_limit", owner="GainRule", low=0.0, low_inclusive=False)
+            object.__setattr__(self, "command_rate_limit", tuple(float(x) for x in rate))
+        elif rate is not None:
+            rate = check_scalar(rate, "command_rate_limit", owner="GainRule", low=0.0, low_inclusive=False)
+            object.__setattr__(self, "command_rate_limit", rate)
+
+    def rate_limit(self, n: int) -> FloatArray | None:
+        """``command_rate_limit`` as an (n,) array (inf: none), or None when not given.
+
+        Raises
+        ------
+        InputError
+            If a list of another length than ``n`` was given.
+        """
+        if self.command_rate_limit is None:
+            return None
+        return as_vector(self.command_rate_limit, "command_rate_limit", n, owner="GainRule", broadcast=True)
 
 
 def rule_energy(form: str, n_joints: int, labels: Any = (-1.0, 0.0, 1.0), sigma: float = 1.0) -> float:
@@ -277,13 +331,16 @@ def inertia_along(
         D^-1/2 M(q)^-1 D^-1/2, D = diag(minv) (1 for a decoupled arm; the fastest and the slowest
         mode of a loop whose gains follow minv); with ``command``, ``command_rms`` (n,): the RMS
         over the samples of the AC part of the torque the motion needs (N m), the plant's
-        ``inverse_dynamics`` if it has one, else M(q) qdd.
+        ``inverse_dynamics`` if it has one, else M(q) qdd, ``command_peak`` (n,): its largest
+        magnitude (N m), and ``command_rate`` (n,): the largest magnitude of its rate of change
+        (N m/s, central differences over the samples; 0 for a single sample).
     """
     n = plant.n_joints
     horizon = check_scalar(horizon, "horizon", owner="inertia_along", low=0.0, low_inclusive=False)
     k = int(check_scalar(n_samples, "n_samples", owner="inertia_along", low=1, integer=True))
+    times = np.linspace(0.0, horizon, k)
     if trajectory is not None:
-        smp = trajectory.sample_many(np.linspace(0.0, horizon, k))
+        smp = trajectory.sample_many(times)
         Q, Qd, Qdd = (np.asarray(a, dtype=float).reshape(k, n) for a in smp[:3])
     else:
         lo = np.maximum(np.asarray(plant.q_lower, dtype=float), -np.pi)
@@ -314,6 +371,9 @@ def inertia_along(
         else:
             tau = np.einsum("kij,kj->ki", M, Qdd)
         out["command_rms"] = np.sqrt(np.mean((tau - tau.mean(axis=0)) ** 2, axis=0))
+        out["command_peak"] = np.max(np.abs(tau), axis=0)
+        rate = np.gradient(tau, times, axis=0) if k > 1 else np.zeros_like(tau)
+        out["command_rate"] = np.max(np.abs(rate), axis=0)
     return out
 
 
@@ -423,10 +483,23 @@ def _design_loop(
     A = K * tmax * k_t * minv  # step 1: largest joint acceleration of a saturated rule base (rad/s^2)
     sigma_q, delay = sensor_noise(sensor, n)
     u_sig = np.maximum(inert["command_rms"] / k_t, 1e-12)  # the command the motion needs (RMS, AC)
-    w_stab = rule.rho * g1 / (lam_hi * dt * (1 + delay))  # step 2, stability
+    u_peak = inert["command_peak"] / k_t
+    d = delay + rule.dead_time / dt  # the loop's delay beyond the period's own, in periods
+    w_stab = rule.rho * g1 / (lam_hi * dt * (1 + d))  # step 2, stability
+    # step 2, the drive's rate: a swing of the whole command range U = K theta_max at the crossover
+    # stays within the rate limit R (w U <= R); U no larger than R / w_stab, no smaller than the
+    # headroom times the motion's peak command, at most the drive's range (or as given)
+    R = rule.rate_limit(n)
+    U = K * tmax
+    w_cap = np.full(n, w_stab)
+    if R is not None:
+        if "output_gain" not in kw:
+            U = np.minimum(base.voltage_limit, np.maximum(R / w_stab, const.command_headroom * u_peak))
+        w_cap = np.minimum(w_stab, R / U)
+        A = U * k_t * minv
     # step 2, noise: the share of it allowed on each fuzzy input (normalized units) from its own
     # output's command; in the MIMO form every input reaches every output
-    x_allow = rule.noise * u_sig / (K * tmax * g1)
+    x_allow = rule.noise * u_sig / (U * g1)
     if base.form == "mimo":
         x_allow = np.minimum(x_allow, const.cross * x_allow.min())
     allow = x_allow * g1 * A  # rad/s^2: the joint acceleration that noise may command above 20 Hz
@@ -436,33 +509,42 @@ def _design_loop(
     w_obs = np.zeros(n)
     for j in range(n):
         sq = sigma_q[j : j + 1]
+        wj = float(w_cap[j])
 
-        def by_difference(tf: float, j: int = j, sq: FloatArray = sq) -> float:
+        def by_difference(tf: float, j: int = j, sq: FloatArray = sq, wj: float = wj) -> float:
             dn = derivative_noise(sq, dt, tf)[0]
-            return w_stab if dn == 0.0 else min(w_stab, allow[j] / dn)
+            return wj if dn == 0.0 else min(wj, allow[j] / dn)
 
         if given_tau is not None:
             tau[j] = float(base.derivative_filter[j])
             w[j] = by_difference(tau[j])
             continue
         w[j] = by_difference(0.0)  # step 3: the backward difference
-        if w[j] >= w_stab or sigma_q[j] == 0.0:
+        if w[j] >= wj or sigma_q[j] == 0.0:
             continue
-        w_f = _largest_crossover(lambda wc: by_difference(1.0 / (const.filter_ratio * wc)), w[j], w_stab)
+        w_f = _largest_crossover(lambda wc: by_difference(1.0 / (const.filter_ratio * wc)), w[j], wj)
         if w_f > w[j]:
             w[j], tau[j] = w_f, 1.0 / (const.filter_ratio * w_f)
         if const.observer_ratio > 0.0:
 
-            def by_observer(wc: float, j: int = j, sq: FloatArray = sq) -> float:
+            def by_observer(wc: float, j: int = j, sq: FloatArray = sq, wj: float = wj) -> float:
                 dn = observer_noise(sq, dt, const.observer_ratio * wc)[0]
-                return w_stab if dn == 0.0 else min(w_stab, allow[j] / dn)
+                return wj if dn == 0.0 else min(wj, allow[j] / dn)
 
-            w_o = _largest_crossover(by_observer, w[j], w_stab)
+            w_o = _largest_crossover(by_observer, w[j], wj)
             if w_o > w[j] * (1.0 + 1e-9):
                 w[j], tau[j], w_obs[j] = w_o, 0.0, const.observer_ratio * w_o
+    derived: dict[str, Any] = {}
+    if R is not None:  # the range as large as the rate allows at the final crossover (w U <= R holds)
+        if "output_gain" not in kw:
+            U = np.minimum(base.voltage_limit, np.maximum(R / w, const.command_headroom * u_peak))
+            K = U / tmax
+            derived["output_gain"] = K.tolist()
+            A = K * tmax * k_t * minv
+        w = np.minimum(w, R / U)
     S = g1 * A / w  # step 4
     c = rule_energy(base.form, n, base.labels, base.sigma)
-    derived: dict[str, Any] = {"scale": S.tolist()}
+    derived["scale"] = S.tolist()
     if given_tau is None:
         derived["derivative_filter"] = tau.tolist()
     if np.any(w_obs > 0.0) and "observer_bandwidth" not in kw:
@@ -483,9 +565,17 @@ def _design_loop(
         "command_rms": u_sig.tolist(),
         "sensor_noise_rad": sigma_q.tolist(),
         "sensor_delay_samples": delay,
+        "dead_time": rule.dead_time,
+        "loop_delay_periods": d,
         "noise": rule.noise,
         "crossover_stability": w_stab,
         "crossover": w.tolist(),
+        "delay_phase_deg": (np.degrees(lam_hi * w * dt * (1 + d))).tolist(),
+        "command_peak": u_peak.tolist(),
+        "command_rate_needed": (inert["command_rate"] / k_t).tolist(),
+        "command_rate_limit": None if R is None else R.tolist(),
+        "command_range": U.tolist(),
+        "command_range_rate": None if R is None else (w * U).tolist(),
         "velocity_estimate": [
             "observer" if w_obs[j] > 0 else ("filtered difference" if tau[j] > 0 else "difference") for j in range(n)
         ],

@@ -75,11 +75,12 @@ def check_hardware(hw: Any) -> None:
     Checked: ``name`` (a string); ``joint_names`` (N distinct strings); ``command_kind`` (one of
     'torque', 'voltage'); ``command_limit`` (N,), finite and > 0; ``command_rate_limit`` and
     ``velocity_limit`` (N,), > 0 (inf allowed); ``q_lower`` < ``q_upper`` (N,); ``rate`` > 0;
-    ``has_clock`` (bool); the methods ``activate``, ``read``, ``write``, ``stop``, ``cleanup``;
-    two readings: ``q`` (and ``dq``, ``tau`` when given) N finite values, a finite ``time`` that does not
-    go back, an int ``seq`` that does not decrease, and ``q`` within :data:`UNIT_SLACK` of
-    ``[q_lower, q_upper]`` (a reading in degrees, or in encoder counts, is far outside; the safety
-    layer's envelope, not this check, refuses to move an arm that starts outside it).
+    ``has_clock`` (bool); ``dead_time``, if given, a finite number of seconds >= 0; the methods
+    ``activate``, ``read``, ``write``, ``stop``, ``cleanup``; two readings: ``q`` (and ``dq``, ``tau``
+    when given) N finite values, a finite ``time`` that does not go back, an int ``seq`` that does not
+    decrease, and ``q`` within :data:`UNIT_SLACK` of ``[q_lower, q_upper]`` (a reading in degrees, or in
+    encoder counts, is far outside; the safety layer's envelope, not this check, refuses to move an arm
+    that starts outside it).
 
     Raises
     ------
@@ -111,6 +112,9 @@ def check_hardware(hw: Any) -> None:
         raise _fail(hw, f"attribute 'rate' must be a positive number of Hz. Got {fmt_value(rate)} instead.")
     if not isinstance(getattr(hw, "has_clock", None), bool):
         raise _fail(hw, f"attribute 'has_clock' must be a bool. Got {fmt_value(getattr(hw, 'has_clock', None))}.")
+    dead = getattr(hw, "dead_time", 0.0)
+    if isinstance(dead, bool) or not isinstance(dead, (int, float)) or not (math.isfinite(dead) and dead >= 0):
+        raise _fail(hw, f"attribute 'dead_time' must be a number of seconds >= 0. Got {fmt_value(dead)} instead.")
     for method in ("activate", "read", "write", "stop", "cleanup"):
         if not callable(getattr(hw, method, None)):
             raise _fail(hw, f"has no method {method!r}, which the runtime calls.")

@@ -11,8 +11,10 @@ simulation, ``[faults]`` (if any) are injected between the robot and the control
    (:class:`~mrafsc.trajectories.FadeIn`: start + s(t) (q_traj(t) - q_traj(0)); a ``fade_in``
    trajectory keeps its own duration and is re-anchored at the measured pose);
 3. builds the controller for the driven joints at the deployment's rate on the model with the other
-   joints locked at their measured pose (the derived gains see the arm as it stands), and a PD that
-   holds the other joints (poles at ``hold_bandwidth`` on the diagonal of the model's M(q_start));
+   joints locked at their measured pose (the derived gains see the arm as it stands, and the
+   robot's command-rate limit and dead time unless ``[controller]`` sets them:
+   :func:`gain_rule_from_hardware`), and a PD that holds the other joints (poles at
+   ``hold_bandwidth`` on the diagonal of the model's M(q_start));
 4. runs it (:meth:`~mrafsc.runtime.manager.ControllerManager.run`): the safety layer's limits are
    the robot's own (its joint range less ``position_margin``, its velocity and torque-rate limits)
    unless ``[hardware]`` sets them; SIGINT and SIGTERM ask for the safe stop;
@@ -41,7 +43,14 @@ from .hardware import plant_command_kind
 from .manager import ControllerManager, RunRecord
 from .safety import SafetyLimits
 
-__all__ = ["Deployment", "deploy_scenario", "deployed_reference", "make_hardware", "hold_controller"]
+__all__ = [
+    "Deployment",
+    "deploy_scenario",
+    "deployed_reference",
+    "make_hardware",
+    "hold_controller",
+    "gain_rule_from_hardware",
+]
 
 
 @dataclass
@@ -159,6 +168,29 @@ def hold_controller(
         voltage_limit=np.asarray(hardware.command_limit, dtype=float)[list(held)],
     )
     return PD(params, dt=period)
+
+
+def gain_rule_from_hardware(
+    table: Mapping[str, Any], settings: Any, hardware: Any, limits: SafetyLimits, driven: tuple[int, ...]
+) -> dict[str, Any]:
+    """The ``[controller]`` table with the robot's command-rate limit and dead time for the derived gains.
+
+    For an MRAFSC whose gains are derived (``kind`` 'mrafsc' or 'siso', ``derive`` not false), the
+    keys ``command_rate_limit`` (the safety layer's limit on the driven joints, when finite on each
+    of them) and ``dead_time`` (``[hardware] dead_time``, else the adapter's ``dead_time``, else 0)
+    are filled where the table does not set them (:class:`~mrafsc.controllers.gains.GainRule`).
+    Any other table is returned as it is.
+    """
+    out = dict(table)
+    if out.get("kind", "mrafsc") not in ("mrafsc", "siso") or out.get("derive", True) is False:
+        return out
+    rate = np.asarray(limits.command_rate_limit, dtype=float)[list(driven)]
+    if "command_rate_limit" not in out and np.all(np.isfinite(rate)):
+        out["command_rate_limit"] = rate.tolist()
+    if "dead_time" not in out:
+        dead = settings.dead_time if settings.dead_time is not None else getattr(hardware, "dead_time", 0.0)
+        out["dead_time"] = float(dead)
+    return out
 
 
 def _safety_limits(settings: Any, hardware: Any, period: float) -> SafetyLimits:
@@ -286,8 +318,10 @@ def deploy_scenario(
             source["plant"] = plant_table
         model = plant_from_config(plant_table, base_dir=base_dir)
         reference = deployed_reference(sc.trajectory, q0[list(drv)], settings.approach)
+        limits = _safety_limits(settings, hw, T)
+        source["controller"] = gain_rule_from_hardware(source["controller"], settings, hw, limits, drv)
         controller = controller_from_config(
-            sc.source["controller"], model, T, trajectory=reference, duration=dur, base_dir=base_dir
+            source["controller"], model, T, trajectory=reference, duration=dur, base_dir=base_dir
         )
         hold = hold_ref = None
         if held:
@@ -295,7 +329,6 @@ def deploy_scenario(
 
             hold = hold_controller(plant_table, hw, held, q0, T, settings.hold_bandwidth, base_dir)
             hold_ref = Constant(q0[list(held)])
-        limits = _safety_limits(settings, hw, T)
         manager.activate(controller, reference, safety=limits, hold=hold, hold_reference=hold_ref)
         record = manager.run(dur, progress=progress)
     source["trajectory"] = reference.to_dict()

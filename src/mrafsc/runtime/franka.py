@@ -43,7 +43,7 @@ import numpy as np
 from .._validation import FloatArray, check_scalar
 from .hardware import HardwareFault, HardwareState
 
-__all__ = ["FrankaHardware", "FR3_JOINTS", "FR3_MODEL", "FR3_TORQUE_RATE_LIMIT", "fr3_limits"]
+__all__ = ["FrankaHardware", "FR3_JOINTS", "FR3_MODEL", "FR3_TORQUE_RATE_LIMIT", "FR3_DEAD_TIME", "fr3_limits"]
 
 #: The FR3's joints, as named in its model.
 FR3_JOINTS = tuple(f"fr3_joint{i}" for i in range(1, 8))
@@ -51,6 +51,9 @@ FR3_JOINTS = tuple(f"fr3_joint{i}" for i in range(1, 8))
 FR3_MODEL = "mrafsc:fr3.xml"
 #: The FR3's torque-rate limit (N m/s): libfranka's 1 N m per 1 ms cycle.
 FR3_TORQUE_RATE_LIMIT = 1000.0
+#: Time (s) from ``set_torque`` to the first state that shows the torque, on franky-sim (measured by
+#: ``benchmarks/bench_runtime.py``: 3.0 ms in 10 of 10 trials); the gain rule counts it in the loop's delay.
+FR3_DEAD_TIME = 0.003
 
 
 def fr3_limits() -> dict[str, FloatArray]:
@@ -130,6 +133,7 @@ class FrankaHardware:
     rate = 1000.0
     has_clock = True
     joint_names = FR3_JOINTS
+    dead_time = FR3_DEAD_TIME
 
     def __init__(self, host: str, *, signal_timeout: float = 0.05, stop_timeout: float = 3.0) -> None:
         if not isinstance(host, str) or not host:

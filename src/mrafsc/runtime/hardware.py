@@ -104,6 +104,10 @@ class Hardware(Protocol):
         The fastest control rate the hardware accepts (Hz): its own cycle (FR3: 1000 Hz).
     has_clock : bool
         Whether :attr:`HardwareState.time` is the robot's own clock.
+
+    An adapter may also give ``dead_time`` (s, >= 0): the time from :meth:`write` to the first
+    state that shows the command (the FR3 on franky-sim: 3 ms); the derived gains of a deployment
+    count it in the loop's delay (absent: 0).
     """
 
     name: str
