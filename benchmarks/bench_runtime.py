@@ -4,7 +4,8 @@ Rows, each a fresh server process on a free loopback address (started under SCHE
 allows it: the simulated robot stands for a robot's real-time controller):
 
 * ``fr3``: ``mrafsc deploy`` of the FR3 scenario (``examples/fr3.toml``: the MIMO MRAFSC, every gain
-  derived from the model, 0.25 rad sines at 1-2 rad/s) on franky-sim, joints 1, 2, 4 (the others held)
+  derived from the model, the FR3's torque-rate limit and franky-sim's dead time, 0.25 rad sines at
+  1-2 rad/s) on franky-sim, joints 1, 2, 4 (the others held)
   and all 7, at 200 Hz and 1 kHz: RMS per joint after the transient (deg), late cycles (missed + written
   after the deadline), read-to-write latency median and p99 (us), the robot's clock over the host's, and
   how the run ended; beside it, ``sim``: the same scenario simulated by mrafsc's loop on the same model;
@@ -19,7 +20,10 @@ allows it: the simulated robot stands for a robot's real-time controller):
   time from the reading that showed the fault (for the killed server: from the moment the stale rule
   fired) to the safe stop being issued (us), and what the robot's stop did;
 * ``no rate limit``: the 3-joint 200 Hz row again with the FR3's torque-rate limit lifted (franky's
-  ``max_delta_tau`` and the runtime's ``command_rate_limit``), to show what that limit costs.
+  ``max_delta_tau`` and the runtime's ``command_rate_limit``) and gains derived without it, to show
+  what that limit costs;
+* ``gains blind``: the 3-joint 200 Hz row with the gain rule told neither the rate limit nor the
+  dead time (``[controller] command_rate_limit = 1e9``, ``dead_time = 0``), the limit on.
 
 Run: ``python benchmarks/bench_runtime.py [--duration 12] [--quick] [--json out.json]`` (about 5 min; the
 load average before and after is printed: the lead reruns it on a quiet machine).
@@ -247,9 +251,17 @@ def main(argv: list[str] | None = None) -> int:
                     while self.robot.state.time.to_sec() <= before:
                         time.sleep(2e-4)
 
-            text = fr3_toml([0, 1, 3], 200.0, duration, host, extra="command_rate_limit = 1e9")
+            text = fr3_toml([0, 1, 3], 200.0, duration, host, extra="command_rate_limit = 1e9", gain_rule="")
             dep = deploy_text(text, folder, hardware=Unlimited(host))
         row = {"row": "fr3, no torque-rate limit", "joints": [1, 2, 4], "rate": 200.0, **_row(dep)}
+        report["rows"].append(row)
+        print(json.dumps(row))
+        host, srv = franky_sim()
+        with srv:  # the gain rule told neither the rate limit nor the dead time (the deployment's own: 0)
+            text = fr3_toml([0, 1, 3], 200.0, duration, host, gain_rule="command_rate_limit = 1e9\ndead_time = 0.0")
+            dep = deploy_text(text, folder)
+        row = {"row": "fr3, gains blind to rate limit and dead time", "joints": [1, 2, 4], "rate": 200.0, **_row(dep)}
+        row["sim_rms_deg"] = simulate_text(text, folder)
         report["rows"].append(row)
         print(json.dumps(row))
         for delay in ("0", "1"):
