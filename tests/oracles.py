@@ -188,6 +188,7 @@ class OracleMRAFSC:
         self.e_ = np.zeros(n)
         self.q_m_ = np.zeros(n) if q0 is None else np.array(q0, dtype=float)
         self.u_ = np.zeros(n)
+        self.v_ = np.zeros(n)  # the rule bases' outputs before the decoupling
         self.n_faults_ = 0
         self.obs = np.zeros((n, 3))
 
@@ -230,7 +231,7 @@ class OracleMRAFSC:
             if self.e_prev is None:
                 self.obs = np.column_stack([q, np.zeros_like(q), np.zeros_like(q)])
             else:  # predict with the held command, correct with the measured angle
-                a = self.obs[:, 2] + self.obs_b * self.u_
+                a = self.obs[:, 2] + self.obs_b * (self.u_ if p.decoupling is None else self.v_)
                 pred = np.column_stack([self.obs[:, 0] + h * self.obs[:, 1] + 0.5 * h * h * a, self.obs[:, 1] + h * a])
                 eps = q - pred[:, 0]
                 new = np.column_stack([pred, self.obs[:, 2]]) + self.obs_L * eps[:, None]
@@ -242,7 +243,12 @@ class OracleMRAFSC:
         x = np.clip(s / p.scale, -1.0, 1.0)  # Sec. 2.1
         W = self._basis(x)
         self.theta_ = update_theta(p.law, x, W, self.theta_, p.eta, self.mu, p.Phi, self.dt, self.theta_max)
-        self.u_ = np.clip(p.output_gain * np.sum(self.theta_ * W, axis=0), -p.voltage_limit, p.voltage_limit)
+        v = np.clip(p.output_gain * np.sum(self.theta_ * W, axis=0), -p.voltage_limit, p.voltage_limit)
+        if p.decoupling is None:
+            self.u_ = v
+        else:  # u = clip(P v)
+            self.v_ = v
+            self.u_ = np.clip(p.decoupling @ v, -p.voltage_limit, p.voltage_limit)
         self.e_, self.s_, self.w_ = e, s, W
         self._advance(ref.q)
         return self.u_.copy()

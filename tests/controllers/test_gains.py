@@ -173,6 +173,24 @@ def test_a_given_output_gain_is_kept_under_a_rate_limit():
     np.testing.assert_allclose(w, np.minimum(rep["inputs"]["crossover_stability"], 500.0 / 20.0), rtol=1e-10)
 
 
+@pytest.mark.parametrize("input_", ["voltage", "torque"])
+def test_the_decoupling_lets_each_joint_see_its_own_mean_inertia(input_):
+    plant, traj = _two_link_case(input_)
+    params, rep = derive_gains(plant, traj, 0.005, {"form": "mimo"}, rule=GainRule(decouple=True))
+    q = traj.sample_many(np.linspace(0.0, 10.0, 200))[0]
+    Mbar = np.mean([plant.mass_matrix(x) for x in q], axis=0)
+    k_t = plant.torque_limit / plant.voltage_limit
+    P = params.decoupling
+    # at the mean inertia, a command on joint j accelerates joint j alone, by k_t,j / Mbar_jj
+    np.testing.assert_allclose(np.linalg.solve(Mbar, k_t[:, None] * P), np.diag(k_t / np.diag(Mbar)), atol=1e-12)
+    np.testing.assert_allclose(np.diag(P), 1.0, rtol=1e-12)
+    # the loops' modes spread less than the coupled arm's
+    _, plain = derive_gains(plant, traj, 0.005, {"form": "mimo"})
+    spread = rep["inputs"]["lambda_hi"] / rep["inputs"]["lambda_lo"]
+    assert spread < plain["inputs"]["lambda_hi"] / plain["inputs"]["lambda_lo"]
+    assert "decoupling" not in plain["derived"] and plain["inputs"]["lambda_hi"] > rep["inputs"]["lambda_hi"]
+
+
 def test_noise_of_the_differenced_angle_against_its_closed_form():
     # white angle noise through (1 - z^-1) / T: power 4 sin^2(theta / 2) / T^2 = (2 - 2 cos theta) / T^2,
     # whose integral from theta_0 to pi over pi is (2 (pi - theta_0) + 2 sin theta_0) / (pi T^2)

@@ -73,6 +73,36 @@ def test_observer_and_per_joint_filters_equal_the_oracle(form: str) -> None:
     _run(params, 77 if form == "mimo" else 78)
 
 
+@pytest.mark.parametrize("form", ["mimo", "siso"])
+def test_a_decoupling_matrix_after_the_rule_bases_equals_the_oracle(form: str) -> None:
+    # u = clip(P v), the observer of joint 1 driven by v; large outputs, so that both limits act
+    P = [[1.0, 0.4, -0.2], [0.3, 1.0, 0.5], [-0.1, 0.6, 1.0]]
+    params = MRAFSCParams(
+        form=form,
+        eta=800.0,
+        output_gain=[8.0, 6.0, 4.0],
+        voltage_limit=[10.0, 8.0, 5.0],
+        observer_bandwidth=[60.0, 0.0, 0.0],
+        observer_gain=[20.0, 0.0, 0.0],
+        decoupling=P,
+    )
+    _run(params, 91 if form == "mimo" else 92)
+
+
+def test_the_identity_decoupling_changes_nothing_and_a_bad_matrix_is_named() -> None:
+    rng = np.random.default_rng(5)
+    a, b = MRAFSC(MRAFSCParams(eta=500.0)), MRAFSC(MRAFSCParams(eta=500.0, decoupling=np.eye(3)))
+    for k in range(40):
+        q, ref = rng.normal(size=3) * 0.05, ReferenceSample(q=rng.normal(size=3) * 0.1, qd=np.zeros(3), qdd=np.zeros(3))
+        assert np.array_equal(a.step(k * 0.005, q, ref), b.step(k * 0.005, q, ref))
+    with pytest.raises(ValueError, match=r"'decoupling' parameter of MRAFSCParams must be an \(3, 3\) array"):
+        MRAFSCParams(decoupling=np.eye(2))
+    with pytest.raises(ValueError, match="'decoupling' parameter of MRAFSCParams must be finite"):
+        MRAFSCParams(decoupling=np.full((3, 3), np.nan))
+    with pytest.raises(TypeError, match="'decoupling' parameter"):
+        MRAFSCParams(decoupling="eye")
+
+
 @pytest.mark.parametrize(
     ("labels", "sigma"),
     [((-1.0, 0.0, 1.0), 1.0), ((-1.0, 1.0), 0.1), ((-1.0, -0.3, 0.2, 1.0), 0.5), ((-1.0, -0.5, 0.0, 0.5, 1.0), 0.3)],

@@ -62,7 +62,7 @@ def _mrafsc_table(siso: bool = False) -> Table:
     derived = Described("derived from the loop (derive = true), else the MRAFSCParams default")
     keys = keys_of(
         MRAFSCParams,
-        exclude=("n_joints",),
+        exclude=("n_joints", "decoupling"),  # derived with [controller] decouple = true
         defaults={
             "voltage_limit": _VLIM,
             **({"form": "siso"} if siso else {}),

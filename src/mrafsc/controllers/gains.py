@@ -208,7 +208,7 @@ LOOP_CONSTANTS = LoopConstants()
 
 @dataclass(frozen=True, kw_only=True)
 class GainRule:
-    """Whether and how :func:`derive_gains` fills the gains not given (the ``[controller]`` keys
+    r"""Whether and how :func:`derive_gains` fills the gains not given (the ``[controller]`` keys
     ``derive``, ``design``, ``rho`` and ``noise``).
 
     Parameters
@@ -238,6 +238,12 @@ class GainRule:
         ``design = "loop"``: time (s, >= 0) from the command to the first measurement that shows
         it, beyond the control period's own hold (franky-sim's FR3: 3 ms); counted with the
         loop's delay in the stability bound. Default 0.
+    decouple : bool
+        ``design = "loop"``: pass the rule bases' outputs through the constant decoupling matrix
+        :math:`P = K_t^{-1} \bar M\,\mathrm{diag}(1/\bar M_{jj}) K_t` (:math:`\bar M` the mean
+        mass matrix along the motion, :math:`K_t` the torque per command unit), so that each
+        joint's loop sees its own inertia; the gains are derived for the decoupled arm
+        (:func:`inertia_along`). Default false.
     """
 
     derive: bool = True
@@ -246,10 +252,14 @@ class GainRule:
     noise: float = DEFAULT_NOISE
     command_rate_limit: Any = None
     dead_time: float = 0.0
+    decouple: bool = False
 
     def __post_init__(self) -> None:
-        if not isinstance(self.derive, bool):
-            raise TypeError(f"The 'derive' parameter of GainRule must be a bool. Got {self.derive!r} instead.")
+        for flag in ("derive", "decouple"):
+            if not isinstance(getattr(self, flag), bool):
+                raise TypeError(
+                    f"The {flag!r} parameter of GainRule must be a bool. Got {getattr(self, flag)!r} instead."
+                )
         check_choice(self.design, "design", DESIGNS, owner="GainRule")
         rho = (DEFAULT_RHO if self.design == "loop" else INERTIA_RHO) if self.rho is None else self.rho
         object.__setattr__(self, "rho", check_scalar(rho, "rho", owner="GainRule", low=0.0, low_inclusive=False))
@@ -316,12 +326,24 @@ def max_inverse_inertia(plant: Any, trajectory: Any, *, horizon: float = 10.0, n
 
 
 def inertia_along(
-    plant: Any, trajectory: Any, *, horizon: float = 10.0, n_samples: int = 200, command: bool = True
+    plant: Any,
+    trajectory: Any,
+    *,
+    horizon: float = 10.0,
+    n_samples: int = 200,
+    command: bool = True,
+    decouple: bool = False,
 ) -> dict[str, Any]:
-    """The inertia of the arm along the desired motion, and the command the motion needs.
+    r"""The inertia of the arm along the desired motion, and the command the motion needs.
 
     The motion is sampled at ``n_samples`` instants evenly spread over ``[0, horizon]`` s; with
     ``trajectory=None`` the joint ranges are sampled instead, at rest.
+
+    With ``decouple``, the loops' torques pass through the constant decoupling matrix
+    :math:`T = \bar M\,\mathrm{diag}(1 / \bar M_{jj})` (:math:`\bar M` the mean of M(q) over
+    the samples): the torque of the arm is :math:`T \tau_v`, and every quantity below is of the
+    loops' torques :math:`\tau_v` and of :math:`G(q) = M(q)^{-1} T` in place of M(q)^-1
+    (:math:`G(\bar q) \approx \mathrm{diag}(1/\bar M_{jj})`: each loop sees its own inertia).
 
     Returns
     -------
@@ -333,7 +355,10 @@ def inertia_along(
         over the samples of the AC part of the torque the motion needs (N m), the plant's
         ``inverse_dynamics`` if it has one, else M(q) qdd, ``command_peak`` (n,): its largest
         magnitude (N m), and ``command_rate`` (n,): the largest magnitude of its rate of change
-        (N m/s, central differences over the samples; 0 for a single sample).
+        (N m/s, central differences over the samples; 0 for a single sample); with ``decouple``,
+        ``decoupling``: T (n, n), and the eigenvalues are the real parts of those of
+        D^-1/2 G(q) D^-1/2 (G is a product of two symmetric positive definite matrices and a
+        positive diagonal one: its eigenvalues are real and positive).
     """
     n = plant.n_joints
     horizon = check_scalar(horizon, "horizon", owner="inertia_along", low=0.0, low_inclusive=False)
@@ -357,19 +382,29 @@ def inertia_along(
             )
         M[i] = Mi
     Minv = np.linalg.inv(M)
+    Tm = None
+    if decouple:
+        Mbar = M.mean(axis=0)
+        Tm = Mbar / np.diag(Mbar)[None, :]
+        Minv = Minv @ Tm
     diag = np.einsum("kii->ki", Minv)
     minv = np.max(diag, axis=0)
     if not np.all(minv > 0.0):
         raise ValueError(f"The plant's mass matrix has a non-positive inverse diagonal {minv.tolist()}.")
     d = 1.0 / np.sqrt(minv)
-    ev = np.linalg.eigvalsh(Minv * d[None, :, None] * d[None, None, :])
+    G = Minv * d[None, :, None] * d[None, None, :]
+    ev = np.linalg.eigvalsh(G) if Tm is None else np.sort(np.linalg.eigvals(G).real, axis=1)
     out = {"minv": minv, "minv_mean": np.mean(diag, axis=0), "lam_hi": float(ev[:, -1].max())}
     out["lam_lo"] = float(ev[:, 0].min())
+    if Tm is not None:
+        out["decoupling"] = Tm
     if command:
         if hasattr(plant, "inverse_dynamics"):
             tau = np.array([np.asarray(plant.inverse_dynamics(*x), dtype=float) for x in zip(Q, Qd, Qdd, strict=True)])
         else:
             tau = np.einsum("kij,kj->ki", M, Qdd)
+        if Tm is not None:  # the loops' torques
+            tau = np.linalg.solve(Tm, tau.T).T
         out["command_rms"] = np.sqrt(np.mean((tau - tau.mean(axis=0)) ** 2, axis=0))
         out["command_peak"] = np.max(np.abs(tau), axis=0)
         rate = np.gradient(tau, times, axis=0) if k > 1 else np.zeros_like(tau)
@@ -476,7 +511,8 @@ def _design_loop(
     n = base.n_joints
     tmax = base.theta_max
     g1 = INTERPOLANT_SLOPE
-    inert = inertia_along(plant, trajectory, horizon=horizon, n_samples=n_samples)
+    decouple = rule.decouple and "decoupling" not in kw
+    inert = inertia_along(plant, trajectory, horizon=horizon, n_samples=n_samples, decouple=decouple)
     lam_hi, lam_lo = inert["lam_hi"], inert["lam_lo"]
     k_t = command_gain(plant)
     minv = inert["minv"]
@@ -490,11 +526,19 @@ def _design_loop(
     # stays within the rate limit R (w U <= R); U no larger than R / w_stab, no smaller than the
     # headroom times the motion's peak command, at most the drive's range (or as given)
     R = rule.rate_limit(n)
+    vmax = base.voltage_limit
+    Pc = None
+    if decouple:  # the command of loop k reaches joint j as P_jk v_k: its range within every drive's
+        Pc = inert["decoupling"] * k_t[None, :] / k_t[:, None]
+        vmax = vmax / np.max(np.abs(Pc) * vmax[None, :] / vmax[:, None], axis=0)
+        if "output_gain" not in kw:
+            K = vmax / tmax
+            A = K * tmax * k_t * minv
     U = K * tmax
     w_cap = np.full(n, w_stab)
     if R is not None:
         if "output_gain" not in kw:
-            U = np.minimum(base.voltage_limit, np.maximum(R / w_stab, const.command_headroom * u_peak))
+            U = np.minimum(vmax, np.maximum(R / w_stab, const.command_headroom * u_peak))
         w_cap = np.minimum(w_stab, R / U)
         A = U * k_t * minv
     # step 2, noise: the share of it allowed on each fuzzy input (normalized units) from its own
@@ -537,7 +581,7 @@ def _design_loop(
     derived: dict[str, Any] = {}
     if R is not None:  # the range as large as the rate allows at the final crossover (w U <= R holds)
         if "output_gain" not in kw:
-            U = np.minimum(base.voltage_limit, np.maximum(R / w, const.command_headroom * u_peak))
+            U = np.minimum(vmax, np.maximum(R / w, const.command_headroom * u_peak))
             K = U / tmax
             derived["output_gain"] = K.tolist()
             A = K * tmax * k_t * minv
@@ -545,6 +589,10 @@ def _design_loop(
     S = g1 * A / w  # step 4
     c = rule_energy(base.form, n, base.labels, base.sigma)
     derived["scale"] = S.tolist()
+    if Pc is not None:  # in command units: u = K_t^-1 T K_t v
+        derived["decoupling"] = Pc.tolist()
+        if "output_gain" not in kw:
+            derived["output_gain"] = K.tolist()
     if given_tau is None:
         derived["derivative_filter"] = tau.tolist()
     if np.any(w_obs > 0.0) and "observer_bandwidth" not in kw:

@@ -131,6 +131,11 @@ class MRAFSCParams:
     observer_gain : float or (n,)
         The observer's b: joint acceleration per command unit (rad/s^2 per V, or per N m for a
         torque-driven plant), > 0 wherever ``observer_bandwidth`` > 0.
+    decoupling : (n, n) array, optional
+        A constant matrix P through which the rule bases' outputs v reach the drives, the command
+        limited after it: u = clip(P v) (:func:`mrafsc.controllers.gains.derive_gains` with
+        ``decouple``: P from the mean mass matrix, so that each joint's loop sees its own
+        inertia). The velocity observer then takes v as its input. Default None: u = clip(v).
 
     Notes
     -----
@@ -161,6 +166,7 @@ class MRAFSCParams:
     derivative_filter: Any = 0.0
     observer_bandwidth: Any = 0.0
     observer_gain: Any = 0.0
+    decoupling: Any = None
 
     def __post_init__(self) -> None:
         owner = "MRAFSCParams"
@@ -199,6 +205,24 @@ class MRAFSCParams:
                 f"to [-1, 1], so a dead zone of width {self.Phi[j]!r} on joint {j + 1} would never adapt). "
                 f"Got {self.Phi.tolist()} instead."
             )
+        if self.decoupling is not None:
+            if isinstance(self.decoupling, (str, bytes)):
+                raise TypeError(f"The 'decoupling' parameter of {owner} must be an ({n}, {n}) array of real numbers.")
+            try:
+                P = np.array(self.decoupling, dtype=np.float64)
+            except (TypeError, ValueError):
+                raise TypeError(
+                    f"The 'decoupling' parameter of {owner} must be an ({n}, {n}) array of real numbers. "
+                    f"Got {self.decoupling!r} instead."
+                ) from None
+            if P.shape != (n, n):
+                raise ValueError(
+                    f"The 'decoupling' parameter of {owner} must be an ({n}, {n}) array. Got shape {P.shape} instead."
+                )
+            if not np.all(np.isfinite(P)):
+                raise ValueError(f"The 'decoupling' parameter of {owner} must be finite. Got {P.tolist()} instead.")
+            P.setflags(write=False)
+            object.__setattr__(self, "decoupling", P)
         object.__setattr__(self, "sigma", check_scalar(self.sigma, "sigma", owner=owner, low=SIGMA_MIN, high=SIGMA_MAX))
         labels = as_vector(self.labels, "labels", owner=owner, low=-LABEL_MAX, high=LABEL_MAX)
         object.__setattr__(self, "labels", tuple(labels.tolist()))
@@ -241,6 +265,10 @@ class KernelParams(NamedTuple):
     theta_max: FloatArray
     output_gain: FloatArray
     voltage_limit: FloatArray
+    decoupled: bool
+    """Whether the outputs pass through :attr:`decoupling` before the limit."""
+    decoupling: FloatArray
+    """(n, n) the decoupling matrix P (the identity when not decoupled)."""
     Ad: FloatArray
     """(n, 2, 2) discretized reference model."""
     Bd: FloatArray
@@ -269,6 +297,8 @@ class KernelState(NamedTuple):
     e: FloatArray
     q_m: FloatArray
     u: FloatArray
+    v: FloatArray
+    """(n,) the rule bases' outputs K_j theta_j^T w_j, limited, before the decoupling (decoupled only)."""
     x: FloatArray
     """(n,) clipped normalized inputs."""
     qd_m: FloatArray
@@ -301,6 +331,7 @@ def new_state(n: int, m: int, n_labels: int) -> KernelState:
         e=z(n),
         q_m=z(n),
         u=z(n),
+        v=z(n),
         x=z(n),
         qd_m=z(n),
         obs=z((n, 3)),
@@ -368,7 +399,8 @@ def mrafsc_step(P, S, q, rq, rqd):  # pragma: no cover - compiled
                 S.obs[j, 1] = 0.0
                 S.obs[j, 2] = 0.0
             else:
-                observer_update(S.obs, j, q[j], S.u[j], P.obs_gain[j], P.obs_l, P.dt * gap)
+                u_in = S.v[j] if P.decoupled else S.u[j]
+                observer_update(S.obs, j, q[j], u_in, P.obs_gain[j], P.obs_l, P.dt * gap)
             raw = 0.0 if first else S.qd_m[j] - S.obs[j, 1]
         else:
             raw = 0.0 if first else (e - S.e_prev[j]) / (P.dt * gap)
@@ -387,7 +419,8 @@ def mrafsc_step(P, S, q, rq, rqd):  # pragma: no cover - compiled
         memberships_into(P.basis, S.x[i], S.mu_in[i])
     if P.mimo:
         rule_products_into(S.mu_in, n, S.w)
-    # 6. Adaptive law (Eqs. 26/27/33/38) and output (Eq. 7): V_j = K_j theta_j^T w_j, limited.
+    # 6. Adaptive law (Eqs. 26/27/33/38) and output (Eq. 7): V_j = K_j theta_j^T w_j, limited
+    # (decoupled: v_j = K_j theta_j^T w_j limited, then u = P v limited).
     for j in range(n):
         w = S.w if P.mimo else S.mu_in[j]
         th = S.theta[j]
@@ -397,7 +430,17 @@ def mrafsc_step(P, S, q, rq, rqd):  # pragma: no cover - compiled
             acc += th[k] * w[k]
         v = P.output_gain[j] * acc
         vl = P.voltage_limit[j]
-        S.u[j] = -vl if v < -vl else (vl if v > vl else v)
+        if P.decoupled:
+            S.v[j] = -vl if v < -vl else (vl if v > vl else v)
+        else:
+            S.u[j] = -vl if v < -vl else (vl if v > vl else v)
+    if P.decoupled:  # u = clip(P v)
+        for j in range(n):
+            acc = 0.0
+            for k in range(n):
+                acc += P.decoupling[j, k] * S.v[k]
+            vl = P.voltage_limit[j]
+            S.u[j] = -vl if acc < -vl else (vl if acc > vl else acc)
     reference_advance(P.feedforward, P.Ad, P.Bd, P.a1, S.z, rq)
 
 
@@ -514,6 +557,8 @@ class MRAFSC:
             theta_max=f64(p.theta_max),
             output_gain=f64(p.output_gain),
             voltage_limit=f64(p.voltage_limit),
+            decoupled=p.decoupling is not None,
+            decoupling=f64(np.eye(p.n_joints) if p.decoupling is None else p.decoupling),
             Ad=f64(rm.Ad),
             Bd=f64(rm.Bd),
             a1=f64(rm.a1),
