@@ -70,6 +70,16 @@ set, by one of two designs (``[controller] design``):
        e-modification caps the slope the rule base learns, i.e. the loop's damping, at a level
        proportional to |x| / mu; the smaller mu lets it reach the designed gain).
 
+    With ``decouple`` (off by default) the rule bases' outputs v reach the drives through the
+    constant matrix :math:`P = K_t^{-1} \bar M\,\mathrm{diag}(1/\bar M_{jj}) K_t` (:math:`\bar M`
+    the mean of M(q) along the motion): at :math:`\bar M` a command on joint j accelerates joint j
+    alone. Every step above then reads :math:`G(q) = M(q)^{-1} \bar M\,\mathrm{diag}(1/\bar
+    M_{jj})` in place of :math:`M(q)^{-1}` and the loops' torques in place of the arm's, and each
+    loop's range is cut to :math:`V_{max,k} / \max_j (|P_{jk}| V_{max,k} / V_{max,j})` so that P
+    never takes it past a drive's limit. Measured (``docs/defaults-table.md``): it meets more runs
+    on the coupled 6- and 7-joint arms (12 to 26 of 108) and fewer HF targets of the 3-joint arms
+    on a 2^14-count encoder (P mixes every joint's quantization noise into every drive).
+
     The loop design runs when ``scale`` is not given; with ``scale`` given, the other gains
     follow the ``inertia`` design (so the shipped PUMA 560 and UR5 cases keep their numbers).
 
