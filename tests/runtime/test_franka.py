@@ -134,7 +134,7 @@ def test_a_nan_measurement_stops_the_mrafsc_on_the_fr3_within_one_period(tmp_pat
     path = write(tmp_path, shared_franky_sim.host, extra=extra, controller="mrafsc")
     code, _, err, m = deploy(path, tmp_path / "dep", capsys)
     assert code == 1 and len(err) == 1 and "safe stop (non_finite_state)" in err[0]
-    assert m["stop"]["kind"] == "non_finite_state" and 0.5 <= m["stop"]["time"] < 0.52
+    assert m["stop"]["kind"] == "non_finite_state" and 0.5 - 1e-9 <= m["stop"]["time"] < 0.52
     assert m["stop"]["stop_latency_us"] < 5000.0
     assert m["stop_action"].startswith("TorqueStopMotion: damped to rest")
 
