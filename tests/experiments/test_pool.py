@@ -33,3 +33,25 @@ def test_a_failed_job_raises_where_its_result_is_taken_and_the_workers_are_stopp
         with Pool(2) as pool:
             pool.start([(_square, (0,)), (_boom, (1,))], lambda name: None).all()
     assert pool.mp is None  # terminated and joined
+
+
+def test_a_planned_progress_total_is_the_work_from_the_start():
+    from mrafsc.experiments.pool import Progress
+
+    bar = Progress(True, total=5)
+    assert bar.bar.total == 5
+    bar.stage("first", 2)
+    for _ in range(2):
+        bar.step("job")
+    bar.stage("second", 3)
+    assert bar.bar.total == 5  # not grown by the stage
+    for _ in range(3):
+        bar.step("job")
+    assert (bar.bar.n, bar.bar.total) == (5, 5)
+    bar.close()
+    grown = Progress(True)
+    grown.stage("first", 2)
+    grown.step("job")
+    grown.stage("second", 3)
+    assert grown.bar.total == 4  # without a plan: what is done plus the new stage
+    grown.close()

@@ -3,7 +3,7 @@
 :class:`Pool` starts jobs (a top-level function and picklable arguments) on ``workers`` forked
 processes, or runs them in this process when ``workers <= 1``; :class:`Batch` hands their results
 back in order, waiting only for the one asked for, so that the caller can work (draw figures) while
-the rest run. :class:`Progress` counts finished jobs per stage; its total is the number of jobs.
+the rest run. :class:`Progress` counts finished jobs; its total is the number of jobs of every stage.
 """
 
 from __future__ import annotations
@@ -79,20 +79,26 @@ class Pool:
 
 
 class Progress:
-    """A tqdm bar over the jobs of each stage (its total grows by each stage's job count), or nothing."""
+    """A tqdm bar over the jobs of a command's stages, or nothing.
 
-    def __init__(self, enabled: bool) -> None:
+    ``total`` is the number of jobs of every stage, known before the first starts: the bar's total
+    is then the work from the start. Without it the total grows by each stage's job count.
+    """
+
+    def __init__(self, enabled: bool, total: int = 0) -> None:
         self.bar = None
+        self.planned = total > 0
         if enabled:
             from tqdm import tqdm
 
-            self.bar = tqdm(total=0, unit="job", desc="mrafsc reproduce", dynamic_ncols=True)
+            self.bar = tqdm(total=total, unit="job", desc="mrafsc reproduce", dynamic_ncols=True)
 
     def stage(self, what: str, n: int) -> None:
         """A new stage of ``n`` jobs."""
         if self.bar is not None:
             self.bar.set_description_str(f"mrafsc reproduce: {what}")
-            self.bar.total = self.bar.n + n
+            if not self.planned:
+                self.bar.total = self.bar.n + n
             self.bar.refresh()
 
     def step(self, what: str) -> None:

@@ -609,7 +609,12 @@ def reproduce(
     readings = all_readings(quick=quick)
     perts = perturbations(quick=quick)
     n_workers = workers if workers is not None else max(1, min(4, os.cpu_count() or 1))
-    bar = Progress(progress)
+    keys = law_keys(readings)
+    judged_cases = ("case1",) if quick else None
+    n_jobs = len(FAMILIES) + len(keys) + 3  # stage 1: the tuning jobs and three speed searches
+    n_jobs += len(readings) + len(perts) + len(PHI_SWEEP) + 1 + (2 if as_printed else 0)
+    n_jobs += len(judged_runs(FAMILIES, {f.name: {"multiplier": 1.0} for f in FAMILIES}, cases=judged_cases))
+    bar = Progress(progress, total=n_jobs)  # the total of both stages, before the first starts
     timing: dict[str, float] = {}
     t_phase = time.perf_counter()
     first_use_stage(_warm_up, what="mrafsc reproduce", show=progress)
@@ -619,7 +624,6 @@ def reproduce(
         with Pool(n_workers) as pool:
             # 1. gains by the one protocol; the fastest feasible speeds
             t_phase = time.perf_counter()
-            keys = law_keys(readings)
             it = 2 if quick else 6
             jobs: list[tuple[Callable[..., Any], tuple[Any, ...]]] = [(_job_tune, (f.name, quick)) for f in FAMILIES]
             jobs += [(_job_tune, (k, quick)) for k in keys]
@@ -652,12 +656,14 @@ def reproduce(
             for p in perts:
                 jobs.append((_job_reading, (HEADLINE.name, rates, speeds, quick, None, False, p)))
             n_spread = len(perts)
-            judged = judged_runs(FAMILIES, base_tuned, cases=("case1",) if quick else None)
+            judged = judged_runs(FAMILIES, base_tuned, cases=judged_cases)
             jobs += [(_job_baseline, (j, quick)) for j in judged]
             jobs += [(_job_phi, (p, quick)) for p in PHI_SWEEP]
             jobs.append((_job_run_check, (quick,)))
             if as_printed:
                 jobs += [(_job_as_printed, (c, quick, str(out))) for c in ("case1", "case3b")]
+            if len(res1) + len(jobs) != n_jobs:  # the planned total must be the work done
+                raise RuntimeError(f"mrafsc reproduce planned {n_jobs} jobs but runs {len(res1) + len(jobs)}")
             bar.stage("readings, spread, baselines", len(jobs))
             batch = pool.start(jobs, bar.step)
             kept = {}

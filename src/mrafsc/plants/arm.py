@@ -31,7 +31,7 @@ from .dynamics import (
     extract_chain,
     extract_frame,
     fk_position,
-    forward_dynamics,
+    forward_dynamics_inline,
     work_shape,
 )
 from .rigid_body import PointMass, URDFRigidBody, urdf_effort_limits, urdf_joint_dynamics
@@ -83,15 +83,10 @@ class ArmKernel(NamedTuple):
 
 
 @kernel(inline=True)
-def arm_derivatives_into(K, t, x, volts, tau_d, out, tau, work):  # pragma: no cover - compiled
-    """dx/dt = [qd, qdd] of Eq. (8) into ``out`` (2n,): M(q) qdd = tau_drive(V) - F(qd) - tau_d - N(q, qd).
-
-    ``tau`` (n,) and ``work`` (``work_shape(n)``) are scratch; ``tau_d`` (n,) is the disturbance
-    torque (zeros for none). The forward dynamics (:func:`~mrafsc.plants.dynamics.forward_dynamics`,
-    one compiled function: inlining its three-joint kernel into the RK4 stages would save about
-    2.5 ms of a 12 s case-1 loop but triple the first-use compilation) run on the loaded chain
-    while the payload is carried.
-    """
+def _joint_torque_into(K, t, x, volts, tau_d, tau):  # pragma: no cover - compiled
+    """The net joint torque of Eq. (8) into ``tau`` (n,): tau_drive(V) - F(qd) - tau_d, less the
+    passive joint torques of a model that has them; returns the chain that carries it at t (the
+    loaded one while the payload is carried)."""
     n = volts.shape[0]
     drive_torque_into(volts, x, K.drive, tau)
     for i in range(n):
@@ -99,17 +94,63 @@ def arm_derivatives_into(K, t, x, volts, tau_d, out, tau, work):  # pragma: no c
     if K.has_passive:
         for i in range(n):
             tau[i] -= K.passive[0, i] * x[n + i] + K.passive[1, i] * (x[i] - K.passive[2, i])
-    ch = K.loaded if K.loaded_from <= t < K.loaded_until else K.bare
-    forward_dynamics(ch, x[:n], x[n:], tau, out[n:], work)
+    return K.loaded if K.loaded_from <= t < K.loaded_until else K.bare
+
+
+@kernel(inline=True)
+def arm_derivatives_into(K, t, x, volts, tau_d, out, tau, work):  # pragma: no cover - compiled
+    """dx/dt = [qd, qdd] of Eq. (8) into ``out`` (2n,): M(q) qdd = tau_drive(V) - F(qd) - tau_d - N(q, qd).
+
+    ``tau`` (n,) and ``work`` (``work_shape(n)``) are scratch; ``tau_d`` (n,) is the disturbance
+    torque (zeros for none). The forward dynamics (:func:`~mrafsc.plants.dynamics.forward_dynamics`)
+    are inlined: a call of the compiled function passes the chain's eight arrays field by field
+    (about 50 ns, a fifth of the three-joint kernel), so the one caller, :func:`_arm_flow`, holds
+    the only compiled copy.
+    """
+    n = volts.shape[0]
+    ch = _joint_torque_into(K, t, x, volts, tau_d, tau)
+    forward_dynamics_inline(ch, x[:n], x[n:], tau, out[n:], work)
     for i in range(n):
         out[i] = x[n + i]
+
+
+@kernel
+def _arm_flow(K, t, h, substeps, x, volts, tau_d, buf, work, out):  # pragma: no cover - compiled
+    """The arm's dynamics with the command and ``tau_d`` held: ``substeps`` classical RK4 steps of
+    h (s) from t, x in place; with ``substeps = 0`` the derivatives dx/dt at (t, x) into ``out``
+    (2n,) instead. One compiled function for both, so that the forward dynamics, inlined into it,
+    are compiled once. ``buf`` (7, 2n) and ``work`` (``work_shape(n)``) are scratch.
+
+    Stage times t + i h, + h/2, + h/2, + h; stage states x, x + (h/2) k1, x + (h/2) k2, x + h k3.
+    """
+    n2 = x.shape[0]
+    n = n2 // 2
+    xs = buf[4]
+    tau = buf[5, :n]
+    rk4 = substeps > 0
+    stages = 4 if rk4 else 1
+    for i in range(substeps if rk4 else 1):
+        ti = t + i * h
+        for stage in range(stages):
+            if stage == 0:
+                ts = ti
+                for r in range(n2):
+                    xs[r] = x[r]
+            else:
+                ts = ti + h if stage == 3 else ti + 0.5 * h
+                rk4_stage(x, buf, stage, h, xs)
+            # the one call site of the inlined dynamics (each copy costs compilation time)
+            arm_derivatives_into(K, ts, xs, volts, tau_d, buf[stage] if rk4 else out, tau, work)
+        if rk4:
+            rk4_finish(x, buf, h, x)
 
 
 @kernel(nrt=True)
 def arm_derivatives(K, t, x, volts, tau_d, out):  # pragma: no cover - compiled
     """:func:`arm_derivatives_into` with its own scratch buffers (called from Python)."""
     n = volts.shape[0]
-    arm_derivatives_into(K, t, x, volts, tau_d, out, np.empty(n), np.empty(work_shape(n)))
+    # substeps an int64, not the literal 0 (which numba would compile a second _arm_flow for)
+    _arm_flow(K, t, 0.0, np.int64(0), x, volts, tau_d, np.empty((7, 2 * n)), np.empty(work_shape(n)), out)
 
 
 @kernel
@@ -119,25 +160,12 @@ def arm_rk4(K, t, h, substeps, x, volts, buf, work):  # pragma: no cover - compi
     ``buf`` is a (7, 2n) scratch array, ``work`` ``work_shape(n)``. Stage times t + i h, + h/2,
     + h/2, + h; stage states x, x + (h/2) k1, x + (h/2) k2, x + h k3; no disturbance.
     """
-    n2 = x.shape[0]
-    n = n2 // 2
-    xs = buf[4]
-    tau = buf[5, :n]
-    zero = buf[6, :n]
-    for r in range(n):
+    if substeps <= 0:
+        return
+    zero = buf[6]  # tau_d = 0; a whole row, typed like the (n,) array of arm_derivatives (one compiled _arm_flow)
+    for r in range(zero.shape[0]):
         zero[r] = 0.0
-    for i in range(substeps):
-        ti = t + i * h
-        for stage in range(4):
-            if stage == 0:
-                ts = ti
-                for r in range(n2):
-                    xs[r] = x[r]
-            else:
-                ts = ti + h if stage == 3 else ti + 0.5 * h
-                rk4_stage(x, buf, stage, h, xs)
-            arm_derivatives_into(K, ts, xs, volts, zero, buf[stage], tau, work)
-        rk4_finish(x, buf, h, x)
+    _arm_flow(K, t, h, substeps, x, volts, zero, buf, work, zero)  # out: not written when substeps > 0
 
 
 @kernel(inline=True)

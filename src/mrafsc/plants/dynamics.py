@@ -41,6 +41,7 @@ from .._jit import kernel
 
 __all__ = [
     "forward_dynamics",
+    "forward_dynamics_inline",
     "ChainData",
     "FrameData",
     "extract_chain",
@@ -1051,9 +1052,9 @@ def _fd3l_core(R, p, axis, mass, com, inertia, armature, gravity, q, qd, tau, ou
 # reduced 0.556 -> 0.429 (0.77), random unaligned axes and placements 0.593 -> 0.490 (0.83).
 # simulate_fast on case 1 (12 s, 48,000 calls), three alternating process pairs, medians of 15:
 # fd3 42.7 / 42.8 / 45.3 ms -> fd3l 40.4 / 39.1 / 38.3 ms (same trajectory to 1.6e-14 without
-# encoder quantization). forward_dynamics_ws picks fd3l when n == 3 and aba_ws otherwise (fd3l is
-# compiled only inside it: each compiled copy of the straight-line code costs about 15 s; the
-# world-axes fd3, superseded, was removed). The test
+# encoder quantization). forward_dynamics picks fd3l when n == 3 and aba otherwise (each compiled copy of
+# the straight-line code costs about 15 s: the closed loop's copy is the one inlined into the arm's
+# RK4, mrafsc.plants.arm._arm_flow; the world-axes fd3, superseded, was removed). The test
 # costs nothing because the kernels are compiled without reference counting (_NJ_HOT): with it,
 # the branch made numba increment and decrement the counts of the 13 arrays on every call (about
 # 0.2 us), which cancelled fd3's gain.
@@ -1061,9 +1062,12 @@ FORWARD_DYNAMICS_METHOD = "fd3l for 3 joints, aba otherwise"
 
 
 @kernel(inline=True)
-def _forward_dynamics(chain, q, qd, tau, out_qdd, work):  # pragma: no cover - compiled
-    """The dispatch of :func:`forward_dynamics` (inlined there: measured 11 % faster in the closed loop
-    than the same branch written in ``forward_dynamics`` itself)."""
+def forward_dynamics_inline(chain, q, qd, tau, out_qdd, work):  # pragma: no cover - compiled
+    """:func:`forward_dynamics`, inlined into its compiled caller (the arm's RK4,
+    :func:`mrafsc.plants.arm.arm_rk4`: a call of a compiled function passes the chain's arrays
+    field by field, about 50 ns of the kernel's 250 ns for 3 joints). The branch is inlined into
+    ``forward_dynamics`` too: measured 11 % faster in the closed loop than the same branch written
+    there."""
     if q.shape[0] == 3:
         R, p, axis, mass, com, inertia, armature, gravity = chain
         _fd3l_core(R, p, axis, mass, com, inertia, armature, gravity, q, qd, tau, out_qdd)
@@ -1075,7 +1079,7 @@ def _forward_dynamics(chain, q, qd, tau, out_qdd, work):  # pragma: no cover - c
 def forward_dynamics(chain, q, qd, tau, out_qdd, work):  # pragma: no cover - compiled
     """qdd = M(q)^-1 (tau - b(q, qd)) (Eq. 8): the three-joint straight-line kernel for 3 joints,
     the articulated-body algorithm otherwise (``work``: ``work_shape(n)``, unused for 3 joints)."""
-    _forward_dynamics(chain, q, qd, tau, out_qdd, work)
+    forward_dynamics_inline(chain, q, qd, tau, out_qdd, work)
 
 
 # --------------------------------------------------------------------------------------------
