@@ -73,3 +73,34 @@ def test_judged_runs_and_comparison():
             "beaten_by": [{"controller": "pd", "label": "PD", "rms_deg": 0.05, "hf_max": 0.01}],
         }
     ]
+
+
+def test_the_scaled_models_compiled_chain_equals_its_python_form():
+    from mrafsc.plants.dynamics import rnea, work_shape
+
+    by = {f.name: f for f in FAMILIES}
+    sc = baseline_scenario(tuning_scenario(by["computed_torque"], 1.0, quick=True), by["computed_torque"])
+    m = sc.controller.model
+    chain = m.compiled_chain()
+    rng = np.random.default_rng(1)
+    tau, work = np.empty(3), np.empty(work_shape(3))
+    for _ in range(5):
+        q, qd, qdd = rng.uniform(-1, 1, 3), rng.uniform(-1, 1, 3), rng.uniform(-2, 2, 3)
+        rnea(chain, q, qd, qdd, tau, work)  # M(q) qdd + N(q, qd) of the chain
+        want = m.mass_matrix(q) @ qdd + m.bias(q, qd)  # the Python form: factor x the plant's model
+        assert np.allclose(tau, want, rtol=0, atol=1e-12 * max(1.0, float(np.max(np.abs(want)))))
+    assert m.compiled_chain().mass == pytest.approx(MODEL_ERROR * sc.plant.compiled_chain().mass, rel=1e-15)
+
+
+@pytest.mark.parametrize("family", ["computed_torque", "smc"])
+def test_fielded_baselines_run_compiled_and_equal_the_python_engine(family):
+    from mrafsc.config import merge
+
+    f = next(x for x in FAMILIES if x.name == family)
+    d = merge(tuning_scenario(f, 1.0, quick=True), {"simulation": {"duration": 1.0, "transient": 0.5}})
+    sc = baseline_scenario(d, f)
+    a = sc.run(engine="compiled")
+    b = baseline_scenario(d, f).run(engine="python")
+    assert a.meta["engine"] == "compiled" and b.meta["engine"] == "python"
+    assert np.max(np.abs(a.q - b.q)) <= 1e-12
+    assert np.max(np.abs(a.volts - b.volts)) <= 1e-12

@@ -47,6 +47,7 @@ class ScaledModel:
 
     M(q) and N(q, qd) (Coriolis, centripetal and gravity torques) are linear in the inertial
     parameters, so scaling all of them scales both: ``mass_matrix = factor M``, ``bias = factor N``.
+    Its :meth:`compiled_chain` is the same model for the compiled engine.
 
     Parameters
     ----------
@@ -68,6 +69,20 @@ class ScaledModel:
 
     def bias(self, q: Any, qd: Any) -> np.ndarray:
         return self.factor * np.asarray(self.model.bias(q, qd), dtype=float)
+
+    def compiled_chain(self) -> Any:
+        """The scaled model as a compiled chain (:class:`~mrafsc.plants.dynamics.ChainData`), so that
+        computed torque and sliding mode on it run on the compiled engine: the model's chain with every
+        link's mass and rotational inertia and every joint's armature times ``factor`` (centres of
+        mass, placements, axes and gravity unchanged, so that the spatial inertias, and with them M
+        and N, scale by ``factor``). None when the model has no compiled chain."""
+        from ..controllers.pd import model_chain
+
+        chain = model_chain(self.model)
+        if chain is None:
+            return None
+        f = self.factor
+        return chain._replace(mass=f * chain.mass, inertia=f * chain.inertia, armature=f * chain.armature)
 
 
 def _pd(k: float) -> dict[str, Any]:
