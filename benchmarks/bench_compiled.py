@@ -4,7 +4,9 @@ Groups (the reference row of each marked ``*``; ratio = median / the reference's
 
 * **controllers, 12 s case 1**: the compiled loop (``wall_time_s``) of the MRAFSC (*), the PD,
   the PD with gravity compensation, computed torque (friction feed-forward, integral) and the SMC
-  (nominal model), each on the PUMA 560 with the 4000-count encoder.
+  (nominal model), and the reproduction's fielded computed torque and SMC (their model's inertial
+  parameters and friction scaled by ``MODEL_ERROR``: ``experiments.baselines.ScaledModel``), each on
+  the PUMA 560 with the 4000-count encoder.
 * **MJCF arms, 12 s**: the Panda (joints 1, 2, 4; the others welded) from example-robot-data's URDF
   (URDF arm on the compiled engine, *) and the same arm as an MJCF file (MuJoCo's compiled model of
   that URDF without its meshes, saved as MJCF) on the compiled engine; the PUMA 560 URDF and MJCF
@@ -112,6 +114,12 @@ def rows() -> dict[str, tuple[str, Any, bool]]:
         ("SMC (nominal model)", {"kind": "smc"}),
     ):
         out[label] = (g, scenario_from_dict({**base, "controller": table}), False)
+    from mrafsc.experiments.baselines import FAMILIES, MODEL_ERROR, baseline_scenario
+
+    for fam in FAMILIES:  # the reproduction's fielded baselines: a model scaled by MODEL_ERROR
+        if fam.model_scale is not None:
+            label = f"{fam.name}, fielded (model x {MODEL_ERROR:g}, k = 1)"
+            out[label] = (g, baseline_scenario({**base, "controller": fam.table(1.0)}, fam), False)
     tmp = Path(tempfile.mkdtemp(prefix="mrafsc-bench-panda-"))
     panda = panda_scenarios(tmp)
     g = "MJCF arms, 12 s"
