@@ -253,7 +253,7 @@ def _run_compiled(
     )
     no_noise = np.zeros((0, n))
     # Compiles the loop for these types, or loads it from the disk cache, outside the timing.
-    loop = loop_for(form.step, P, S, prog, K, enc, T, h, sub, int(stride), t_window, 0, 0, no_noise, x, rec, scr)
+    loop, step = loop_for(form.step, P, S, prog, K, enc, T, h, sub, int(stride), t_window, 0, 0, no_noise, x, rec, scr)
     done = 0
     status, k = 0, 0
     interrupted = False
@@ -266,9 +266,7 @@ def _run_compiled(
             # Encoder.measure draws rng.standard_normal(n) once per step; (k1 - k0, n) draws a
             # stretch at a time are the same stream (a Generator fills arrays value by value).
             noise = rng.standard_normal((k1 - k0, n)) if noisy else no_noise
-            status, k = loop(
-                form.step, P, S, prog, K, enc, T, h, sub, int(stride), t_window, k0, k1, noise, x, rec, scr
-            )
+            status, k = loop(step, P, S, prog, K, enc, T, h, sub, int(stride), t_window, k0, k1, noise, x, rec, scr)
             if status:
                 break
             done = k1

@@ -220,8 +220,8 @@ def closed_loop(step: Any, P: Any, S: Any, *args: Any) -> tuple[int, int]:
     the types of the controller's constants and state, whichever step kernel it is given, and
     calls the step through its address.
     """
-    loop = loop_for(step, P, S, *args)
-    return loop(step, P, S, *args)
+    loop, fn = loop_for(step, P, S, *args)
+    return loop(fn, P, S, *args)
 
 
 def _fingerprint(x: Any) -> Any:
@@ -236,9 +236,32 @@ def _fingerprint(x: Any) -> Any:
     return type(x)
 
 
-def loop_for(step: Any, P: Any, S: Any, *args: Any) -> Any:
-    """The compiled :func:`_closed_loop` for these argument types (compiling it on first use)."""
-    key = (_fingerprint(P), _fingerprint(S), *(_fingerprint(a) for a in args))
+class _StepAddress(types.WrapperAddressProtocol):
+    """A controller's compiled step as the loop receives it: the address of its wrapper for one
+    step signature, looked up once. Given the dispatcher itself, numba would look the address up on
+    every call of the loop, hashing the signature's nested types (about 0.3 ms a run)."""
+
+    def __init__(self, step: Any, ssig: Any) -> None:
+        from numba.experimental.function_type import _get_wrapper_address
+
+        self.step, self.ssig = step, ssig  # the step is kept alive with its address
+        self.address = _get_wrapper_address(step, ssig)
+
+    def __wrapper_address__(self) -> int:
+        return self.address
+
+    def signature(self) -> Any:
+        return self.ssig
+
+
+_STEPS: dict[Any, _StepAddress] = {}
+
+
+def loop_for(step: Any, P: Any, S: Any, *args: Any) -> tuple[Any, Any]:
+    """The compiled :func:`_closed_loop` for these argument types (compiling it on first use), and
+    the object to pass it as ``step`` (the step's compiled address for these types)."""
+    fp = (_fingerprint(P), _fingerprint(S))
+    key = (*fp, *(_fingerprint(a) for a in args))
     hit = _LOOPS.get(key)
     if hit is None:
         ssig = step_signature(P, S)
@@ -248,9 +271,12 @@ def loop_for(step: Any, P: Any, S: Any, *args: Any) -> Any:
         ours = all(type(x).__module__.split(".")[0] == "mrafsc" for x in (P, S))
         hit = _LOOPS[key] = (kernel(signature=full, cache=ours)(_closed_loop), ssig)
     loop, ssig = hit
-    if ssig.args not in step.overloads:  # this step, for these types (another step may share them)
-        step.compile(ssig.args)
-    return loop
+    fn = _STEPS.get((id(step), fp))
+    if fn is None or fn.step is not step:
+        if ssig.args not in step.overloads:  # this step, for these types (another step may share them)
+            step.compile(ssig.args)
+        fn = _STEPS[(id(step), fp)] = _StepAddress(step, ssig)
+    return loop, fn
 
 
 def kernels_cached() -> bool:
