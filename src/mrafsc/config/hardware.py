@@ -70,6 +70,10 @@ class HardwareSettings:
     command_rate_limit : float or (n,), optional
         Largest change of the command per second (N m/s, or V/s, > 0), one value or one per hardware
         joint, faster changes limited to it. Default the hardware's (FR3: 1000 N m/s).
+    dead_time : float, optional
+        Time (s, >= 0) from a command to the first state that shows it, which the derived gains
+        count in the loop's delay (``[controller] dead_time`` unless that is set). Default the
+        hardware's (FR3: 3 ms, as measured on franky-sim; loopback: 0).
     signal_timeout : float
         Time (s, > 0, default 0.05) without a command after which the FR3 stops by itself (franky's
         SimpleTorqueMotion watchdog).
@@ -158,6 +162,14 @@ class HardwareSettings:
         low=0.0,
         low_inclusive=False,
     )
+    dead_time: float | None = param(
+        None,
+        "real",
+        "Time (s, >= 0) from a command to the first measurement that shows it, counted by the derived gains "
+        "(default: the adapter's; the FR3 adapter's is 3 ms, franky-sim's)",
+        unit="s",
+        low=0.0,
+    )
     signal_timeout: float = param(
         0.05,
         "real",
@@ -210,6 +222,8 @@ class HardwareSettings:
                 object.__setattr__(self, name, as_vector(value, name, owner=o, low=0.0, low_inclusive=False))
             elif value is not None:
                 object.__setattr__(self, name, check_scalar(value, name, owner=o, low=0.0, low_inclusive=False))
+        if self.dead_time is not None:
+            object.__setattr__(self, "dead_time", check_scalar(self.dead_time, "dead_time", owner=o, low=0.0))
         object.__setattr__(
             self,
             "signal_timeout",
@@ -260,6 +274,7 @@ def hardware_table() -> Table:
             "rate": Described("the [simulation] control_rate"),
             "velocity_limit": Described("the hardware's"),
             "command_rate_limit": Described("the hardware's"),
+            "dead_time": Described("the hardware's"),
         },
     )
     return Table(

@@ -13,7 +13,8 @@ set, by one of two designs (``[controller] design``):
     the report (``derived_gains`` of ``metrics.json``):
 
     1. ``output_gain`` :math:`K_j = V_{max,j} / \theta_{max,j}` (a rule base pinned at
-       :math:`\pm\theta_{max}` commands the full drive range), and the largest joint
+       :math:`\pm\theta_{max}` commands the full drive range; with a command-rate limit the
+       range may be smaller, step 2), and the largest joint
        acceleration a saturated rule base commands, :math:`A_j = K_j \theta_{max,j} k_{t,j}
        \max_q (M^{-1})_{jj}` (k_t = torque per command unit).
     2. The loop's crossover :math:`\omega_j` (rad/s; the fuzzy interpolant's slope g' = 0.85 at
@@ -23,7 +24,24 @@ set, by one of two designs (``[controller] design``):
          variable by at most :math:`\rho` per period, :math:`\lambda_{hi}\,\omega_j\,T\,(1 + d)
          \le \rho\,g'`, with :math:`\lambda_{hi}` the largest eigenvalue over the motion of
          :math:`D^{-1/2} M(q)^{-1} D^{-1/2}`, :math:`D = \mathrm{diag}(\max_q (M^{-1})_{jj})`,
-         and d the sensor's delay in samples;
+         and d the loop's delay beyond the period's own, in periods: the sensor's delay in
+         samples plus the drive's dead time :math:`\tau_d / T` (``dead_time``: from the command
+         to the first measurement that shows it). The bound holds the phase the loop's delay
+         :math:`T (1 + d)` takes at the fastest mode's crossover at :math:`\rho g'` rad (73 deg
+         with the defaults) whatever the dead time: the phase margin the delay-free design was
+         calibrated at (reported as ``delay_phase_deg``);
+       * *the drive's rate* (``command_rate_limit`` R, when given): a swing of the rule base's
+         whole command range :math:`U_j = K_j \theta_{max,j}` at the crossover stays within the
+         limit, :math:`\omega_j U_j \le R_j` (a sine of amplitude U at frequency omega changes
+         at up to U omega: the rate limiter then never acts on the loop, and adds no lag). The
+         range is then no longer the drive's: :math:`U_j = \min(V_{max,j}, \max(R_j /
+         \omega_j, h\,u_{peak,j}))` (the output gain :math:`K_j = U_j / \theta_{max,j}`), with
+         :math:`u_{peak}` the largest command the motion needs (inverse dynamics, over k_t) and
+         h = :attr:`~LoopConstants.command_headroom`; where the headroom binds the crossover
+         drops to :math:`R_j / U_j`. (Measured on the FR3 on franky-sim, 1000 N m/s and 3 ms of
+         dead time: the full 87 N m range at the stability bound breaks away within 0.5 s;
+         counting the dead time alone, or lowering the range alone, still breaks away;
+         both track at 0.006-0.018 deg, ``docs/deploy.md``.)
        * *sensor noise*: the part of the sensor's noise that the velocity estimate passes above
          20 Hz, times the loop gain, is at most :math:`\nu` times the command the motion needs
          (the RMS of the AC part of the inverse-dynamics torque along the motion, over k_t).
@@ -51,6 +69,16 @@ set, by one of two designs (``[controller] design``):
     6. ``mu``: the rule-count rescaling below times :attr:`~LoopConstants.mu_factor` (the
        e-modification caps the slope the rule base learns, i.e. the loop's damping, at a level
        proportional to |x| / mu; the smaller mu lets it reach the designed gain).
+
+    With ``decouple`` (off by default) the rule bases' outputs v reach the drives through the
+    constant matrix :math:`P = K_t^{-1} \bar M\,\mathrm{diag}(1/\bar M_{jj}) K_t` (:math:`\bar M`
+    the mean of M(q) along the motion): at :math:`\bar M` a command on joint j accelerates joint j
+    alone. Every step above then reads :math:`G(q) = M(q)^{-1} \bar M\,\mathrm{diag}(1/\bar
+    M_{jj})` in place of :math:`M(q)^{-1}` and the loops' torques in place of the arm's, and each
+    loop's range is cut to :math:`V_{max,k} / \max_j (|P_{jk}| V_{max,k} / V_{max,j})` so that P
+    never takes it past a drive's limit. Measured (``docs/defaults-table.md``): it meets more runs
+    on the coupled 6- and 7-joint arms (12 to 26 of 108) and fewer HF targets of the 3-joint arms
+    on a 2^14-count encoder (P mixes every joint's quantization noise into every drive).
 
     The loop design runs when ``scale`` is not given; with ``scale`` given, the other gains
     follow the ``inertia`` design (so the shipped PUMA 560 and UR5 cases keep their numbers).
@@ -175,6 +203,9 @@ class LoopConstants:
         Bandwidth of the velocity observer over the crossover (0: no observer).
     cross : float
         MIMO form: the noise allowed on an input is at most this times the quietest output's.
+    command_headroom : float
+        With a command-rate limit: the rule base's command range is at least this times the
+        largest command the motion needs.
     """
 
     beta_ratio: float = 0.15
@@ -184,6 +215,7 @@ class LoopConstants:
     filter_ratio: float = 3.0
     observer_ratio: float = 1.0
     cross: float = 3.0
+    command_headroom: float = 3.0
 
 
 #: The constants :func:`derive_gains` uses unless given others.
@@ -192,7 +224,7 @@ LOOP_CONSTANTS = LoopConstants()
 
 @dataclass(frozen=True, kw_only=True)
 class GainRule:
-    """Whether and how :func:`derive_gains` fills the gains not given (the ``[controller]`` keys
+    r"""Whether and how :func:`derive_gains` fills the gains not given (the ``[controller]`` keys
     ``derive``, ``design``, ``rho`` and ``noise``).
 
     Parameters
@@ -212,6 +244,22 @@ class GainRule:
     noise : float
         ``design = "loop"``: allowed ratio of the sensor noise that reaches the command above
         20 Hz to the command the motion needs, > 0 (default :data:`DEFAULT_NOISE`).
+    command_rate_limit : float or (n,), optional
+        ``design = "loop"``: the drive's largest change of the command per second (N m/s for a
+        torque drive, V/s for a voltage drive), > 0, one value or one per joint. The crossover
+        and the rule base's command range are bounded so that a swing of the whole range at the
+        crossover stays within it (``mrafsc deploy``: the hardware's limit unless given; the
+        FR3's is 1000 N m/s). Default none.
+    dead_time : float
+        ``design = "loop"``: time (s, >= 0) from the command to the first measurement that shows
+        it, beyond the control period's own hold (franky-sim's FR3: 3 ms); counted with the
+        loop's delay in the stability bound. Default 0.
+    decouple : bool
+        ``design = "loop"``: pass the rule bases' outputs through the constant decoupling matrix
+        :math:`P = K_t^{-1} \bar M\,\mathrm{diag}(1/\bar M_{jj}) K_t` (:math:`\bar M` the mean
+        mass matrix along the motion, :math:`K_t` the torque per command unit), so that each
+        joint's loop sees its own inertia; the gains are derived for the decoupled arm
+        (:func:`inertia_along`). Default false.
     """
 
     derive: bool = param(True, "bool", "Derive the gains not given (default)")
@@ -239,16 +287,64 @@ class GainRule:
         low=0.0,
         low_inclusive=False,
     )
+    command_rate_limit: Any = param(
+        None,
+        "real_or_vector",
+        'design = "loop": the drive\'s largest change of the command per second (N m/s or V/s), > 0, one value or '
+        "one per joint; the crossover and the rule base's command range keep a full swing at the crossover within "
+        "it (default none)",
+        unit="N m/s",
+        shape="n",
+        low=0.0,
+        low_inclusive=False,
+    )
+    dead_time: float = param(
+        0.0,
+        "real",
+        'design = "loop": time (s, >= 0) from the command to the first measurement that shows it, beyond the '
+        "period's own hold, counted in the stability bound (default 0)",
+        unit="s",
+        low=0.0,
+    )
+    decouple: bool = param(
+        False,
+        "bool",
+        'design = "loop": pass the rule bases\' outputs through the constant decoupling matrix of the mean mass '
+        "matrix, so that each joint's loop sees its own inertia (default false)",
+    )
 
     def __post_init__(self) -> None:
-        if not isinstance(self.derive, bool):
-            raise TypeError(f"The 'derive' parameter of GainRule must be a bool. Got {self.derive!r} instead.")
+        for flag in ("derive", "decouple"):
+            if not isinstance(getattr(self, flag), bool):
+                raise TypeError(
+                    f"The {flag!r} parameter of GainRule must be a bool. Got {getattr(self, flag)!r} instead."
+                )
         check_choice(self.design, "design", DESIGNS, owner="GainRule")
         rho = (DEFAULT_RHO if self.design == "loop" else INERTIA_RHO) if self.rho is None else self.rho
         object.__setattr__(self, "rho", check_scalar(rho, "rho", owner="GainRule", low=0.0, low_inclusive=False))
         object.__setattr__(
             self, "noise", check_scalar(self.noise, "noise", owner="GainRule", low=0.0, low_inclusive=False)
         )
+        object.__setattr__(self, "dead_time", check_scalar(self.dead_time, "dead_time", owner="GainRule", low=0.0))
+        rate = self.command_rate_limit
+        if isinstance(rate, (list, tuple, np.ndarray)):
+            rate = as_vector(rate, "command_rate_limit", owner="GainRule", low=0.0, low_inclusive=False)
+            object.__setattr__(self, "command_rate_limit", tuple(float(x) for x in rate))
+        elif rate is not None:
+            rate = check_scalar(rate, "command_rate_limit", owner="GainRule", low=0.0, low_inclusive=False)
+            object.__setattr__(self, "command_rate_limit", rate)
+
+    def rate_limit(self, n: int) -> FloatArray | None:
+        """``command_rate_limit`` as an (n,) array (inf: none), or None when not given.
+
+        Raises
+        ------
+        InputError
+            If a list of another length than ``n`` was given.
+        """
+        if self.command_rate_limit is None:
+            return None
+        return as_vector(self.command_rate_limit, "command_rate_limit", n, owner="GainRule", broadcast=True)
 
 
 def rule_energy(form: str, n_joints: int, labels: Any = (-1.0, 0.0, 1.0), sigma: float = 1.0) -> float:
@@ -289,12 +385,24 @@ def max_inverse_inertia(plant: Any, trajectory: Any, *, horizon: float = 10.0, n
 
 
 def inertia_along(
-    plant: Any, trajectory: Any, *, horizon: float = 10.0, n_samples: int = 200, command: bool = True
+    plant: Any,
+    trajectory: Any,
+    *,
+    horizon: float = 10.0,
+    n_samples: int = 200,
+    command: bool = True,
+    decouple: bool = False,
 ) -> dict[str, Any]:
-    """The inertia of the arm along the desired motion, and the command the motion needs.
+    r"""The inertia of the arm along the desired motion, and the command the motion needs.
 
     The motion is sampled at ``n_samples`` instants evenly spread over ``[0, horizon]`` s; with
     ``trajectory=None`` the joint ranges are sampled instead, at rest.
+
+    With ``decouple``, the loops' torques pass through the constant decoupling matrix
+    :math:`T = \bar M\,\mathrm{diag}(1 / \bar M_{jj})` (:math:`\bar M` the mean of M(q) over
+    the samples): the torque of the arm is :math:`T \tau_v`, and every quantity below is of the
+    loops' torques :math:`\tau_v` and of :math:`G(q) = M(q)^{-1} T` in place of M(q)^-1
+    (:math:`G(\bar q) \approx \mathrm{diag}(1/\bar M_{jj})`: each loop sees its own inertia).
 
     Returns
     -------
@@ -304,13 +412,19 @@ def inertia_along(
         D^-1/2 M(q)^-1 D^-1/2, D = diag(minv) (1 for a decoupled arm; the fastest and the slowest
         mode of a loop whose gains follow minv); with ``command``, ``command_rms`` (n,): the RMS
         over the samples of the AC part of the torque the motion needs (N m), the plant's
-        ``inverse_dynamics`` if it has one, else M(q) qdd.
+        ``inverse_dynamics`` if it has one, else M(q) qdd, ``command_peak`` (n,): its largest
+        magnitude (N m), and ``command_rate`` (n,): the largest magnitude of its rate of change
+        (N m/s, central differences over the samples; 0 for a single sample); with ``decouple``,
+        ``decoupling``: T (n, n), and the eigenvalues are the real parts of those of
+        D^-1/2 G(q) D^-1/2 (G is a product of two symmetric positive definite matrices and a
+        positive diagonal one: its eigenvalues are real and positive).
     """
     n = plant.n_joints
     horizon = check_scalar(horizon, "horizon", owner="inertia_along", low=0.0, low_inclusive=False)
     k = int(check_scalar(n_samples, "n_samples", owner="inertia_along", low=1, integer=True))
+    times = np.linspace(0.0, horizon, k)
     if trajectory is not None:
-        smp = trajectory.sample_many(np.linspace(0.0, horizon, k))
+        smp = trajectory.sample_many(times)
         Q, Qd, Qdd = (np.asarray(a, dtype=float).reshape(k, n) for a in smp[:3])
     else:
         lo = np.maximum(np.asarray(plant.q_lower, dtype=float), -np.pi)
@@ -327,20 +441,33 @@ def inertia_along(
             )
         M[i] = Mi
     Minv = np.linalg.inv(M)
+    Tm = None
+    if decouple:
+        Mbar = M.mean(axis=0)
+        Tm = Mbar / np.diag(Mbar)[None, :]
+        Minv = Minv @ Tm
     diag = np.einsum("kii->ki", Minv)
     minv = np.max(diag, axis=0)
     if not np.all(minv > 0.0):
         raise ValueError(f"The plant's mass matrix has a non-positive inverse diagonal {minv.tolist()}.")
     d = 1.0 / np.sqrt(minv)
-    ev = np.linalg.eigvalsh(Minv * d[None, :, None] * d[None, None, :])
+    G = Minv * d[None, :, None] * d[None, None, :]
+    ev = np.linalg.eigvalsh(G) if Tm is None else np.sort(np.linalg.eigvals(G).real, axis=1)
     out = {"minv": minv, "minv_mean": np.mean(diag, axis=0), "lam_hi": float(ev[:, -1].max())}
     out["lam_lo"] = float(ev[:, 0].min())
+    if Tm is not None:
+        out["decoupling"] = Tm
     if command:
         if hasattr(plant, "inverse_dynamics"):
             tau = np.array([np.asarray(plant.inverse_dynamics(*x), dtype=float) for x in zip(Q, Qd, Qdd, strict=True)])
         else:
             tau = np.einsum("kij,kj->ki", M, Qdd)
+        if Tm is not None:  # the loops' torques
+            tau = np.linalg.solve(Tm, tau.T).T
         out["command_rms"] = np.sqrt(np.mean((tau - tau.mean(axis=0)) ** 2, axis=0))
+        out["command_peak"] = np.max(np.abs(tau), axis=0)
+        rate = np.gradient(tau, times, axis=0) if k > 1 else np.zeros_like(tau)
+        out["command_rate"] = np.max(np.abs(rate), axis=0)
     return out
 
 
@@ -443,17 +570,39 @@ def _design_loop(
     n = base.n_joints
     tmax = base.theta_max
     g1 = INTERPOLANT_SLOPE
-    inert = inertia_along(plant, trajectory, horizon=horizon, n_samples=n_samples)
+    decouple = rule.decouple and "decoupling" not in kw
+    inert = inertia_along(plant, trajectory, horizon=horizon, n_samples=n_samples, decouple=decouple)
     lam_hi, lam_lo = inert["lam_hi"], inert["lam_lo"]
     k_t = command_gain(plant)
     minv = inert["minv"]
     A = K * tmax * k_t * minv  # step 1: largest joint acceleration of a saturated rule base (rad/s^2)
     sigma_q, delay = sensor_noise(sensor, n)
     u_sig = np.maximum(inert["command_rms"] / k_t, 1e-12)  # the command the motion needs (RMS, AC)
-    w_stab = rule.rho * g1 / (lam_hi * dt * (1 + delay))  # step 2, stability
+    u_peak = inert["command_peak"] / k_t
+    d = delay + rule.dead_time / dt  # the loop's delay beyond the period's own, in periods
+    w_stab = rule.rho * g1 / (lam_hi * dt * (1 + d))  # step 2, stability
+    # step 2, the drive's rate: a swing of the whole command range U = K theta_max at the crossover
+    # stays within the rate limit R (w U <= R); U no larger than R / w_stab, no smaller than the
+    # headroom times the motion's peak command, at most the drive's range (or as given)
+    R = rule.rate_limit(n)
+    vmax = base.voltage_limit
+    Pc = None
+    if decouple:  # the command of loop k reaches joint j as P_jk v_k: its range within every drive's
+        Pc = inert["decoupling"] * k_t[None, :] / k_t[:, None]
+        vmax = vmax / np.max(np.abs(Pc) * vmax[None, :] / vmax[:, None], axis=0)
+        if "output_gain" not in kw:
+            K = vmax / tmax
+            A = K * tmax * k_t * minv
+    U = K * tmax
+    w_cap = np.full(n, w_stab)
+    if R is not None:
+        if "output_gain" not in kw:
+            U = np.minimum(vmax, np.maximum(R / w_stab, const.command_headroom * u_peak))
+        w_cap = np.minimum(w_stab, R / U)
+        A = U * k_t * minv
     # step 2, noise: the share of it allowed on each fuzzy input (normalized units) from its own
     # output's command; in the MIMO form every input reaches every output
-    x_allow = rule.noise * u_sig / (K * tmax * g1)
+    x_allow = rule.noise * u_sig / (U * g1)
     if base.form == "mimo":
         x_allow = np.minimum(x_allow, const.cross * x_allow.min())
     allow = x_allow * g1 * A  # rad/s^2: the joint acceleration that noise may command above 20 Hz
@@ -463,33 +612,46 @@ def _design_loop(
     w_obs = np.zeros(n)
     for j in range(n):
         sq = sigma_q[j : j + 1]
+        wj = float(w_cap[j])
 
-        def by_difference(tf: float, j: int = j, sq: FloatArray = sq) -> float:
+        def by_difference(tf: float, j: int = j, sq: FloatArray = sq, wj: float = wj) -> float:
             dn = derivative_noise(sq, dt, tf)[0]
-            return w_stab if dn == 0.0 else min(w_stab, allow[j] / dn)
+            return wj if dn == 0.0 else min(wj, allow[j] / dn)
 
         if given_tau is not None:
             tau[j] = float(base.derivative_filter[j])
             w[j] = by_difference(tau[j])
             continue
         w[j] = by_difference(0.0)  # step 3: the backward difference
-        if w[j] >= w_stab or sigma_q[j] == 0.0:
+        if w[j] >= wj or sigma_q[j] == 0.0:
             continue
-        w_f = _largest_crossover(lambda wc: by_difference(1.0 / (const.filter_ratio * wc)), w[j], w_stab)
+        w_f = _largest_crossover(lambda wc: by_difference(1.0 / (const.filter_ratio * wc)), w[j], wj)
         if w_f > w[j]:
             w[j], tau[j] = w_f, 1.0 / (const.filter_ratio * w_f)
         if const.observer_ratio > 0.0:
 
-            def by_observer(wc: float, j: int = j, sq: FloatArray = sq) -> float:
+            def by_observer(wc: float, j: int = j, sq: FloatArray = sq, wj: float = wj) -> float:
                 dn = observer_noise(sq, dt, const.observer_ratio * wc)[0]
-                return w_stab if dn == 0.0 else min(w_stab, allow[j] / dn)
+                return wj if dn == 0.0 else min(wj, allow[j] / dn)
 
-            w_o = _largest_crossover(by_observer, w[j], w_stab)
+            w_o = _largest_crossover(by_observer, w[j], wj)
             if w_o > w[j] * (1.0 + 1e-9):
                 w[j], tau[j], w_obs[j] = w_o, 0.0, const.observer_ratio * w_o
+    derived: dict[str, Any] = {}
+    if R is not None:  # the range as large as the rate allows at the final crossover (w U <= R holds)
+        if "output_gain" not in kw:
+            U = np.minimum(vmax, np.maximum(R / w, const.command_headroom * u_peak))
+            K = U / tmax
+            derived["output_gain"] = K.tolist()
+            A = K * tmax * k_t * minv
+        w = np.minimum(w, R / U)
     S = g1 * A / w  # step 4
     c = rule_energy(base.form, n, base.labels, base.sigma)
-    derived: dict[str, Any] = {"scale": S.tolist()}
+    derived["scale"] = S.tolist()
+    if Pc is not None:  # in command units: u = K_t^-1 T K_t v
+        derived["decoupling"] = Pc.tolist()
+        if "output_gain" not in kw:
+            derived["output_gain"] = K.tolist()
     if given_tau is None:
         derived["derivative_filter"] = tau.tolist()
     if np.any(w_obs > 0.0) and "observer_bandwidth" not in kw:
@@ -510,9 +672,17 @@ def _design_loop(
         "command_rms": u_sig.tolist(),
         "sensor_noise_rad": sigma_q.tolist(),
         "sensor_delay_samples": delay,
+        "dead_time": rule.dead_time,
+        "loop_delay_periods": d,
         "noise": rule.noise,
         "crossover_stability": w_stab,
         "crossover": w.tolist(),
+        "delay_phase_deg": (np.degrees(lam_hi * w * dt * (1 + d))).tolist(),
+        "command_peak": u_peak.tolist(),
+        "command_rate_needed": (inert["command_rate"] / k_t).tolist(),
+        "command_rate_limit": None if R is None else R.tolist(),
+        "command_range": U.tolist(),
+        "command_range_rate": None if R is None else (w * U).tolist(),
         "velocity_estimate": [
             "observer" if w_obs[j] > 0 else ("filtered difference" if tau[j] > 0 else "difference") for j in range(n)
         ],

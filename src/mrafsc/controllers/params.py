@@ -80,6 +80,12 @@ class MRAFSCParams:
     observer_gain : float or (n,)
         The observer's b: joint acceleration per command unit (rad/s^2 per V, or per N m for a
         torque-driven plant), > 0 wherever ``observer_bandwidth`` > 0.
+    decoupling : (n, n) array, optional
+        A constant matrix P through which the rule bases' outputs v reach the drives, the command
+        limited after it: u = clip(P v) (:func:`mrafsc.controllers.gains.derive_gains` with
+        ``decouple``: P from the mean mass matrix, so that each joint's loop sees its own
+        inertia). The velocity observer then takes v as its input. Default None: u = clip(v).
+        Not a TOML key (``[controller] decouple = true`` derives it).
 
     Notes
     -----
@@ -161,6 +167,8 @@ class MRAFSCParams:
         unit="rad/s^2 per V or N m",
         **_NONNEGATIVE,
     )
+    #: checked in ``__post_init__`` (an (n, n) matrix; derived, not a TOML key)
+    decoupling: Any = None
 
     def __post_init__(self) -> None:
         owner = "MRAFSCParams"
@@ -183,6 +191,24 @@ class MRAFSCParams:
                 f"to [-1, 1], so a dead zone of width {self.Phi[j]!r} on joint {j + 1} would never adapt). "
                 f"Got {self.Phi.tolist()} instead."
             )
+        if self.decoupling is not None:
+            if isinstance(self.decoupling, (str, bytes)):
+                raise TypeError(f"The 'decoupling' parameter of {owner} must be an ({n}, {n}) array of real numbers.")
+            try:
+                P = np.array(self.decoupling, dtype=np.float64)
+            except (TypeError, ValueError):
+                raise TypeError(
+                    f"The 'decoupling' parameter of {owner} must be an ({n}, {n}) array of real numbers. "
+                    f"Got {self.decoupling!r} instead."
+                ) from None
+            if P.shape != (n, n):
+                raise ValueError(
+                    f"The 'decoupling' parameter of {owner} must be an ({n}, {n}) array. Got shape {P.shape} instead."
+                )
+            if not np.all(np.isfinite(P)):
+                raise ValueError(f"The 'decoupling' parameter of {owner} must be finite. Got {P.tolist()} instead.")
+            P.setflags(write=False)
+            object.__setattr__(self, "decoupling", P)
         if self.form == "mimo" and len(self.labels) ** n > 200_000:
             raise ValueError(
                 f"The MIMO rule base of {owner} would have {len(self.labels)}**{n} = {len(self.labels) ** n} rules; "

@@ -66,6 +66,10 @@ _SIGNALS = {
 }
 
 
+#: Robot times closer than this (s) are one instant (clocks in float seconds carry round-off).
+_TIME_TOL = 1e-9
+
+
 class _Stopped(Exception):
     """Ends the loop before its first cycle (the stop event is already set)."""
 
@@ -444,7 +448,7 @@ class ControllerManager:
                 if t0_robot is None:
                     t0_robot = st.time
                 t = st.time - t0_robot if math.isfinite(st.time) else t
-                if t >= duration:
+                if t >= duration - _TIME_TOL:  # a robot clock of 1 ms ticks read as floats: 0.4 - 1e-17 is 0.4
                     break
                 q_all = np.array(st.q, dtype=float)
                 q = q_all[drv]
