@@ -18,9 +18,10 @@ from typing import Any
 
 import numpy as np
 
+from ..specs import param
 from .plants import keyed
 from .schema import Described, Table, keys_of, own
-from .values import Bool, Choice, Real, Str, short, where
+from .values import Bool, Choice, Real, short, where
 
 __all__ = ["ControllerKind", "CONTROLLER_KINDS", "controller_from_config", "controller_table", "baselines_from_config"]
 
@@ -52,7 +53,12 @@ class ControllerSetup:
         ``mrafsc run``) whose final consequents become theta(0); relative to the scenario file.
     """
 
-    theta0: str | None = None
+    theta0: str | None = param(
+        None,
+        "str",
+        "Warm start: a controller state (MRAFSC.save_state) or a result (result.npz of mrafsc run) whose final "
+        "consequents become theta(0)",
+    )
 
 
 def _mrafsc_table(siso: bool = False) -> Table:
@@ -70,7 +76,7 @@ def _mrafsc_table(siso: bool = False) -> Table:
         },
     )
     rule = keys_of(GainRule, defaults={"rho": Described("1.5 with design = 'loop', 0.8 with design = 'inertia'")})
-    setup = keys_of(ControllerSetup, types={"theta0": Str()}, defaults={"theta0": Described("none (theta = 0)")})
+    setup = keys_of(ControllerSetup, defaults={"theta0": Described("none (theta = 0)")})
     return Table(
         "controller",
         {"kind": _kind_key(), **keys, **rule, **setup},
@@ -97,7 +103,7 @@ def _build_mrafsc(
     check: Callable[[Any], None] | None = None,
     sensor: Any = None,
 ) -> Any:
-    from ..controllers.gains import GainRule, derive_gains
+    from ..controllers.gains import GainRule
     from ..controllers.mrafsc import MRAFSC
     from ..controllers.state import load_theta0
 
@@ -109,11 +115,9 @@ def _build_mrafsc(
     rule_keys = tuple(f.name for f in dataclasses.fields(GainRule))
     rule = keyed("controller", GainRule, **{k: kw.pop(k) for k in rule_keys if k in kw})
     theta0_path = kw.pop("theta0", None)
-    # the controller's command range defaults to the plant's drive range
-    kw.setdefault("voltage_limit", np.asarray(plant.voltage_limit, dtype=float).tolist())
     horizon = 10.0 if duration is None else max(float(duration), dt)
     params, report = keyed(
-        "controller", derive_gains, plant, trajectory, dt, kw, rule=rule, horizon=horizon, sensor=sensor
+        "controller", MRAFSC.derive_params, plant, trajectory, dt, rule=rule, horizon=horizon, sensor=sensor, **kw
     )
     if check is not None:
         check(params)
@@ -193,7 +197,6 @@ def _pd_table() -> Table:
         PDParams.from_bandwidth,
         exclude=("n_joints", "inertia", "torque_constant", "voltage_limit", "velocity_filter"),
         defaults={"bandwidth": 20.0},
-        docs_from=(PDParams,),
     )
     grav = own(
         "gravity_compensation", Bool(), False, "Feed the plant's gravity torques g(q) forward (PD's gravity_model)"

@@ -125,7 +125,8 @@ import numpy as np
 
 from .._validation import FloatArray, as_vector, check_choice, check_scalar
 from ..fuzzy import RuleGrid
-from .mrafsc import FORMS, MRAFSCParams
+from ..specs import param
+from .params import FORMS, MRAFSCParams
 
 __all__ = [
     "DEFAULT_RHO",
@@ -159,8 +160,13 @@ DEFAULT_NOISE = 0.16
 #: The gain designs of :func:`derive_gains`.
 DESIGNS = ("loop", "inertia")
 
-#: The tuning the rule-count rescaling starts from: the 3-joint MIMO controller on the PUMA 560.
-REFERENCE_TUNING = {"eta": 300.0, "mu": 0.02, "n_inputs": 3}
+#: The tuning the rule-count rescaling starts from: the 3-joint MIMO controller on the PUMA 560, whose
+#: eta and mu are the defaults of :class:`~mrafsc.controllers.mrafsc.MRAFSCParams` (their one home).
+REFERENCE_TUNING = {
+    "eta": float(MRAFSCParams.__dataclass_fields__["eta"].default),
+    "mu": float(MRAFSCParams.__dataclass_fields__["mu"].default),
+    "n_inputs": int(MRAFSCParams.__dataclass_fields__["n_joints"].default),
+}
 
 #: Parameters of :class:`~mrafsc.controllers.mrafsc.MRAFSCParams` the rule fills when not given.
 DERIVED_KEYS = (
@@ -256,13 +262,56 @@ class GainRule:
         (:func:`inertia_along`). Default false.
     """
 
-    derive: bool = True
-    design: str = "loop"
-    rho: float | None = None
-    noise: float = DEFAULT_NOISE
-    command_rate_limit: Any = None
-    dead_time: float = 0.0
-    decouple: bool = False
+    derive: bool = param(True, "bool", "Derive the gains not given (default)")
+    design: str = param(
+        "loop",
+        "choice",
+        "How the gains are derived: loop from the whole loop (arm, drive, sensor, rate, coupling, the motion's "
+        "command), inertia from T, the drive gain and the diagonal of M(q)^-1 only",
+        choices=DESIGNS,
+    )
+    rho: float | None = param(
+        None,
+        "real",
+        "Loop gain per control period of the saturated rule base, > 0: on the fastest mode of the coupled arm with "
+        'design = "loop" (default DEFAULT_RHO = 1.5), per joint with design = "inertia" (default INERTIA_RHO = 0.8)',
+        low=0.0,
+        low_inclusive=False,
+        search=(0.2, 3.0, True),
+    )
+    noise: float = param(
+        DEFAULT_NOISE,
+        "real",
+        'design = "loop": allowed ratio of the sensor noise that reaches the command above 20 Hz to the command '
+        "the motion needs, > 0 (default DEFAULT_NOISE)",
+        low=0.0,
+        low_inclusive=False,
+    )
+    command_rate_limit: Any = param(
+        None,
+        "real_or_vector",
+        'design = "loop": the drive\'s largest change of the command per second (N m/s or V/s), > 0, one value or '
+        "one per joint; the crossover and the rule base's command range keep a full swing at the crossover within "
+        "it (default none)",
+        unit="N m/s",
+        shape="n",
+        low=0.0,
+        low_inclusive=False,
+    )
+    dead_time: float = param(
+        0.0,
+        "real",
+        'design = "loop": time (s, >= 0) from the command to the first measurement that shows it, beyond the '
+        "period's own hold, counted in the stability bound (default 0)",
+        unit="s",
+        low=0.0,
+    )
+    decouple: bool = param(
+        False,
+        "bool",
+        'design = "loop": pass the rule bases\' outputs through the constant decoupling matrix of the mean mass '
+        "matrix, so that each joint's loop sees its own inertia (default false)",
+    )
 
     def __post_init__(self) -> None:
         for flag in ("derive", "decouple"):

@@ -38,204 +38,27 @@ Eq. (27), and the reference model is fed forward by default.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
 import numpy as np
 
 from .._jit import kernel
-from .._validation import FloatArray, as_vector, check_choice, check_scalar
-from ..adaptation import LAW_CODES, LAWS, adapt_column
-from ..fuzzy import LABEL_MAX, SIGMA_MAX, SIGMA_MIN, BasisParams, RuleGrid, memberships_into, rule_products_into
+from .._validation import FloatArray, as_vector, check_scalar
+from ..adaptation import LAW_CODES, adapt_column
+from ..fuzzy import BasisParams, RuleGrid, memberships_into, rule_products_into
 from ..reference import (
-    REFERENCE_MODES,
     ReferenceModel,
     reference_advance,
     reference_initial_into,
     reference_output_into,
 )
 from .base import CompiledForm, ReferenceSample
+from .gains import GainRule, derive_gains
 from .observer import observer_gains, observer_update
+from .params import FORMS, MRAFSCParams
 
 __all__ = ["MRAFSCParams", "MRAFSC", "FORMS", "KernelParams", "KernelState", "mrafsc_step", "mrafsc_form_step"]
-
-FORMS = ("mimo", "siso")
-_PER_JOINT = (
-    "beta",
-    "scale",
-    "eta",
-    "mu",
-    "Phi",
-    "theta_max",
-    "output_gain",
-    "voltage_limit",
-    "derivative_filter",
-    "observer_bandwidth",
-    "observer_gain",
-)
-
-
-@dataclass(frozen=True, kw_only=True)
-class MRAFSCParams:
-    r"""Validated, frozen parameters of the MRAFSC.
-
-    Per-joint parameters accept a scalar (used for every joint) or a sequence of length
-    ``n_joints``; they are stored as read-only arrays of shape (n,).
-
-    Parameters
-    ----------
-    n_joints : int
-        Number of controlled joints n, 1 to 12 (tested for 1 to 7; the MIMO rule base has L**n
-        rules and is refused above 200,000, see docs/own-arm.md for the step cost).
-    form : {'mimo', 'siso'}
-        The paper's MIMO controller or the SISO-based one it is compared with.
-    law : {'saturated', 'sign_fix', 'deadzone', 'gradient', 'printed'}
-        Adaptive law, see :mod:`mrafsc.adaptation`. ``printed`` is Eq. (27) as printed,
-        kept to document the erratum.
-    e_modification : bool
-        Apply the e-modification term :math:`-\mu \eta |s| \theta` (Eq. 27).
-    projection : bool
-        Project theta onto :math:`|\theta_{kj}| \le \theta_{max}` after every update.
-    beta : float or (n,)
-        Sliding-surface slope (1/s), s = de/dt + beta e. Paper: 10.
-    scale : float or (n,)
-        Normalization S (rad/s): the fuzzy inputs are clip(s / S, -1, 1).
-    eta : float or (n,)
-        Learning rate (1/s) in normalized units.
-    mu : float or (n,)
-        e-modification rate (dimensionless, normalized units). Paper: 0.02.
-    Phi : float or (n,)
-        Boundary-layer width in normalized units (the layer is |s| < Phi S). The paper's 0.1
-        is in its own (unstated) units; mrafsc's default 0.3 normalized units removes the
-        chattering that eta = 300 causes with 0.1 on the PUMA 560 (docs/adaptive-law.md).
-    theta_max : float or (n,)
-        Consequent bound (paper: 2).
-    output_gain : float or (n,)
-        Volts per unit of fuzzy output, K_j.
-    voltage_limit : float or (n,)
-        Largest command |V| (V); the drives accept +-10 V.
-    labels : tuple of float
-        Label centres on each normalized input (paper: N, Z, P = -1, 0, 1), within +-1000.
-    sigma : float
-        Gaussian width (paper: 1), in [0.001, 1000] (:data:`mrafsc.fuzzy.SIGMA_MIN`, ``SIGMA_MAX``).
-    ref_a1, ref_a2 : float or (n,)
-        Reference model D(l) = l^2 + a2 l + a1 (paper Eq. 34: 400 and 40).
-    reference_mode : {'feedforward', 'filter'}
-        See :mod:`mrafsc.reference`.
-    derivative_filter : float or (n,)
-        Time constant (s) of a first-order filter on the error's rate; 0 = none.
-    observer_bandwidth : float or (n,)
-        Bandwidth (rad/s) of the velocity observer of :mod:`mrafsc.controllers.observer`; the
-        error's rate is then de = qd_m - (the observed velocity) instead of the backward
-        difference of the sampled error. 0 (default) = the backward difference.
-    observer_gain : float or (n,)
-        The observer's b: joint acceleration per command unit (rad/s^2 per V, or per N m for a
-        torque-driven plant), > 0 wherever ``observer_bandwidth`` > 0.
-    decoupling : (n, n) array, optional
-        A constant matrix P through which the rule bases' outputs v reach the drives, the command
-        limited after it: u = clip(P v) (:func:`mrafsc.controllers.gains.derive_gains` with
-        ``decouple``: P from the mean mass matrix, so that each joint's loop sees its own
-        inertia). The velocity observer then takes v as its input. Default None: u = clip(v).
-
-    Notes
-    -----
-    *Units of the gains.* The paper gives eta = 0.01 with no units for s, theta or u. With
-    the fuzzy output scaled to volts by ``output_gain`` and s normalized by S, eta = 0.01
-    barely moves theta in 12 s (theta grows by about eta * t ~ 0.1); mrafsc's default
-    eta = 300 1/s was chosen on the simulated PUMA 560 (``docs/adaptive-law.md``).
-    """
-
-    n_joints: int = 3
-    form: str = "mimo"
-    law: str = "saturated"
-    e_modification: bool = True
-    projection: bool = True
-    beta: Any = 10.0
-    scale: Any = 0.3
-    eta: Any = 300.0
-    mu: Any = 0.02
-    Phi: Any = 0.3
-    theta_max: Any = 2.0
-    output_gain: Any = 5.0
-    voltage_limit: Any = 10.0
-    labels: tuple[float, ...] = (-1.0, 0.0, 1.0)
-    sigma: float = 1.0
-    ref_a1: Any = 400.0
-    ref_a2: Any = 40.0
-    reference_mode: str = "feedforward"
-    derivative_filter: Any = 0.0
-    observer_bandwidth: Any = 0.0
-    observer_gain: Any = 0.0
-    decoupling: Any = None
-
-    def __post_init__(self) -> None:
-        owner = "MRAFSCParams"
-        n = int(check_scalar(self.n_joints, "n_joints", owner=owner, low=1, high=12, integer=True))
-        object.__setattr__(self, "n_joints", n)
-        check_choice(self.form, "form", FORMS, owner=owner)
-        check_choice(self.law, "law", LAWS, owner=owner)
-        for flag in ("e_modification", "projection"):
-            if not isinstance(getattr(self, flag), bool):
-                raise TypeError(
-                    f"The {flag!r} parameter of {owner} must be a bool. Got {getattr(self, flag)!r} instead."
-                )
-        positive = {"beta", "scale", "eta", "Phi", "theta_max", "output_gain", "voltage_limit"}
-        for name in _PER_JOINT:
-            low_incl = name not in positive
-            arr = as_vector(getattr(self, name), name, n, owner=owner, broadcast=True, low=0.0, low_inclusive=low_incl)
-            object.__setattr__(self, name, arr)
-        for name in ("ref_a1", "ref_a2"):
-            object.__setattr__(
-                self,
-                name,
-                as_vector(getattr(self, name), name, n, owner=owner, broadcast=True, low=0.0, low_inclusive=False),
-            )
-        check_choice(self.reference_mode, "reference_mode", REFERENCE_MODES, owner=owner)
-        if np.any((self.observer_bandwidth > 0.0) & ~(self.observer_gain > 0.0)):
-            raise ValueError(
-                f"The 'observer_gain' parameter of {owner} must be > 0 on every joint whose observer_bandwidth "
-                f"is > 0. Got observer_gain = {self.observer_gain.tolist()} with observer_bandwidth = "
-                f"{self.observer_bandwidth.tolist()} instead."
-            )
-        if self.law == "deadzone" and np.any(self.Phi >= 1.0):
-            # The laws see x = clip(s / S, -1, 1): a dead zone |x| < Phi >= 1 covers every input.
-            j = int(np.argmax(self.Phi >= 1.0))
-            raise ValueError(
-                f"The 'Phi' parameter of {owner} must be < 1 with law='deadzone' (the fuzzy inputs are clipped "
-                f"to [-1, 1], so a dead zone of width {self.Phi[j]!r} on joint {j + 1} would never adapt). "
-                f"Got {self.Phi.tolist()} instead."
-            )
-        if self.decoupling is not None:
-            if isinstance(self.decoupling, (str, bytes)):
-                raise TypeError(f"The 'decoupling' parameter of {owner} must be an ({n}, {n}) array of real numbers.")
-            try:
-                P = np.array(self.decoupling, dtype=np.float64)
-            except (TypeError, ValueError):
-                raise TypeError(
-                    f"The 'decoupling' parameter of {owner} must be an ({n}, {n}) array of real numbers. "
-                    f"Got {self.decoupling!r} instead."
-                ) from None
-            if P.shape != (n, n):
-                raise ValueError(
-                    f"The 'decoupling' parameter of {owner} must be an ({n}, {n}) array. Got shape {P.shape} instead."
-                )
-            if not np.all(np.isfinite(P)):
-                raise ValueError(f"The 'decoupling' parameter of {owner} must be finite. Got {P.tolist()} instead.")
-            P.setflags(write=False)
-            object.__setattr__(self, "decoupling", P)
-        object.__setattr__(self, "sigma", check_scalar(self.sigma, "sigma", owner=owner, low=SIGMA_MIN, high=SIGMA_MAX))
-        labels = as_vector(self.labels, "labels", owner=owner, low=-LABEL_MAX, high=LABEL_MAX)
-        object.__setattr__(self, "labels", tuple(labels.tolist()))
-        if self.form == "mimo" and len(self.labels) ** n > 200_000:
-            raise ValueError(
-                f"The MIMO rule base of {owner} would have {len(self.labels)}**{n} = {len(self.labels) ** n} rules; "
-                "use form='siso' or fewer labels."
-            )
-
-    def to_dict(self) -> dict[str, Any]:
-        """Plain JSON-able dictionary of the parameters."""
-        out = asdict(self)
-        return {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in out.items()}
 
 
 class KernelParams(NamedTuple):
@@ -528,6 +351,68 @@ class MRAFSC:
     dt: float = 0.005
     theta0: Any = None
     info: dict[str, Any] = field(default_factory=dict, repr=False)
+
+    @classmethod
+    def for_plant(
+        cls,
+        plant: Any,
+        trajectory: Any = None,
+        dt: float = 0.005,
+        *,
+        sensor: Any = None,
+        rule: Any = None,
+        horizon: float = 10.0,
+        theta0: Any = None,
+        **given: Any,
+    ) -> MRAFSC:
+        """The MRAFSC for ``plant``, its gains not ``given`` derived as a scenario file derives them.
+
+        The library's form of a ``[controller]`` table: ``MRAFSC.for_plant(plant, trajectory, dt,
+        eta=...)`` builds the controller that the same keys give from TOML (the command range
+        defaults to the plant's ``voltage_limit``; the other gains not given come from
+        :func:`mrafsc.controllers.gains.derive_gains`, whose report is ``info["derived_gains"]``).
+        ``MRAFSC(MRAFSCParams(...))`` keeps the fixed defaults instead (tuned for the PUMA 560).
+
+        Parameters
+        ----------
+        plant : Plant
+            The arm (``n_joints``, ``mass_matrix``, ``torque_limit``, ``voltage_limit``).
+        trajectory : Trajectory, optional
+            The desired motion the gains are designed for (None: the joint ranges).
+        dt : float
+            Control period T (s).
+        sensor : Encoder, optional
+            The joint-angle sensor the controller reads (None: the true angles).
+        rule : GainRule, optional
+            How the gains are derived (default :class:`~mrafsc.controllers.gains.GainRule`).
+        horizon : float
+            Sampled horizon of the trajectory (s).
+        theta0 : ndarray, optional
+            Initial consequents, as for :class:`MRAFSC`.
+        **given
+            Parameters of :class:`MRAFSCParams` set by hand (kept as given).
+        """
+        params, report = cls.derive_params(plant, trajectory, dt, sensor=sensor, rule=rule, horizon=horizon, **given)
+        return cls(params, dt=dt, theta0=theta0, info={"derived_gains": report})
+
+    @staticmethod
+    def derive_params(
+        plant: Any,
+        trajectory: Any = None,
+        dt: float = 0.005,
+        *,
+        sensor: Any = None,
+        rule: Any = None,
+        horizon: float = 10.0,
+        **given: Any,
+    ) -> tuple[MRAFSCParams, dict[str, Any]]:
+        """``(params, report)`` of :meth:`for_plant` without building the rule base (the arguments are
+        those of :meth:`for_plant`; ``report`` is :func:`~mrafsc.controllers.gains.derive_gains`'s)."""
+        # the controller's command range defaults to the plant's drive range
+        given.setdefault("voltage_limit", np.asarray(plant.voltage_limit, dtype=float).tolist())
+        return derive_gains(
+            plant, trajectory, dt, given, rule=GainRule() if rule is None else rule, horizon=horizon, sensor=sensor
+        )
 
     def __post_init__(self) -> None:
         if not isinstance(self.params, MRAFSCParams):

@@ -10,7 +10,7 @@ measured (quantized) angles (:func:`baseline_begin`); the
 bracketed gravity compensation is off unless a gravity model is given (the usual PD of an
 industrial servo loop knows nothing about gravity).
 
-This module also holds :class:`_JointSpaceBaseline` and its kernels (:func:`baseline_begin`,
+This module also holds :class:`JointSpaceBaseline` and its kernels (:func:`baseline_begin`,
 :func:`baseline_end`, :class:`BaselineState`), the sampled-data plumbing the model-based
 baselines (:mod:`.computed_torque`, :mod:`.smc`) share with the PD: measurement checks,
 sensor-fault handling, velocity estimation and the voltage limit. Each law is written once, as
@@ -30,9 +30,10 @@ import numpy as np
 from .._jit import kernel
 from .._validation import FloatArray, as_vector, check_scalar
 from ..plants.dynamics import rnea_inline, work_shape
+from ..specs import Spec, declare, param
 from .base import CompiledForm, NoCompiledForm, ReferenceSample
 
-__all__ = ["PDParams", "PD", "PDKernelParams", "pd_step", "BaselineState"]
+__all__ = ["PDParams", "PD", "PDKernelParams", "pd_step", "BaselineState", "JointSpaceBaseline"]
 
 
 def _f64(a: Any) -> FloatArray:
@@ -190,8 +191,10 @@ def baseline_end(P, S, q, ref):  # pragma: no cover - compiled
         S.qd_hat[i] = S.vel[i]
 
 
-class _JointSpaceBaseline:
-    """Sampled-data plumbing shared by the baselines (not part of the public API).
+class JointSpaceBaseline:
+    """The base of the joint-space baselines (PD, computed torque, sliding mode): their sampled-data
+    plumbing, fault handling and compiled form. Subclass it for a baseline of one's own
+    (``docs/extending.md``).
 
     A subclass sets ``n_joints``, ``dt``, ``_owner``, ``_vlim`` (V, shape (n,)), ``_tau_f``
     (velocity filter time constant, s), ``_kernel`` (its compiled step), ``_P`` (its constants,
@@ -441,10 +444,23 @@ class PDParams:
     """
 
     n_joints: int
-    kp: Any
-    kd: Any
-    voltage_limit: Any = 10.0
-    velocity_filter: float = 0.0
+    kp: Any = param(
+        kind="real_or_vector",
+        doc="Proportional gain K_p (V/rad), > 0",
+        unit="V/rad",
+        shape="n",
+        low=0.0,
+        low_inclusive=False,
+    )
+    kd: Any = param(
+        kind="real_or_vector", doc="Derivative gain K_d (V s/rad), >= 0", unit="V s/rad", shape="n", low=0.0
+    )
+    voltage_limit: Any = param(
+        10.0, "real_or_vector", "Largest command |V| (V), > 0", unit="V", shape="n", low=0.0, low_inclusive=False
+    )
+    velocity_filter: float = param(
+        0.0, "real", "Time constant (s) of the first-order filter on the differenced angle", unit="s", low=0.0
+    )
     torque_constant: Any = None
 
     def __post_init__(self) -> None:
@@ -462,6 +478,20 @@ class PDParams:
             object.__setattr__(self, "torque_constant", k)
 
     @classmethod
+    @declare(
+        bandwidth=Spec(
+            "real_or_vector",
+            "Closed-loop natural frequency \\omega_n (rad/s), > 0",
+            unit="rad/s",
+            shape="n",
+            low=0.0,
+            low_inclusive=False,
+        ),
+        damping_ratio=Spec("real_or_vector", "\\zeta, > 0", shape="n", low=0.0, low_inclusive=False),
+        damping=Spec(
+            "real_or_vector", "Assumed viscous friction b (N m s/rad), >= 0", unit="N m s/rad", shape="n", low=0.0
+        ),
+    )
     def from_bandwidth(
         cls,
         *,
@@ -586,7 +616,7 @@ def pd_step(P, S, t, q, ref):  # pragma: no cover - compiled
 
 
 @dataclass
-class PD(_JointSpaceBaseline):
+class PD(JointSpaceBaseline):
     r"""Independent-joint PD controller on measured angles, optionally gravity-compensated.
 
     .. math:: V = K_p (q_d - q) + K_d (\dot q_d - \hat{\dot q}) \; [+ \hat g(q) / k]

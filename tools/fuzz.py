@@ -1,6 +1,6 @@
 """A seeded mutation fuzzer over the shipped scenario and sweep files and the files they point at.
 
-    python -m mrafsc._fuzz --mutants 1000 --seed 1          # the long mode: a table of outcomes
+    python tools/fuzz.py --mutants 1000 --seed 1          # the long mode: a table of outcomes
     MRAFSC_FUZZ_LONG=1 pytest tests/fuzz                     # the same through the test suite
 
 Each mutant is one shipped file (``experiments/cases/*.toml``, ``experiments/sweeps/*.toml``)
@@ -75,8 +75,21 @@ CLASSES = (
     "long_string",
     "broken_syntax",
     "bad_path",
+    "out_of_range",
+    "bad_choice",
 )
-MUST_REFUSE = {"wrong_type", "nan_inf", "huge", "ragged", "deep_nesting", "unknown_key", "broken_syntax", "bad_path"}
+MUST_REFUSE = {
+    "wrong_type",
+    "nan_inf",
+    "huge",
+    "ragged",
+    "deep_nesting",
+    "unknown_key",
+    "broken_syntax",
+    "bad_path",
+    "out_of_range",
+    "bad_choice",
+}
 #: Tables whose content is free-form (mutations there may be accepted).
 _FREE = ("meta",)
 
@@ -314,7 +327,47 @@ def _mutate(data: dict[str, Any], text: str, cls: str, rng: random.Random) -> tu
             ),
         )
         return dumps(d), dotted(p[0]), True
+    if cls in ("out_of_range", "bad_choice"):
+        return _spec_mutation(d, cls, rng)
     raise ValueError(cls)  # pragma: no cover
+
+
+def _spec_mutation(d: dict[str, Any], cls: str, rng: random.Random) -> tuple[str, str, bool] | None:
+    """A value just outside a key's declared bounds, or a string outside its choices
+    (:mod:`mrafsc.specs`, read through :func:`mrafsc.config.tables.key_at`)."""
+    from mrafsc.config.tables import key_at
+
+    def spec(p: tuple[Any, ...]) -> Any:
+        key = key_at(d, p)
+        return None if key is None else key.spec
+
+    if cls == "bad_choice":
+        cands = [(p, s) for p, v in _leaves(d, lambda p, v: isinstance(v, str)) if (s := spec(p)) and s.choices]
+        if not cands:
+            return None
+        path, s = cands[rng.randrange(len(cands))]
+        new: Any = rng.choice([s.choices[0] + "x", s.choices[-1].upper(), "none", ""])
+        _get_parent(d, path)[path[-1]] = new
+        return dumps(d), ".".join(str(x) for x in path), True
+    numeric = _leaves(d, lambda p, v: _is_num(v) or (isinstance(v, list) and v and all(_is_num(x) for x in v)))
+    cands = [(p, v, s) for p, v in numeric if (s := spec(p)) and (s.low is not None or s.high is not None)]
+    if not cands:
+        return None
+    path, v, s = cands[rng.randrange(len(cands))]
+    step = 1 if s.kind == "int" else rng.choice([1e-3, 0.5, 10.0])
+    edges = []
+    if s.low is not None:
+        edges += [s.low - step] + ([] if s.low_inclusive else [s.low])
+    if s.high is not None:
+        edges += [s.high + step] + ([] if s.high_inclusive else [s.high])
+    bad = rng.choice(edges)
+    bad = int(bad) if s.kind == "int" else float(bad)
+    if isinstance(v, list):
+        v = list(v)
+        v[rng.randrange(len(v))] = bad
+        bad = v
+    _get_parent(d, path)[path[-1]] = bad
+    return dumps(d), ".".join(str(x) for x in path), True
 
 
 def mutants(n: int, seed: int) -> list[Mutant]:
@@ -441,9 +494,9 @@ def _file_seeds() -> list[tuple[str, str, str, bytes]]:
     """``(name, kind, scenario TOML, model file)`` of the model files the shipped scenarios point at."""
     from importlib import resources
 
-    from .plants.mujoco import PUMA560_MJCF
-    from .plants.puma560 import PUMA560_URDF
-    from .plants.robots import example_robot_data_path
+    from mrafsc.plants.mujoco import PUMA560_MJCF
+    from mrafsc.plants.puma560 import PUMA560_URDF
+    from mrafsc.plants.robots import example_robot_data_path
 
     cases = Path(str(resources.files("mrafsc.experiments"))) / "cases"
     case1 = (cases / "case1.toml").read_text(encoding="utf-8")
@@ -651,7 +704,7 @@ def _result_seed() -> tuple[bytes, dict[str, Any]]:
     """A small valid result (arrays and sidecar) built directly: N = 40 samples of 3 joints, 27 rules."""
     import numpy as np
 
-    from .io import npz_bytes
+    from mrafsc.io import npz_bytes
 
     rng = np.random.default_rng(0)
     N, n = 40, 3
@@ -720,8 +773,8 @@ def _sweep_folder_mutant(cls: str, rng: random.Random) -> tuple[tuple[tuple[str,
     """A mutated sweep output folder (manifest and one chunk of the shipped quick sweep)."""
     import numpy as np
 
-    from .io import npz_bytes
-    from .sweep import load_sweep, sweep_path
+    from mrafsc.io import npz_bytes
+    from mrafsc.sweep import load_sweep, sweep_path
 
     spec = load_sweep(sweep_path("quick"))
     manifest = json.dumps(spec.manifest()).encode()
@@ -752,7 +805,9 @@ def file_mutants(n: int, seed: int) -> list[Mutant]:
     the kinds and their classes taken in turn, the file and the place drawn from ``seed``."""
     rng = random.Random(seed)
     models = _file_seeds()
-    cases = Path(__file__).with_name("experiments") / "cases"
+    from importlib import resources
+
+    cases = Path(str(resources.files("mrafsc.experiments"))) / "cases"
     case1 = (cases / "case1.toml").read_text(encoding="utf-8")
     theta0_scenario = case1.replace("[controller]\n", '[controller]\ntheta0 = "theta0.npz"\n', 1)
     order = [(kind, cls) for kind in FILE_KINDS for cls in FILE_CLASSES[kind]]
@@ -824,9 +879,9 @@ def check(m: Mutant, *, run: bool = False, time_limit: float = 30.0) -> Outcome:
     (:func:`mrafsc.viz.load_motion_record`, and :meth:`SimulationResult.load` with its .json); a sweep
     folder as its results are read (:func:`mrafsc.sweep.load_results`).
     """
-    from .cli import main
-    from .config import load_scenario
-    from .sweep import load_sweep
+    from mrafsc.cli import main
+    from mrafsc.config import load_scenario
+    from mrafsc.sweep import load_sweep
 
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
@@ -840,15 +895,15 @@ def check(m: Mutant, *, run: bool = False, time_limit: float = 30.0) -> Outcome:
         try:
             with _time_limit(time_limit):
                 if m.kind == "result":
-                    from .simulation import SimulationResult
-                    from .viz import load_motion_record
+                    from mrafsc.simulation import SimulationResult
+                    from mrafsc.viz import load_motion_record
 
                     load_motion_record(data_dir / "result.npz")
                     if (data_dir / "result.json").exists():
                         SimulationResult.load(data_dir / "result.npz")
                     result = "accepted"
                 elif m.kind == "sweep_folder":
-                    from .sweep import load_results
+                    from mrafsc.sweep import load_results
 
                     load_results(data_dir)
                     result = "accepted"
@@ -993,7 +1048,7 @@ def table(outcomes: list[Outcome]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     """Run the fuzzer, print the table and the failures; exit 1 if the oracle failed."""
-    ap = argparse.ArgumentParser(prog="python -m mrafsc._fuzz", description=__doc__.split("\n")[0])
+    ap = argparse.ArgumentParser(prog="python tools/fuzz.py", description=__doc__.split("\n")[0])
     ap.add_argument("--mutants", type=int, default=1000)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--run-fraction", type=float, default=0.1, help="scenario mutants also run with --quick")
