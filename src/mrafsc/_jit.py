@@ -24,7 +24,7 @@ import re
 import sys
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, overload
 
 import numba
 
@@ -86,6 +86,21 @@ def _cache_dir_for(fn: Callable[..., Any]) -> str | None:
     return _DIRS[root]
 
 
+@overload
+def kernel(fn: Callable[..., Any], /) -> Any: ...
+
+
+@overload
+def kernel(
+    fn: None = None,
+    *,
+    inline: bool = False,
+    nrt: bool = False,
+    signature: Any = None,
+    cache: bool = True,
+) -> Callable[[Callable[..., Any]], Any]: ...
+
+
 def kernel(
     fn: Callable[..., Any] | None = None,
     *,
@@ -122,15 +137,15 @@ def kernel(
             opts["inline"] = "always"
         if not nrt:
             opts["_nrt"] = False
-        sig = () if signature is None else (signature,)
         where = _cache_dir_for(f) if cache else None
         if where is None:
-            return numba.njit(*sig, cache=False, **opts)(f)
-        old = numba.config.CACHE_DIR
-        numba.config.CACHE_DIR = where  # read once, when the dispatcher sets up its cache
+            return numba.njit(signature, cache=False, **opts)(f)
+        # numba.config sets its options from the environment at import time; its type hints declare none.
+        old = numba.config.CACHE_DIR  # type: ignore[attr-defined]
+        numba.config.CACHE_DIR = where  # type: ignore[attr-defined]  # read once, when the dispatcher sets up its cache
         try:
-            return numba.njit(*sig, cache=True, **opts)(f)
+            return numba.njit(signature, cache=True, **opts)(f)
         finally:
-            numba.config.CACHE_DIR = old
+            numba.config.CACHE_DIR = old  # type: ignore[attr-defined]
 
     return wrap if fn is None else wrap(fn)

@@ -170,7 +170,8 @@ def atomic_write_json(path: str | os.PathLike[str], obj: Any) -> Path:
 def npz_bytes(arrays: Mapping[str, np.ndarray]) -> bytes:
     """The bytes of a compressed ``.npz`` of ``arrays`` (what :func:`atomic_save_npz` writes)."""
     buf = io.BytesIO()
-    np.savez_compressed(buf, **{k: np.asarray(v) for k, v in arrays.items()})
+    named: dict[str, Any] = {k: np.asarray(v) for k, v in arrays.items()}
+    np.savez_compressed(buf, **named)
     return buf.getvalue()
 
 

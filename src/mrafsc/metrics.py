@@ -27,21 +27,24 @@ OSCILLATION_LIMIT = 0.5
 
 def rms(x: FloatArray, mask: np.ndarray) -> FloatArray:
     """Root-mean-square over the masked samples, per column."""
-    return np.sqrt(np.mean(x[mask] ** 2, axis=0))
+    out: FloatArray = np.sqrt(np.mean(x[mask] ** 2, axis=0))
+    return out
 
 
 def max_abs(x: FloatArray, mask: np.ndarray) -> FloatArray:
     """Largest absolute value over the masked samples, per column."""
-    return np.max(np.abs(x[mask]), axis=0)
+    out: FloatArray = np.max(np.abs(x[mask]), axis=0)
+    return out
 
 
 def total_variation_rate(u: FloatArray, t: FloatArray, mask: np.ndarray) -> FloatArray:
-    """Chattering as total variation of the command per second, sum |u_{k+1} - u_k| / duration (V/s)."""
+    """Chattering as total variation of the command per second, sum ``|u_{k+1} - u_k|`` / duration (V/s)."""
     uu, tt = u[mask], t[mask]
     span = tt[-1] - tt[0]
     if span <= 0:
         return np.zeros(u.shape[1])
-    return np.sum(np.abs(np.diff(uu, axis=0)), axis=0) / span
+    out: FloatArray = np.sum(np.abs(np.diff(uu, axis=0)), axis=0) / span
+    return out
 
 
 def high_frequency_fraction(u: FloatArray, dt: float, mask: np.ndarray, cutoff_hz: float = 20.0) -> FloatArray:
@@ -56,7 +59,8 @@ def high_frequency_fraction(u: FloatArray, dt: float, mask: np.ndarray, cutoff_h
     freq = np.fft.rfftfreq(uu.shape[0], dt)
     total = spec.sum(axis=0)
     high = spec[freq > cutoff_hz].sum(axis=0)
-    return np.divide(high, total, out=np.zeros_like(total), where=total > 0)
+    frac: FloatArray = np.divide(high, total, out=np.zeros_like(total), where=total > 0)
+    return frac
 
 
 def oscillation(

@@ -214,7 +214,6 @@ def check_value(spec: Spec, value: Any, name: str, *, owner: str | None = None, 
     """
     if value is None and spec.default is None:
         return None
-    bounds = {"low": spec.low, "high": spec.high, "low_inclusive": spec.low_inclusive}
     if spec.kind == "bool":
         if not isinstance(value, bool):
             of = f" of {owner}" if owner else ""
@@ -222,12 +221,28 @@ def check_value(spec: Spec, value: Any, name: str, *, owner: str | None = None, 
         return value
     if spec.kind in ("int", "real"):
         return check_scalar(
-            value, name, owner=owner, integer=spec.kind == "int", high_inclusive=spec.high_inclusive, **bounds
+            value,
+            name,
+            owner=owner,
+            integer=spec.kind == "int",
+            low=spec.low,
+            high=spec.high,
+            low_inclusive=spec.low_inclusive,
+            high_inclusive=spec.high_inclusive,
         )
     if spec.kind == "choice":
         return check_choice(value, name, spec.choices, owner=owner)
     if spec.kind in ("vector", "real_or_vector"):
-        return as_vector(value, name, spec.length(n), owner=owner, broadcast=spec.kind == "real_or_vector", **bounds)
+        return as_vector(
+            value,
+            name,
+            spec.length(n),
+            owner=owner,
+            broadcast=spec.kind == "real_or_vector",
+            low=spec.low,
+            high=spec.high,
+            low_inclusive=spec.low_inclusive,
+        )
     return value
 
 

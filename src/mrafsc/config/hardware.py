@@ -291,4 +291,5 @@ def hardware_from_config(t: Mapping[str, Any]) -> HardwareSettings:
     kw = hardware_table().read(t, "hardware")
     if "joints" in kw:
         kw["joints"] = tuple(kw["joints"])
-    return keyed("hardware", HardwareSettings, **kw)
+    settings: HardwareSettings = keyed("hardware", HardwareSettings, **kw)
+    return settings

@@ -31,14 +31,15 @@ MAX_RECORDED_VALUES = 10**7
 MAX_RULE_EVALUATIONS = 10**10
 
 #: Per recorded sample the simulator keeps 9 arrays of n values (q, qd, q_meas, q_d, q_m, e, s,
-#: volts, torque) and 3 scalars (t, |theta|, max |theta|).
+#: volts, torque) and 3 scalars (t, ``|theta|``, max ``|theta|``).
 _ARRAYS, _SCALARS = 9, 3
 
 
 def recorded_values(sim: Any, n: int, theta_size: int = 0) -> int:
     """Numbers recorded by a run of ``n`` joints; ``theta_size`` = rules x joints if theta(t) is recorded."""
     samples = -(-sim.n_steps // sim.record_every)
-    return samples * (_ARRAYS * n + _SCALARS + (theta_size if sim.record_theta else 0))
+    count: int = samples * (_ARRAYS * n + _SCALARS + (theta_size if sim.record_theta else 0))
+    return count
 
 
 def check_run_size(sim: Any, n: int | None) -> None:

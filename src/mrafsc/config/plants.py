@@ -73,7 +73,8 @@ def _disturbance(d: Mapping[str, Any], n: int) -> Callable[[float, np.ndarray], 
     bias = np.array(as_vector(d.get("bias", 0.0), "bias", n, owner=o, broadcast=True))
 
     def tau_d(t: float, x: np.ndarray) -> np.ndarray:
-        return bias + amp * np.sin(omega * t)
+        torque: np.ndarray = bias + amp * np.sin(omega * t)
+        return torque
 
     return tau_d
 

@@ -25,7 +25,7 @@ import copy
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ..errors import InputTypeError
 from .controllers import controller_from_config
@@ -37,6 +37,9 @@ from .schema import Table, keys_of
 from .toml import read_toml
 from .trajectory import trajectory_from_config
 from .values import Str, check_depth, reject_unknown, short
+
+if TYPE_CHECKING:
+    from ..simulation import SimulationResult
 
 __all__ = [
     "Scenario",
@@ -73,7 +76,7 @@ class Scenario:
     base_dir: Path | None = None
     """The scenario file's folder (relative model and theta0 paths are taken against it)."""
 
-    def run(self, *, engine: str | None = None):  # noqa: ANN201 - SimulationResult
+    def run(self, *, engine: str | None = None) -> SimulationResult:
         """Run the scenario and return its :class:`~mrafsc.simulation.SimulationResult`.
 
         ``engine`` ({'auto', 'compiled', 'python'}) overrides ``[simulation] engine``.

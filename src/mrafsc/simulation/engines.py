@@ -233,6 +233,7 @@ def _run_compiled(
         no_noise=np.zeros(0),
     )
     x = np.array(x0, dtype=np.float64)
+    assert config.integration_step is not None and config.substeps is not None  # set by __post_init__
     T, h, sub, t_window = (
         float(config.dt),
         float(config.integration_step),

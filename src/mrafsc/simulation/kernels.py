@@ -13,7 +13,7 @@ engines compute the same numbers; :func:`closed_loop` runs a stretch of periods 
 from __future__ import annotations
 
 import math
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numba
 import numpy as np
@@ -25,6 +25,11 @@ from ..plants.actuators import drive_torque_into
 from ..plants.arm import arm_rk4
 from ..plants.sensors import encoder_sample
 from ..trajectories import traj_eval
+
+if TYPE_CHECKING:
+    from ..plants.arm import ArmKernel
+    from ..plants.sensors import EncoderModel
+    from ..trajectories import TrajectoryProgram
 
 __all__ = [
     "Record",
@@ -82,8 +87,8 @@ class Scratch(NamedTuple):
 
 
 @kernel
-def theta_stats(theta):  # pragma: no cover - compiled
-    """Frobenius norm and largest |theta_kj| of the consequents (any 2-D layout; 0, 0 when empty)."""
+def theta_stats(theta: FloatArray) -> tuple[float, float]:  # pragma: no cover - compiled
+    """Frobenius norm and largest ``|theta_kj|`` of the consequents (any 2-D layout; 0, 0 when empty)."""
     acc = 0.0
     mx = 0.0
     for r in range(theta.shape[0]):
@@ -96,7 +101,7 @@ def theta_stats(theta):  # pragma: no cover - compiled
 
 
 @kernel(inline=True)
-def all_finite(v):  # pragma: no cover - compiled
+def all_finite(v: FloatArray) -> bool:  # pragma: no cover - compiled
     """Whether every entry of the 1-D ``v`` is finite (the divergence checks of the loop)."""
     for i in range(v.shape[0]):
         if not math.isfinite(v[i]):
@@ -105,7 +110,9 @@ def all_finite(v):  # pragma: no cover - compiled
 
 
 @kernel(inline=True)
-def command_window(t, t_window, u, tv_sum, tv_span, u_prev):  # pragma: no cover - compiled
+def command_window(
+    t: float, t_window: float, u: FloatArray, tv_sum: FloatArray, tv_span: FloatArray, u_prev: FloatArray
+) -> None:  # pragma: no cover - compiled
     """Accumulate the command's total variation over the metrics' window, every control period.
 
     From the first period at ``t >= t_window`` on, ``tv_sum += |u - u_prev|`` (from the second
@@ -124,7 +131,19 @@ def command_window(t, t_window, u, tv_sum, tv_span, u_prev):  # pragma: no cover
 
 
 @kernel(inline=True)
-def record_sample(rec, j, t, x, qm, rq, q_m, s, u, tau, theta):  # pragma: no cover - compiled
+def record_sample(
+    rec: Record,
+    j: int,
+    t: float,
+    x: FloatArray,
+    qm: FloatArray,
+    rq: FloatArray,
+    q_m: FloatArray,
+    s: FloatArray,
+    u: FloatArray,
+    tau: FloatArray,
+    theta: FloatArray,
+) -> None:  # pragma: no cover - compiled
     """Row j of the record: time, state ``x = [q, qd]``, measurement, desired angle, reference-model
     output, e = q_m - q, s, the command, the drives' torque ``tau``, and the statistics (and, when
     recorded, the history) of the consequents ``theta`` (n, m) (m = 0: none)."""
@@ -150,8 +169,24 @@ def record_sample(rec, j, t, x, qm, rq, q_m, s, u, tau, theta):  # pragma: no co
 
 
 def _closed_loop(
-    step, P, S, prog, K, enc, T, h, substeps, stride, t_window, k0, k1, noise, x, rec, scr
-):  # pragma: no cover - compiled
+    step: Any,
+    P: Any,
+    S: Any,
+    prog: TrajectoryProgram,
+    K: ArmKernel,
+    enc: EncoderModel,
+    T: float,
+    h: float,
+    substeps: int,
+    stride: int,
+    t_window: float,
+    k0: int,
+    k1: int,
+    noise: FloatArray,
+    x: FloatArray,
+    rec: Record,
+    scr: Scratch,
+) -> tuple[int, int]:  # pragma: no cover - compiled
     """Control periods k0 <= k < k1 of a run: sample, control, hold, integrate; x (2n,) in place.
 
     Parameters
@@ -221,7 +256,8 @@ def closed_loop(step: Any, P: Any, S: Any, *args: Any) -> tuple[int, int]:
     calls the step through its address.
     """
     loop, fn = loop_for(step, P, S, *args)
-    return loop(fn, P, S, *args)
+    status: tuple[int, int] = loop(fn, P, S, *args)
+    return status
 
 
 def _fingerprint(x: Any) -> Any:
@@ -245,7 +281,7 @@ class _StepAddress(types.WrapperAddressProtocol):
         from numba.experimental.function_type import _get_wrapper_address
 
         self.step, self.ssig = step, ssig  # the step is kept alive with its address
-        self.address = _get_wrapper_address(step, ssig)
+        self.address: int = _get_wrapper_address(step, ssig)
 
     def __wrapper_address__(self) -> int:
         return self.address

@@ -60,6 +60,7 @@ def state_diverged(t: float) -> FloatingPointError:
 def _plant_step(plant: Any, config: SimulationConfig) -> Any:
     """x_next = step(t, x, u) over one control period, the command held."""
     T, h, sub = config.dt, config.integration_step, config.substeps
+    assert h is not None and sub is not None  # both set by SimulationConfig.__post_init__
     try:
         K = plant.compiled_form() if callable(getattr(plant, "compiled_form", None)) else None
     except NoCompiledForm:

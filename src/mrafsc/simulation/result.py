@@ -61,7 +61,7 @@ class SimulationResult:
     q_des : (N, n) desired angles (rad); q_m : (N, n) reference-model output (rad)
     e : (N, n) the paper's error q_m - q (rad); s : (N, n) sliding variables (rad/s)
     volts : (N, n) drive commands (V); torque : (N, n) net joint torque from the drives (N m)
-    theta_norm, theta_max_abs : (N,) Frobenius norm and largest |theta_kj|
+    theta_norm, theta_max_abs : (N,) Frobenius norm and largest ``|theta_kj|``
     theta : (N, m, n) or None
     theta_final : (m, n) or None, the controller's consequents at the end of the run (a warm
         start for the next one: ``[controller] theta0 = "result.npz"``)
@@ -96,7 +96,8 @@ class SimulationResult:
 
     @property
     def n_joints(self) -> int:
-        return self.q.shape[1]
+        n: int = self.q.shape[1]
+        return n
 
     @property
     def mask(self) -> np.ndarray:
@@ -118,7 +119,7 @@ class SimulationResult:
         return _m.rms(self.tracking_error, self.mask)
 
     def max_error(self) -> FloatArray:
-        """Largest |q_des - q| after the transient, per joint (rad)."""
+        """Largest ``|q_des - q|`` after the transient, per joint (rad)."""
         return _m.max_abs(self.tracking_error, self.mask)
 
     def rms_error_deg(self) -> FloatArray:
@@ -329,8 +330,11 @@ def read_sidecar(side: Any, where: str | Path) -> tuple[dict[str, Any], dict[str
         raise InputError(f"The result sidecar {name!r} has no 'meta' object; it was not written by mrafsc run.")
     for key, low in (("dt", 0.0), ("transient", None)):
         v = meta.get(key)
-        ok = isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v)
-        if not ok or (low is not None and v <= low) or (low is None and v < 0):
+        if (
+            not (isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v))
+            or (low is not None and v <= low)
+            or (low is None and v < 0)
+        ):
             want = "> 0 (s)" if low is not None else ">= 0 (s)"
             raise InputError(f"The result sidecar {name!r}: meta.{key} must be a number {want}. Got {v!r}.")
     metrics = side.get("metrics", {})
@@ -410,7 +414,7 @@ def _per_joint(value: Any, n: int) -> FloatArray:
     return arr
 
 
-def full_rate_info(tv_sum: FloatArray, tv_span: Sequence[float]) -> dict[str, Any]:
+def full_rate_info(tv_sum: FloatArray, tv_span: FloatArray) -> dict[str, Any]:
     """The loop's full-rate accumulators for the result's metadata: the command's total variation
     per second over the metrics' window, from every control step (``chattering_tv_full_rate``,
     V/s per joint; None when the window holds fewer than two steps, which SimulationConfig's
