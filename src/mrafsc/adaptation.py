@@ -41,7 +41,7 @@ form of Eq. (38), :math:`\dot\theta + a\theta = b` with :math:`a = \mu\eta|s|` a
 on the e-modification term would flip the sign of every consequent once
 :math:`\mu\eta|s|T > 2` (with unnormalized s far off the reference, or large gains); the
 exact decay never overshoots zero. With the MRAFSC's clipped normalized input and the shipped
-gains, mu eta |x| T <= 0.1, so there the two integrators differ only slightly; the exact one
+gains, mu eta ``|x|`` T <= 0.1, so there the two integrators differ only slightly; the exact one
 costs nothing and removes the failure mode for any gains. Projection :math:`\Pi` (the
 Euclidean projection onto the box, i.e. elementwise clipping) follows, when it is on.
 """
@@ -67,7 +67,7 @@ LAW_CODES: Final = {name: code for code, name in enumerate(LAWS)}
 
 
 def sat(x: FloatArray | float) -> FloatArray:
-    """Saturation, sat(x) = x for |x| < 1 and sign(x) otherwise (Eq. 27). Odd and bounded by 1."""
+    """Saturation, sat(x) = x for ``|x|`` < 1 and sign(x) otherwise (Eq. 27). Odd and bounded by 1."""
     return np.clip(x, -1.0, 1.0)
 
 

@@ -47,7 +47,7 @@ class FeasibilityReport:
     torque_limit : ndarray, shape (n,)
         Largest available joint torque (N m).
     peak_torque : ndarray, shape (n,)
-        max_k |torque[k, j]| (N m).
+        max_k ``|torque[k, j]|`` (N m).
     peak_time : ndarray, shape (n,)
         Time of each joint's peak (s); the first one if the peak repeats.
     ratio : ndarray, shape (n,)
@@ -246,7 +246,7 @@ def scale_to_envelope(
     torque_limit : array_like, shape (n,)
         Joint torque limits (N m), > 0.
     margin : float
-        Target for the largest peak |tau_j| / torque_limit_j, in (0, 1].
+        Target for the largest peak ``|tau_j|`` / torque_limit_j, in (0, 1].
     tol : float
         Absolute tolerance on f, in (0, 1): the returned f meets the margin and f + tol does not.
     min_factor : float

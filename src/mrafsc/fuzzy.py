@@ -43,7 +43,7 @@ __all__ = [
 #: ``(x - c)^2 / sigma^2`` and ``2 D / sigma^2`` in float64 without overflow or a zero sigma^2 for
 #: every sigma in this range and labels within +-LABEL_MAX (the property tests cover it).
 SIGMA_MIN, SIGMA_MAX = 1e-3, 1e3
-#: Largest |label centre| (the inputs are normalized to [-1, 1]).
+#: Largest ``|label centre|`` (the inputs are normalized to [-1, 1]).
 LABEL_MAX = 1e3
 
 
@@ -61,7 +61,7 @@ class BasisParams(NamedTuple):
     sigma2: float
     """sigma^2."""
     one_exp: bool
-    """Equally spaced labels whose recurrence cannot overflow for |x| <= 1 (see :func:`memberships_into`)."""
+    """Equally spaced labels whose recurrence cannot overflow for ``|x|`` <= 1 (see :func:`memberships_into`)."""
     kappa: FloatArray
     """(L,) kappa_l = exp(-(2 l - 1) D^2 / sigma^2) for spacing D (zeros when not ``one_exp``)."""
     g_coef: float
@@ -75,7 +75,7 @@ def memberships_into(bp, x, out):  # pragma: no cover - compiled
     Eq. (6) for one input: :math:`\mu_l = e_l / \sum_k e_k` with
     :math:`e_l = \exp(-(c_l - x)^2 / \sigma^2)`. For equally spaced labels (spacing D) the
     strengths relative to label 0 follow :math:`e_l = e_{l-1} G \kappa_l` with
-    :math:`G = \exp(2 D (x - c_0) / \sigma^2)`: one exponential per input (for |x| <= 1, the
+    :math:`G = \exp(2 D (x - c_0) / \sigma^2)`: one exponential per input (for ``|x|`` <= 1, the
     controller's clipped inputs, where it cannot overflow). Otherwise one
     exponential per label after subtracting the largest log-strength (no 0/0 for narrow widths).
     """

@@ -388,7 +388,7 @@ class Quintic(_TrajectoryBase):
 
     Notes
     -----
-    Peak velocity 15/8 |q1 - q0| / T at mid-move, peak acceleration 10 / sqrt(3) |q1 - q0| / T^2
+    Peak velocity 15/8 ``|q1 - q0|`` / T at mid-move, peak acceleration 10 / sqrt(3) ``|q1 - q0|`` / T^2
     at tau = 1/2 -+ sqrt(3)/6, with T = t1 - t0. The jerk is discontinuous at t0 and t1.
     """
 

@@ -140,7 +140,7 @@ def _kind(value: Any) -> str:
 
 
 def where(table: str, key: str, owner: str | None = None) -> str:
-    """``[table] The 'key' parameter of Owner`` (or ``... parameter`` without an owner)."""
+    """``[table] The 'key' parameter of Owner``, or ``[table] The 'key' parameter`` without an owner."""
     of = f" of {owner}" if owner else ""
     return f"[{table}] The {key!r} parameter{of}"
 

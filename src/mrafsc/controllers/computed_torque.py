@@ -203,7 +203,7 @@ class ComputedTorqueParams:
     torque_constant : float or (n,)
         Drive torque constant k (N m/V), > 0; see :func:`drive_torque_constant`.
     voltage_limit : float or (n,)
-        Largest command |V| (V), > 0.
+        Largest command ``|V|`` (V), > 0.
     velocity_filter : float
         Time constant (s) of the first-order filter on the differenced angle; 0 = none.
     ki : float or (n,)

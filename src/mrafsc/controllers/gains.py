@@ -68,7 +68,7 @@ set, by one of two designs (``[controller] design``):
        Kinova it turns an oscillation of 9-20 deg into a lag of 64-105 deg.)
     6. ``mu``: the rule-count rescaling below times :attr:`~LoopConstants.mu_factor` (the
        e-modification caps the slope the rule base learns, i.e. the loop's damping, at a level
-       proportional to |x| / mu; the smaller mu lets it reach the designed gain).
+       proportional to ``|x|`` / mu; the smaller mu lets it reach the designed gain).
 
     With ``decouple`` (off by default) the rule bases' outputs v reach the drives through the
     constant matrix :math:`P = K_t^{-1} \bar M\,\mathrm{diag}(1/\bar M_{jj}) K_t` (:math:`\bar M`

@@ -67,7 +67,7 @@ def observer_update(z, j, y, u, b, l, h):  # pragma: no cover - compiled
 
 
 def velocity_response(bandwidth: float, dt: float, theta: FloatArray) -> FloatArray:
-    """|H(e^{j theta})| of the velocity estimate from the measured angle (rad/s per rad).
+    """``|H(e^{j theta})|`` of the velocity estimate from the measured angle (rad/s per rad).
 
     ``theta`` are normalized frequencies (rad per sample, 0 to pi); the command is held fixed
     (the sensor's part of the estimate).

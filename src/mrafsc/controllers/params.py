@@ -54,7 +54,7 @@ class MRAFSCParams:
     mu : float or (n,)
         e-modification rate (dimensionless, normalized units). Paper: 0.02.
     Phi : float or (n,)
-        Boundary-layer width in normalized units (the layer is |s| < Phi S). The paper's 0.1
+        Boundary-layer width in normalized units (the layer is ``|s|`` < Phi S). The paper's 0.1
         is in its own (unstated) units; mrafsc's default 0.3 normalized units removes the
         chattering that eta = 300 causes with 0.1 on the PUMA 560 (docs/adaptive-law.md).
     theta_max : float or (n,)
@@ -62,7 +62,7 @@ class MRAFSCParams:
     output_gain : float or (n,)
         Volts per unit of fuzzy output, K_j.
     voltage_limit : float or (n,)
-        Largest command |V| (V); the drives accept +-10 V.
+        Largest command ``|V|`` (V); the drives accept +-10 V.
     labels : tuple of float
         Label centres on each normalized input (paper: N, Z, P = -1, 0, 1), within +-1000.
     sigma : float

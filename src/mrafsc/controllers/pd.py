@@ -222,7 +222,7 @@ class JointSpaceBaseline:
 
     @property
     def voltage_limit(self) -> FloatArray:
-        """Largest command |V| per joint (V), shape (n,)."""
+        """Largest command ``|V|`` per joint (V), shape (n,)."""
         return self._vlim
 
     @property
@@ -428,7 +428,7 @@ class PDParams:
     kd : float or (n,)
         Derivative gain K_d (V s/rad), >= 0.
     voltage_limit : float or (n,)
-        Largest command |V| (V), > 0; the drives accept +-10 V.
+        Largest command ``|V|`` (V), > 0; the drives accept +-10 V.
     velocity_filter : float
         Time constant (s) of the first-order filter on the differenced angle; 0 = none.
     torque_constant : float or (n,), optional

@@ -141,7 +141,7 @@ class SlidingModeParams:
     kd : float or (n,)
         Linear gain on s (V s/rad), >= 0; default 0.
     voltage_limit : float or (n,)
-        Largest command |V| (V), > 0.
+        Largest command ``|V|`` (V), > 0.
     velocity_filter : float
         Time constant (s) of the first-order filter on the differenced angle; 0 = none.
     torque_constant : float or (n,), optional
@@ -278,7 +278,7 @@ class SlidingModeController(JointSpaceBaseline):
     @property
     def error_bound(self) -> FloatArray:
         r"""Slotine & Li's guaranteed precision :math:`\phi / \lambda` (rad), shape (n,): the
-        bound on |e| once s stays inside the boundary layer (continuous time)."""
+        bound on ``|e|`` once s stays inside the boundary layer (continuous time)."""
         return self.params.phi / self.params.lam
 
     def _model_names(self) -> str:

@@ -201,7 +201,7 @@ def margin(c: Claim) -> dict[str, Any]:
     Two ways: *down*, one part's value moved across one of its thresholds to a verdict worse than the
     claim's (any part can spoil it); *up*, every part at the claim's (weakest) verdict moved across its
     next better threshold (all of them must improve). The distance of a crossing is the relative
-    |value - threshold| / |threshold| (for *up*, the largest over the parts that must cross); the margin
+    ``|value - threshold|`` / ``|threshold|`` (for *up*, the largest over the parts that must cross); the margin
     is the nearer of the two.
 
     Returns

@@ -75,8 +75,8 @@ def _ratio(a: float, b: float) -> float:
 def run_extras(res: SimulationResult) -> dict[str, Any]:
     """Numbers of a run the claims and the report need beyond ``metrics()``.
 
-    ``startup_max_error_deg`` (largest |q_des - q| per joint before the metrics window, deg: the
-    start-up transient the metrics leave out), ``command_peak_ratio`` (largest |command| / limit per
+    ``startup_max_error_deg`` (largest ``|q_des - q|`` per joint before the metrics window, deg: the
+    start-up transient the metrics leave out), ``command_peak_ratio`` (largest ``|command|`` / limit per
     joint) and ``near_limit_fraction`` (fraction of the samples after the transient at which some
     joint's command is at 98 % of its limit or more).
     """
@@ -282,7 +282,7 @@ def claim_error_bound(
     beta: float,
     ellipse: dict[str, Any],  # noqa: N803
 ) -> Claim:
-    """The testable part of the Sec. 2.3 bound: |e| <= Phi S / beta, the boundary-layer term, with the
+    """The testable part of the Sec. 2.3 bound: ``|e|`` <= Phi S / beta, the boundary-layer term, with the
     Phi, S and beta of the run it scores. The ellipse term needs the approximation error eps and a
     bound on G, which the paper does not give; it is reported (with assumed values) but not judged."""
     layer = Phi * scale / beta if beta > 0 else _NAN

@@ -17,7 +17,7 @@ The headline (:data:`HEADLINE`) is the reading closest to the printed text:
   at it, :data:`mrafsc.experiments.tuning.CHATTER_HF`);
 - "without boundary layer" = Eq. (26) at the same learning rates;
 - no projection of the consequents (the paper has no projection step; its Fig. 7 axis reaches
-  +-10 against theta_max = 2): projection onto |theta| <= theta_max is the labelled deviation
+  +-10 against theta_max = 2): projection onto ``|theta|`` <= theta_max is the labelled deviation
   ``projection_on``;
 - the nominal PUMA 560 (Coulomb friction as Robotics Toolbox encodes it), the shipped speed scales,
   the paper's 12 s.

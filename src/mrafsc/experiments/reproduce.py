@@ -139,7 +139,7 @@ def tune_to_equal_error(
        the MIMO multiplier is bisected on [lo, 1] until the MIMO error equals e_s*.
 
     The SISO match is taken on the low-rate side of its U-shaped curve (less adaptation,
-    no chattering). ``mismatch`` = |e_siso - e_mimo| / e_mimo of the returned pair tells
+    no chattering). ``mismatch`` = ``|e_siso - e_mimo|`` / e_mimo of the returned pair tells
     whether the match succeeded; the speed-doubling claim requires it to be <= 5 %.
     """
     hist_s: list[tuple[float, float]] = []

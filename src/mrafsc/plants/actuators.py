@@ -162,7 +162,7 @@ class Drives:
 
     **Friction** (joint side, resisting, after RTB ``Link.friction``)::
 
-        F(qd) = B G^2 qd + |G| [ (Tc+ - Tc-)/2 s + sigma (Tc+ + Tc-)/2 s^2 ],
+        F(qd) = B G^2 qd + ``|G|`` [ (Tc+ - Tc-)/2 s + sigma (Tc+ + Tc-)/2 s^2 ],
         s = tanh(qd / v),
 
     with ``sigma = 1`` for ``coulomb_sign="joint"`` and ``sigma = sign(G)`` for ``"motor"``.

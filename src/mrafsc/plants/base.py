@@ -60,7 +60,7 @@ class Plant(Protocol):
         paper's arm; assumed when the attribute is missing) or ``"torque"`` (the joint torque in
         N m). The controller's output gain is then in V, or N m, per unit of fuzzy output.
     voltage_limit : ndarray, shape (n,)
-        Largest command |u| per joint, in the command's units (V, or N m for torque input).
+        Largest command ``|u|`` per joint, in the command's units (V, or N m for torque input).
         The drive saturates beyond it.
     torque_limit : ndarray, shape (n,), optional
         Joint torque at full command (N m). The derived gains

@@ -20,7 +20,7 @@ __all__ = ["Pendulum"]
 class Pendulum:
     """One revolute joint driven through a torque-mode amplifier.
 
-    J qdd + b qd + m g l sin(q) = k sat(V), |V| <= voltage_limit.
+    J qdd + b qd + m g l sin(q) = k sat(V), ``|V|`` <= voltage_limit.
 
     Parameters
     ----------

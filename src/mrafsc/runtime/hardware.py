@@ -93,7 +93,7 @@ class Hardware(Protocol):
     command_kind : {'torque', 'voltage'}
         What :meth:`write` takes (:data:`COMMAND_KINDS`).
     command_limit : ndarray, shape (N,)
-        Largest |command| per joint (N m or V), > 0.
+        Largest ``|command|`` per joint (N m or V), > 0.
     command_rate_limit : ndarray, shape (N,)
         Largest change of the command per second (N m/s or V/s), > 0 (inf: none).
     q_lower, q_upper : ndarray, shape (N,)

@@ -156,7 +156,7 @@ class RunRecord:
 
 
 def _theta_stats(theta: Any) -> tuple[float, float]:
-    """Frobenius norm and largest |theta_kj| of a controller's consequents (0, 0 without)."""
+    """Frobenius norm and largest ``|theta_kj|`` of a controller's consequents (0, 0 without)."""
     if theta is None:
         return 0.0, 0.0
     from ..simulation.kernels import theta_stats

@@ -68,7 +68,7 @@ class SafetyLimits:
     period : float
         Control period T (s), > 0.
     command_limit : array_like, shape (N,)
-        Largest |command| (N m or V), > 0.
+        Largest ``|command|`` (N m or V), > 0.
     command_rate_limit : array_like, shape (N,)
         Largest change of the command per second, > 0 (inf: none).
     q_lower, q_upper : array_like, shape (N,)

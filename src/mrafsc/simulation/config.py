@@ -33,7 +33,7 @@ class SimulationConfig:
         Leading time (s) left out of the metrics.
     record_theta : bool
         Record the full consequent history theta(t) (shape (N, m, n)); the norm and the
-        largest |theta_kj| are always recorded.
+        largest ``|theta_kj|`` are always recorded.
     record_every : int
         Record every k-th control step (long runs); metrics use the recorded samples, except the
         command's total variation, which the loop accumulates at every control step.

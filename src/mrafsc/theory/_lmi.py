@@ -24,7 +24,7 @@ def _lmi_max_min_eig(
     max_outer: int = 60,
     max_newton: int = 200,
 ) -> tuple[float, FloatArray]:
-    r"""Maximize :math:`\lambda_{min}(F_0 + \sum_i z_i F_i)` (capped at ``t_cap``, |z| <= radius).
+    r"""Maximize :math:`\lambda_{min}(F_0 + \sum_i z_i F_i)` (capped at ``t_cap``, ``|z|`` <= radius).
 
     Log-barrier method on :math:`\max t` s.t. :math:`F(z) - tI \succeq 0`, with analytic
     gradient and Hessian of :math:`-\log\det`. Returns the best smallest eigenvalue found

@@ -35,13 +35,13 @@ from .spr import SPRResult, is_spr
 
 __all__ = ["DEFAULT_EPS", "DEFAULT_G_BOUND", "CertifyReport", "certify"]
 
-#: Default bound on the fuzzy approximation error |eps_j| of Eq. (18), in units of the
+#: Default bound on the fuzzy approximation error ``|eps_j|`` of Eq. (18), in units of the
 #: control u. The paper gives no value. 0.1 is 5 % of the consequent bound theta_max = 2
 #: (Eq. 17, Sec. 3), i.e. u_eq is assumed to be approximated to 5 % of the fuzzy system's
 #: output range. Used only by :func:`certify`; pass your own.
 DEFAULT_EPS: Final[float] = 0.1
 
-#: Default bound on the input-gain row sums |sum_j g_ij| (G = M(q)^-1, Eq. 10) in units of
+#: Default bound on the input-gain row sums ``|sum_j g_ij|`` (G = M(q)^-1, Eq. 10) in units of
 #: y'' per unit u. The paper gives no value (its drives are voltage-input, G unknown). 1.0
 #: means "normalized units": u scaled so that one unit of control gives about one rad/s^2
 #: of joint acceleration. Used only by :func:`certify`; pass your own.
